@@ -1,0 +1,1 @@
+//! bsdf (placeholder; see issues)
