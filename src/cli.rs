@@ -1,1 +1,412 @@
-//! Command line (placeholder)
+//! The command line of SPEC section 6: argument parsing, the `render` and `info` commands, and
+//! the mapping of errors to exit codes (2 bad input, 1 internal, never a panic's 101).
+
+use std::fmt::Write as _;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::{Args, Parser, Subcommand};
+use serde_json::json;
+
+use crate::accel;
+use crate::env::{Environment, Mapping};
+use crate::error::{Error, Result};
+use crate::integrator::{Heuristic, Integrator, Settings, Strategy};
+use crate::sampling::SamplerKind;
+use crate::scene::Scene;
+use crate::Rgb;
+
+#[derive(Parser, Debug)]
+#[command(name = "embrace", version, about = "Monte Carlo path tracer for image-based lighting")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Render a glTF scene to OpenEXR.
+    Render(RenderArgs),
+    /// Describe a scene: triangles, meshes, materials, bounds, camera, memory.
+    Info(InfoArgs),
+}
+
+/// Arguments of `embrace render` (SPEC section 6).
+#[derive(Args, Debug, Clone)]
+pub struct RenderArgs {
+    /// The scene (.gltf or .glb).
+    pub scene: PathBuf,
+    /// Output OpenEXR file [default: SCENE-stem.exr in the current folder].
+    #[arg(short = 'o', long = "output")]
+    pub output: Option<PathBuf>,
+    /// Also write a clamped sRGB PNG preview.
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+    /// Image width in pixels.
+    #[arg(long, default_value_t = 512)]
+    pub width: u32,
+    /// Image height in pixels.
+    #[arg(long, default_value_t = 512)]
+    pub height: u32,
+    /// Samples per pixel.
+    #[arg(long, default_value_t = 64)]
+    pub spp: u32,
+    /// Environment map (.hdr or .exr); overrides the scene's extras.environment.
+    #[arg(long)]
+    pub env: Option<PathBuf>,
+    /// How the map covers the sphere.
+    #[arg(long, value_parser = ["latlong", "angular", "cube"])]
+    pub env_mapping: Option<String>,
+    /// Radiance scale of the map.
+    #[arg(long)]
+    pub env_scale: Option<f32>,
+    /// Rotation of the map about +Y, degrees.
+    #[arg(long, allow_hyphen_values = true)]
+    pub env_rotate: Option<f32>,
+    /// Zero non-finite or negative texels instead of refusing the map.
+    #[arg(long)]
+    pub env_sanitize: bool,
+    /// Light-gathering strategy.
+    #[arg(long, default_value = "mis", value_parser = ["bsdf", "env", "mis"])]
+    pub strategy: String,
+    /// MIS heuristic.
+    #[arg(long, default_value = "power", value_parser = ["power", "balance"])]
+    pub mis: String,
+    /// Sample generator.
+    #[arg(long, default_value = "sobol", value_parser = ["random", "stratified", "nrooks", "halton", "sobol"])]
+    pub sampler: String,
+    /// Use the same sample sequence in every pixel (shows the artefact decorrelation removes).
+    #[arg(long)]
+    pub no_scramble: bool,
+    /// Maximum number of surface interactions per path.
+    #[arg(long, default_value_t = 8)]
+    pub max_depth: u32,
+    /// Seed of every random stream.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Intersection backend: embree or obvhs [default: the first compiled].
+    #[arg(long)]
+    pub backend: Option<String>,
+    /// Index of the glTF camera to use (in node order).
+    #[arg(long)]
+    pub camera: Option<usize>,
+    /// Write the per-pixel variance of the mean as OpenEXR.
+    #[arg(long)]
+    pub variance: Option<PathBuf>,
+    /// Write render statistics as JSON.
+    #[arg(long)]
+    pub stats: Option<PathBuf>,
+    /// No progress bar or summary on stderr.
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
+}
+
+#[derive(Args, Debug)]
+struct InfoArgs {
+    /// The scene (.gltf or .glb).
+    scene: PathBuf,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs the command line and returns the process exit code.
+pub fn main() -> i32 {
+    std::panic::set_hook(Box::new(|info| {
+        eprintln!("embrace: internal error: {info}");
+        std::process::exit(1);
+    }));
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+                print!("{e}");
+                return 0;
+            }
+            if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+                eprint!("{e}");
+                return 2;
+            }
+            // One line, as SPEC section 6 asks: clap's first line says what is wrong.
+            let text = e.to_string();
+            let first = text.lines().next().unwrap_or("bad arguments").trim_start_matches("error: ");
+            eprintln!("embrace: {first} (see embrace --help)");
+            return 2;
+        }
+    };
+    let result = match cli.command {
+        Command::Render(a) => render(&a).map(|_| ()),
+        Command::Info(a) => info(&a.scene, a.json),
+    };
+    match result {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("embrace: {e}");
+            e.exit_code()
+        }
+    }
+}
+
+/// The environment a render uses: the `--env` flags over the scene's `extras.environment`, else
+/// the uniform furnace of radiance 1. Returns the map and how many texels sanitising zeroed.
+pub fn environment(args: &RenderArgs, scene: &Scene) -> Result<(Environment, Option<PathBuf>, usize)> {
+    let from_scene = scene.environment.as_ref();
+    let path = args.env.clone().or_else(|| from_scene.map(|e| e.path.clone()));
+    let Some(path) = path else {
+        return Ok((Environment::uniform(Rgb::ONE), None, 0));
+    };
+    let mapping_name = args
+        .env_mapping
+        .clone()
+        .or_else(|| if args.env.is_none() { from_scene.and_then(|e| e.mapping.clone()) } else { None })
+        .unwrap_or_else(|| "latlong".into());
+    let mapping: Mapping = mapping_name.parse().map_err(|e: String| Error::file(&scene.path, e))?;
+    let pick = |flag: Option<f32>, extra: Option<f32>, default: f32| {
+        flag.or(if args.env.is_none() { extra } else { None }).unwrap_or(default)
+    };
+    let scale = pick(args.env_scale, from_scene.and_then(|e| e.scale), 1.0);
+    let rotate = pick(args.env_rotate, from_scene.and_then(|e| e.rotate_deg), 0.0);
+    if !scale.is_finite() || scale < 0.0 {
+        return Err(Error::input(format!("--env-scale {scale}: must be a finite number ≥ 0")));
+    }
+    if !rotate.is_finite() {
+        return Err(Error::input("--env-rotate must be finite"));
+    }
+    let (env, zeroed) = Environment::load(&path, mapping, scale, rotate, args.env_sanitize)?;
+    Ok((env, Some(path), zeroed))
+}
+
+/// What a finished render reports.
+pub struct RenderReport {
+    /// The `--stats` JSON.
+    pub stats: serde_json::Value,
+}
+
+/// `embrace render`: load, build, render, write. Output files appear only on success.
+pub fn render(args: &RenderArgs) -> Result<RenderReport> {
+    let t0 = Instant::now();
+    if args.spp == 0 {
+        return Err(Error::input("--spp 0: need at least one sample per pixel"));
+    }
+    if args.width == 0 || args.height == 0 {
+        return Err(Error::input("--width and --height must be at least 1"));
+    }
+    if args.max_depth == 0 {
+        return Err(Error::input("--max-depth 0: need at least one bounce"));
+    }
+    if args.threads == Some(0) {
+        return Err(Error::input("--threads 0: need at least one thread"));
+    }
+    let strategy: Strategy = args.strategy.parse().map_err(Error::input)?;
+    let heuristic: Heuristic = args.mis.parse().map_err(Error::input)?;
+    let sampler: SamplerKind = args.sampler.parse().map_err(|e: String| Error::input(e))?;
+    if let Some(b) = &args.backend {
+        // Fail before loading anything: the message names the missing feature.
+        accel::build_check(b)?;
+    }
+
+    let scene = Scene::load(&args.scene)?;
+    let output = args.output.clone().unwrap_or_else(|| default_output(&args.scene));
+    for p in [Some(&output), args.png.as_ref(), args.variance.as_ref(), args.stats.as_ref()].into_iter().flatten() {
+        crate::film::check_writable(p)?;
+    }
+    if !args.quiet {
+        for w in &scene.warnings {
+            eprintln!("embrace: warning: {w}");
+        }
+    }
+    let (env, env_path, zeroed) = environment(args, &scene)?;
+    if zeroed > 0 && !args.quiet {
+        if let Some(p) = &env_path {
+            eprintln!("embrace: {}: --env-sanitize zeroed {zeroed} texel(s)", p.display());
+        }
+    }
+
+    let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let aspect = args.width as f32 / args.height as f32;
+    let camera = scene.camera(args.camera, aspect)?;
+
+    let tb = Instant::now();
+    let accel = accel::build(&scene, args.backend.as_deref())?;
+    let seconds_build = tb.elapsed().as_secs_f64();
+
+    let settings = Settings {
+        width: args.width,
+        height: args.height,
+        spp: args.spp,
+        max_depth: args.max_depth,
+        strategy,
+        heuristic,
+        sampler,
+        scramble: !args.no_scramble,
+        seed: args.seed,
+        threads,
+        camera,
+    };
+    let integrator = Integrator::new(&scene, accel.as_ref(), &env, settings)?;
+    if integrator.fell_back() && !args.quiet {
+        eprintln!(
+            "embrace: note: the environment has zero total luminance, so --strategy {} falls back to BRDF sampling",
+            strategy.name()
+        );
+    }
+    let bar = progress_bar(args.quiet);
+    let rendered = integrator.render(&|done, total| {
+        if let Some(b) = &bar {
+            b.set_length(total as u64);
+            b.set_position(done as u64);
+        }
+    })?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+
+    rendered.film.write_exr(&output)?;
+    if let Some(p) = &args.png {
+        rendered.film.write_png(p)?;
+    }
+    if let Some(p) = &args.variance {
+        rendered.film.write_variance_exr(p)?;
+    }
+    let rays = rendered.rays.total();
+    let stats = json!({
+        "backend": accel.name(),
+        "embree_version": accel.version(),
+        "width": args.width,
+        "height": args.height,
+        "spp": args.spp,
+        "strategy": strategy.name(),
+        "strategy_used": if rendered.fell_back { "bsdf" } else { strategy.name() },
+        "mis": args.mis,
+        "sampler": sampler.name(),
+        "scramble": !args.no_scramble,
+        "max_depth": args.max_depth,
+        "seed": args.seed,
+        "seconds_total": t0.elapsed().as_secs_f64(),
+        "seconds_build": seconds_build,
+        "seconds_render": rendered.seconds,
+        "rays_traced": rays,
+        "rays_camera": rendered.rays.camera,
+        "rays_bounce": rendered.rays.bounce,
+        "rays_shadow": rendered.rays.shadow,
+        "rays_per_second": rays as f64 / rendered.seconds.max(1e-9),
+        "triangles": scene.triangle_count(),
+        "threads": threads,
+        "scene_bytes": scene.memory_bytes(),
+        "accel_bytes": accel.memory_bytes(),
+        "env": env_path.as_ref().map(|p| p.display().to_string()),
+        "env_texels_zeroed": zeroed,
+        "invalid_samples": rendered.invalid_samples,
+        "output": output.display().to_string(),
+    });
+    if let Some(p) = &args.stats {
+        crate::film::write_json(p, &stats)?;
+    }
+    if !args.quiet {
+        eprintln!(
+            "embrace: {}×{} at {} spp in {:.2} s ({:.2} Mrays/s, {}, {} thread(s)) → {}",
+            args.width,
+            args.height,
+            args.spp,
+            rendered.seconds,
+            rays as f64 / rendered.seconds.max(1e-9) / 1e6,
+            accel.name(),
+            threads,
+            output.display()
+        );
+    }
+    Ok(RenderReport { stats })
+}
+
+fn default_output(scene: &Path) -> PathBuf {
+    let stem = scene.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "render".into());
+    PathBuf::from(format!("{stem}.exr"))
+}
+
+fn progress_bar(quiet: bool) -> Option<indicatif::ProgressBar> {
+    if quiet || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::new(1);
+    if let Ok(style) = indicatif::ProgressStyle::with_template("{spinner} rendering [{bar:40}] {pos}/{len} tiles, {elapsed} elapsed, ETA {eta}") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    Some(bar)
+}
+
+/// `embrace info`: what the scene holds and what it costs in memory.
+pub fn info(path: &Path, as_json: bool) -> Result<()> {
+    let scene = Scene::load(path)?;
+    let (lo, hi) = scene.bounds;
+    let camera = scene.cameras.first().map(|(name, c)| {
+        json!({"name": name, "position": c.position.to_array(), "forward": c.forward.to_array(), "yfov_deg": c.yfov.to_degrees()})
+    });
+    let tris = scene.triangle_count();
+    let bytes = scene.memory_bytes();
+    let v = json!({
+        "file": path.display().to_string(),
+        "triangles": tris,
+        "meshes": scene.meshes.len(),
+        "vertices": scene.meshes.iter().map(|m| m.positions.len()).sum::<usize>(),
+        "materials": scene.materials.iter().map(|m| json!({
+            "name": m.name, "diffuse": m.rho_d.to_array(), "specular": m.rho_s.to_array(), "exponent": m.exponent,
+            "textured": m.base_color_texture.is_some()})).collect::<Vec<_>>(),
+        "bounds": {"min": lo.to_array(), "max": hi.to_array()},
+        "camera": camera,
+        "cameras": scene.cameras.len(),
+        "environment": scene.environment.as_ref().map(|e| e.path.display().to_string()),
+        "scene_bytes": bytes,
+        "bytes_per_triangle": bytes as f64 / tris.max(1) as f64,
+        "warnings": scene.warnings,
+    });
+    let mut out = String::new();
+    if as_json {
+        let _ = writeln!(out, "{}", serde_json::to_string_pretty(&v).map_err(Error::internal)?);
+        return emit(&out);
+    }
+    let _ = writeln!(out, "file        {}", path.display());
+    let _ = writeln!(out, "triangles   {tris}");
+    let _ = writeln!(out, "meshes      {}", scene.meshes.len());
+    let _ = writeln!(out, "materials   {}", scene.materials.len());
+    for m in &scene.materials {
+        let _ = writeln!(out, 
+            "  {:<20} diffuse {:.3?} specular {:.3?} exponent {}{}",
+            m.name,
+            m.rho_d.to_array(),
+            m.rho_s.to_array(),
+            m.exponent,
+            if m.base_color_texture.is_some() { " (textured)" } else { "" }
+        );
+    }
+    let _ = writeln!(out, "bounds      {:.4?} .. {:.4?}", lo.to_array(), hi.to_array());
+    match scene.cameras.first() {
+        Some((name, c)) => let _ = writeln!(out, 
+            "camera      \"{name}\" at {:.3?} looking {:.3?}, yfov {:.1}° ({} in file)",
+            c.position.to_array(),
+            c.forward.to_array(),
+            c.yfov.to_degrees(),
+            scene.cameras.len()
+        ),
+        None => let _ = writeln!(out, "camera      none (framed from +Z, yfov 40°)"),
+    }
+    if let Some(e) = &scene.environment {
+        let _ = writeln!(out, "environment {}", e.path.display());
+    }
+    let _ = writeln!(out, "memory      {bytes} bytes ({:.1} bytes/triangle)", bytes as f64 / tris.max(1) as f64);
+    for w in &scene.warnings {
+        let _ = writeln!(out, "warning     {w}");
+    }
+    emit(&out)
+}
+
+/// Prints to stdout; a closed pipe (e.g. `| head`) is not an error worth a message.
+fn emit(text: &str) -> Result<()> {
+    use std::io::Write;
+    let _ = std::io::stdout().write_all(text.as_bytes());
+    Ok(())
+}

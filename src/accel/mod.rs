@@ -1,1 +1,148 @@
-//! accel (placeholder; see issues)
+//! Ray intersection behind one small trait, with two interchangeable backends.
+//!
+//! Both backends only *find* the closest primitive; the hit distance, barycentrics and geometric
+//! normal are then recomputed here from the scene's own vertex data by one routine, so the two
+//! backends give bit-identical hits whenever they agree on the primitive.
+
+use glam::Vec3;
+
+use crate::error::{Error, Result};
+use crate::scene::{Mesh, Scene};
+
+#[cfg(feature = "embree")]
+pub mod embree;
+#[cfg(feature = "obvhs")]
+pub mod obvhs;
+
+/// A ray segment `org + t·dir` for t in `[tnear, tfar]`; `dir` need not be unit length.
+#[derive(Clone, Copy, Debug)]
+pub struct Ray {
+    /// Origin.
+    pub org: Vec3,
+    /// Direction.
+    pub dir: Vec3,
+    /// Smallest accepted t.
+    pub tnear: f32,
+    /// Largest accepted t.
+    pub tfar: f32,
+}
+
+impl Ray {
+    /// The ray `org + t·dir`, t ∈ [0, ∞).
+    pub fn new(org: Vec3, dir: Vec3) -> Self {
+        Ray { org, dir, tnear: 0.0, tfar: f32::INFINITY }
+    }
+    /// The segment `org + t·dir`, t ∈ [0, tfar].
+    pub fn segment(org: Vec3, dir: Vec3, tfar: f32) -> Self {
+        Ray { org, dir, tnear: 0.0, tfar }
+    }
+}
+
+/// The closest hit: p = (1 − u − v)·v0 + u·v1 + v·v2 of triangle `prim` of mesh `geom`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// Ray parameter of the hit.
+    pub t: f32,
+    /// Mesh index in [`Scene::meshes`].
+    pub geom: u32,
+    /// Triangle index within the mesh.
+    pub prim: u32,
+    /// Barycentric weight of v1.
+    pub u: f32,
+    /// Barycentric weight of v2.
+    pub v: f32,
+    /// Unit geometric normal (v1 − v0) × (v2 − v0), normalised; counter-clockwise faces outward.
+    pub ng: Vec3,
+}
+
+/// A ray-intersection backend: closest hit and any-hit occlusion over `[tnear, tfar]`, back faces
+/// included. Implementations are shared by all rendering threads.
+pub trait Accel: Send + Sync {
+    /// The closest hit along the ray, if any.
+    fn intersect(&self, ray: &Ray) -> Option<Hit>;
+    /// Whether anything blocks the segment.
+    fn occluded(&self, ray: &Ray) -> bool;
+    /// `"embree"` or `"obvhs"`.
+    fn name(&self) -> &'static str;
+    /// Bytes the backend holds beyond the scene's own arrays (its BVH).
+    fn memory_bytes(&self) -> usize;
+    /// Called once on every thread that will trace rays (Embree wants FTZ/DAZ set per thread).
+    fn prepare_thread(&self) {}
+    /// The Embree version string, or None for other backends.
+    fn version(&self) -> Option<String> {
+        None
+    }
+}
+
+/// The backends this binary was compiled with, in order of preference.
+pub const COMPILED: &[&str] = &[
+    #[cfg(feature = "embree")]
+    "embree",
+    #[cfg(feature = "obvhs")]
+    "obvhs",
+];
+
+/// Builds the named backend (or the first compiled one) over the scene.
+pub fn build<'a>(scene: &'a Scene, backend: Option<&str>) -> Result<Box<dyn Accel + 'a>> {
+    let name = match backend {
+        Some(n) => n,
+        None => COMPILED.first().copied().ok_or_else(|| Error::input("no backend compiled"))?,
+    };
+    match name {
+        #[cfg(feature = "embree")]
+        "embree" => Ok(Box::new(embree::EmbreeAccel::new(scene)?)),
+        #[cfg(feature = "obvhs")]
+        "obvhs" => Ok(Box::new(obvhs::ObvhsAccel::new(scene)?)),
+        other => build_check(other).and_then(|()| Err(Error::internal("backend listed but not built"))),
+    }
+}
+
+/// Ok when `name` is a backend compiled into this binary; else the error [`build`] would give.
+pub fn build_check(name: &str) -> Result<()> {
+    if COMPILED.contains(&name) {
+        return Ok(());
+    }
+    match name {
+        "embree" | "obvhs" => Err(Error::input(format!(
+            "--backend {name}: this binary was built without the `{name}` cargo feature (rebuild with `--features {name}`; compiled: {})",
+            COMPILED.join(", ")
+        ))),
+        other => Err(Error::input(format!("--backend {other}: unknown backend (expected embree or obvhs)"))),
+    }
+}
+
+/// Möller–Trumbore against one triangle: `(t, u, v)` when the ray hits it inside `[tnear, tfar]`.
+///
+/// Both backends use this for the final answer so that their hits agree to the bit.
+#[inline]
+pub fn intersect_triangle(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<(f32, f32, f32)> {
+    let e1 = p1 - p0;
+    let e2 = p2 - p0;
+    let pv = ray.dir.cross(e2);
+    let det = e1.dot(pv);
+    if det == 0.0 || !det.is_finite() {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let tv = ray.org - p0;
+    let u = tv.dot(pv) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let qv = tv.cross(e1);
+    let v = ray.dir.dot(qv) * inv;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    let t = e2.dot(qv) * inv;
+    (t >= ray.tnear && t <= ray.tfar).then_some((t, u, v))
+}
+
+/// The full hit record for triangle `prim` of `mesh`, or None if the shared test says miss.
+#[inline]
+pub fn refine_hit(mesh: &Mesh, geom: u32, prim: u32, ray: &Ray) -> Option<Hit> {
+    let [p0, p1, p2] = mesh.triangle(prim as usize);
+    let (t, u, v) = intersect_triangle(ray, p0, p1, p2)?;
+    let ng = (p1 - p0).cross(p2 - p0).normalize_or_zero();
+    Some(Hit { t, geom, prim, u, v, ng })
+}

@@ -1,1 +1,120 @@
-//! film (placeholder; see issues)
+//! The image: per-pixel means and variances, written as OpenEXR (RGB f32) and a PNG preview.
+//!
+//! Files are written to a temporary name beside the target and renamed into place, so a failed
+//! write never leaves a partial output file behind.
+
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+use crate::Rgb;
+
+/// A rendered image: the mean of each pixel's samples and the variance of that mean.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Film {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Row-major pixel means, (0, 0) top-left.
+    pub pixels: Vec<Rgb>,
+    /// Row-major variance of each pixel's mean: s² / n with s² the unbiased sample variance.
+    pub variance: Vec<Rgb>,
+}
+
+impl Film {
+    /// The pixel at column x, row y.
+    pub fn at(&self, x: u32, y: u32) -> Rgb {
+        self.pixels[(y * self.width + x) as usize]
+    }
+
+    /// Writes an OpenEXR file of the pixel means (RGB, 32-bit float).
+    pub fn write_exr(&self, path: &Path) -> Result<()> {
+        write_exr(path, self.width, self.height, &self.pixels)
+    }
+
+    /// Writes the per-pixel variance of the mean as OpenEXR.
+    pub fn write_variance_exr(&self, path: &Path) -> Result<()> {
+        write_exr(path, self.width, self.height, &self.variance)
+    }
+
+    /// Writes a PNG preview: linear values clamped to [0, 1] and sRGB-encoded.
+    pub fn write_png(&self, path: &Path) -> Result<()> {
+        let mut bytes = Vec::with_capacity(self.pixels.len() * 3);
+        for p in &self.pixels {
+            bytes.extend([srgb8(p.x), srgb8(p.y), srgb8(p.z)]);
+        }
+        let img = image::RgbImage::from_raw(self.width, self.height, bytes)
+            .ok_or_else(|| Error::internal("PNG buffer size mismatch"))?;
+        atomically(path, |tmp| {
+            img.save_with_format(tmp, image::ImageFormat::Png).map_err(|e| e.to_string())
+        })
+    }
+}
+
+/// Encodes a linear value as an 8-bit sRGB code, clamping to [0, 1] (NaN → 0).
+pub fn srgb8(linear: f32) -> u8 {
+    let c = if linear.is_nan() { 0.0 } else { linear.clamp(0.0, 1.0) };
+    let s = if c <= 0.003_130_8 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 };
+    (s * 255.0 + 0.5) as u8
+}
+
+/// Writes an RGB f32 OpenEXR image.
+pub fn write_exr(path: &Path, width: u32, height: u32, pixels: &[Rgb]) -> Result<()> {
+    let w = width as usize;
+    atomically(path, |tmp| {
+        exr::prelude::write_rgb_file(tmp, w, height as usize, |x, y| {
+            let p = pixels[y * w + x];
+            (p.x, p.y, p.z)
+        })
+        .map_err(|e| e.to_string())
+    })
+}
+
+/// Reads the RGB channels of an OpenEXR file as (width, height, row-major pixels).
+pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<Rgb>)> {
+    use exr::prelude::read_first_rgba_layer_from_file;
+    let image = read_first_rgba_layer_from_file(
+        path,
+        |res, _| (res.width(), vec![Rgb::ZERO; res.width() * res.height()]),
+        |(w, px), pos, (r, g, b, _a): (f32, f32, f32, f32)| px[pos.y() * *w + pos.x()] = Rgb::new(r, g, b),
+    )
+    .map_err(|e| Error::file(path, format!("cannot read OpenEXR: {e}")))?;
+    let size = image.layer_data.size;
+    let (_, px) = image.layer_data.channel_data.pixels;
+    Ok((size.width() as u32, size.height() as u32, px))
+}
+
+/// Checks before a long render that `path` can be created, so a bad `-o` fails fast (exit 2).
+pub fn check_writable(path: &Path) -> Result<()> {
+    let tmp = temp_name(path);
+    File::create(&tmp).map_err(|e| Error::file(path, format!("cannot write output: {e}")))?;
+    let _ = std::fs::remove_file(&tmp);
+    Ok(())
+}
+
+fn temp_name(path: &Path) -> PathBuf {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    path.with_file_name(format!(".{name}.embrace-tmp"))
+}
+
+/// Writes through `write(tmp)` and renames into place; removes the temporary on any failure.
+fn atomically(path: &Path, write: impl FnOnce(&Path) -> std::result::Result<(), String>) -> Result<()> {
+    let tmp = temp_name(path);
+    let result = write(&tmp)
+        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| e.to_string()));
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(Error::file(path, format!("cannot write output: {e}")));
+    }
+    Ok(())
+}
+
+/// Writes `value` as pretty JSON to `path` (atomically).
+pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
+    atomically(path, |tmp| {
+        let f = File::create(tmp).map_err(|e| e.to_string())?;
+        serde_json::to_writer_pretty(BufWriter::new(f), value).map_err(|e| e.to_string())
+    })
+}

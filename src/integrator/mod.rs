@@ -1,1 +1,400 @@
-//! integrator (placeholder; see issues)
+//! The path tracer: camera rays through jittered pixel points, BRDF-sampled continuation, direct
+//! light from the environment map by importance sampling, and MIS between the two (SPEC section 5).
+//!
+//! Every pixel's samples depend only on (seed, pixel, sample index), and tiles are gathered in a
+//! fixed order, so the image is bit-identical for any thread count or tile schedule.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+
+use crate::accel::{Accel, Hit, Ray};
+use crate::bsdf::Phong;
+use crate::env::Environment;
+use crate::error::{Error, Result};
+use crate::film::Film;
+use crate::sampling::{Frame, PixelSampler, Sampler, SamplerKind};
+use crate::scene::{Camera, Scene};
+use crate::Rgb;
+
+/// Which estimator gathers light from the environment (SPEC section 5).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Strategy {
+    /// Paths continue by BRDF sampling; the map's radiance is added where a path escapes.
+    Bsdf,
+    /// Map importance sampling plus a shadow ray; escaping BRDF rays add nothing.
+    Env,
+    /// Both, weighted by the MIS heuristic.
+    Mis,
+}
+
+impl std::str::FromStr for Strategy {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "bsdf" => Ok(Strategy::Bsdf),
+            "env" => Ok(Strategy::Env),
+            "mis" => Ok(Strategy::Mis),
+            _ => Err(format!("unknown strategy '{s}' (expected bsdf, env or mis)")),
+        }
+    }
+}
+
+impl Strategy {
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Strategy::Bsdf => "bsdf",
+            Strategy::Env => "env",
+            Strategy::Mis => "mis",
+        }
+    }
+}
+
+/// The MIS weighting heuristic: w_a = p_a^β / (p_a^β + p_b^β).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Heuristic {
+    /// β = 2 (the default).
+    Power,
+    /// β = 1.
+    Balance,
+}
+
+impl std::str::FromStr for Heuristic {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "power" => Ok(Heuristic::Power),
+            "balance" => Ok(Heuristic::Balance),
+            _ => Err(format!("unknown MIS heuristic '{s}' (expected power or balance)")),
+        }
+    }
+}
+
+impl Heuristic {
+    /// Weight of the strategy with density `a` against one with density `b`.
+    #[inline]
+    pub fn weight(self, a: f32, b: f32) -> f32 {
+        let (a, b) = match self {
+            Heuristic::Power => (a * a, b * b),
+            Heuristic::Balance => (a, b),
+        };
+        if a.is_infinite() {
+            return 1.0;
+        }
+        if a + b > 0.0 {
+            a / (a + b)
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Everything that decides the image besides the scene and the environment.
+#[derive(Clone, Debug)]
+pub struct Settings {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Maximum number of surface interactions on a path.
+    pub max_depth: u32,
+    /// Light-gathering strategy.
+    pub strategy: Strategy,
+    /// MIS heuristic (used by [`Strategy::Mis`]).
+    pub heuristic: Heuristic,
+    /// Sample generator.
+    pub sampler: SamplerKind,
+    /// Per-pixel decorrelation of the sample sequence.
+    pub scramble: bool,
+    /// Seed of every random stream.
+    pub seed: u64,
+    /// Worker threads (0 = all cores).
+    pub threads: usize,
+    /// The camera.
+    pub camera: Camera,
+}
+
+/// Counts of traced rays by kind.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RayCounts {
+    /// Primary rays.
+    pub camera: u64,
+    /// Continuation rays.
+    pub bounce: u64,
+    /// Shadow rays towards environment samples.
+    pub shadow: u64,
+}
+
+impl RayCounts {
+    /// All rays.
+    pub fn total(&self) -> u64 {
+        self.camera + self.bounce + self.shadow
+    }
+    fn add(&mut self, o: &RayCounts) {
+        self.camera += o.camera;
+        self.bounce += o.bounce;
+        self.shadow += o.shadow;
+    }
+}
+
+/// The result of a render.
+#[derive(Clone, Debug)]
+pub struct Rendered {
+    /// The image.
+    pub film: Film,
+    /// Rays traced.
+    pub rays: RayCounts,
+    /// Wall-clock seconds spent rendering.
+    pub seconds: f64,
+    /// Samples whose radiance was not finite (counted as black; should be 0).
+    pub invalid_samples: u64,
+    /// True when env/mis fell back to BRDF sampling because the map has no distribution.
+    pub fell_back: bool,
+}
+
+/// Side length of the square tiles the image is split into.
+pub const TILE: u32 = 16;
+
+/// The path tracer over one scene, backend and environment.
+pub struct Integrator<'a> {
+    scene: &'a Scene,
+    accel: &'a dyn Accel,
+    env: &'a Environment,
+    settings: Settings,
+    /// Ray-origin offset along the geometric normal, proportional to the scene's size so that a
+    /// continuation ray clears its own surface's rounding error without skipping real contacts.
+    eps: f32,
+    strategy: Strategy,
+}
+
+struct Shading {
+    p: Vec3,
+    ng: Vec3,
+    frame: Frame,
+    phong: Phong,
+}
+
+impl<'a> Integrator<'a> {
+    /// An integrator; `env`/`mis` fall back to `bsdf` when the map has no sampling distribution.
+    pub fn new(scene: &'a Scene, accel: &'a dyn Accel, env: &'a Environment, settings: Settings) -> Result<Self> {
+        if settings.width == 0 || settings.height == 0 {
+            return Err(Error::input("--width and --height must be at least 1"));
+        }
+        if settings.spp == 0 {
+            return Err(Error::input("--spp must be at least 1"));
+        }
+        let strategy = if env.has_distribution() { settings.strategy } else { Strategy::Bsdf };
+        Ok(Integrator { scene, accel, env, eps: 5e-5 * scene.bounding_sphere().1.max(1e-3), strategy, settings })
+    }
+
+    /// True when the requested strategy could not be used (the map has no distribution).
+    pub fn fell_back(&self) -> bool {
+        self.strategy != self.settings.strategy
+    }
+
+    /// Renders the image; `progress(done, total)` is called after each tile.
+    pub fn render(&self, progress: &(dyn Fn(usize, usize) + Sync)) -> Result<Rendered> {
+        let s = &self.settings;
+        let tiles_x = s.width.div_ceil(TILE);
+        let tiles_y = s.height.div_ceil(TILE);
+        let tiles: Vec<(u32, u32)> = (0..tiles_y).flat_map(|ty| (0..tiles_x).map(move |tx| (tx, ty))).collect();
+        let total = tiles.len();
+        let done = AtomicUsize::new(0);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(s.threads)
+            .build()
+            .map_err(|e| Error::internal(format!("cannot start worker threads: {e}")))?;
+        let start = Instant::now();
+        let results: Vec<TileResult> = pool.install(|| {
+            tiles
+                .par_iter()
+                .map(|&(tx, ty)| {
+                    let r = self.render_tile(tx, ty);
+                    progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+                    r
+                })
+                .collect()
+        });
+        let seconds = start.elapsed().as_secs_f64();
+
+        let n = (s.width * s.height) as usize;
+        let mut film = Film { width: s.width, height: s.height, pixels: vec![Rgb::ZERO; n], variance: vec![Rgb::ZERO; n] };
+        let mut rays = RayCounts::default();
+        let mut invalid = 0;
+        for t in results {
+            rays.add(&t.rays);
+            invalid += t.invalid;
+            for (i, &(x, y)) in t.coords.iter().enumerate() {
+                let k = (y * s.width + x) as usize;
+                film.pixels[k] = t.mean[i];
+                film.variance[k] = t.var[i];
+            }
+        }
+        Ok(Rendered { film, rays, seconds, invalid_samples: invalid, fell_back: self.fell_back() })
+    }
+
+    fn render_tile(&self, tx: u32, ty: u32) -> TileResult {
+        self.accel.prepare_thread();
+        let s = &self.settings;
+        let mut sampler = PixelSampler::new(s.sampler, s.seed, s.spp, s.scramble);
+        let mut out = TileResult::default();
+        let inv_n = 1.0 / s.spp as f64;
+        for y in ty * TILE..((ty + 1) * TILE).min(s.height) {
+            for x in tx * TILE..((tx + 1) * TILE).min(s.width) {
+                let mut sum = [0f64; 3];
+                let mut sq = [0f64; 3];
+                for i in 0..s.spp {
+                    sampler.start(y * s.width + x, i);
+                    let mut l = self.sample_pixel(x, y, &mut sampler, &mut out.rays);
+                    if !l.is_finite() {
+                        out.invalid += 1;
+                        l = Rgb::ZERO;
+                    }
+                    for c in 0..3 {
+                        sum[c] += l[c] as f64;
+                        sq[c] += (l[c] as f64) * (l[c] as f64);
+                    }
+                }
+                let mean = sum.map(|v| v * inv_n);
+                let var = if s.spp > 1 {
+                    let n = s.spp as f64;
+                    [0, 1, 2].map(|c| ((sq[c] - n * mean[c] * mean[c]) / (n - 1.0)).max(0.0) / n)
+                } else {
+                    [0.0; 3]
+                };
+                out.coords.push((x, y));
+                out.mean.push(Rgb::new(mean[0] as f32, mean[1] as f32, mean[2] as f32));
+                out.var.push(Rgb::new(var[0] as f32, var[1] as f32, var[2] as f32));
+            }
+        }
+        out
+    }
+
+    /// One path through pixel (x, y): an estimate of the pixel's mean radiance.
+    pub fn sample_pixel(&self, x: u32, y: u32, sampler: &mut impl Sampler, rays: &mut RayCounts) -> Rgb {
+        let s = &self.settings;
+        let jitter = sampler.next_2d();
+        let dir = s.camera.direction(x as f32 + jitter.x, y as f32 + jitter.y, s.width, s.height);
+        let mut ray = Ray::new(s.camera.position, dir);
+        rays.camera += 1;
+        let mut beta = Rgb::ONE;
+        let mut radiance = Rgb::ZERO;
+        let mut depth = 0;
+        let mut bsdf_pdf = 0.0f32;
+        loop {
+            let Some(hit) = self.accel.intersect(&ray) else {
+                let le = self.env.radiance(ray.dir);
+                let w = if depth == 0 {
+                    1.0
+                } else {
+                    match self.strategy {
+                        Strategy::Bsdf => 1.0,
+                        Strategy::Env => 0.0,
+                        Strategy::Mis => s.heuristic.weight(bsdf_pdf, self.env.pdf(ray.dir)),
+                    }
+                };
+                radiance += beta * le * w;
+                break;
+            };
+            depth += 1;
+            if depth > s.max_depth {
+                break;
+            }
+            let u_light = sampler.next_2d();
+            let u_comp = sampler.next_1d();
+            let u_bsdf = sampler.next_2d();
+            let u_rr = sampler.next_1d();
+            let Some(sh) = self.shading(&hit, ray.dir) else { break };
+            let wo = sh.frame.to_local(-ray.dir);
+
+            if self.strategy != Strategy::Bsdf {
+                radiance += beta * self.direct(&sh, wo, u_light, rays);
+            }
+
+            let Some(bs) = sh.phong.sample(wo, u_comp, u_bsdf) else { break };
+            let wi = sh.frame.to_world(bs.wi);
+            // A direction on the shading normal's side but below the true surface would leak
+            // light through it: such a sample gets weight zero.
+            if wi.dot(sh.ng) <= 0.0 {
+                break;
+            }
+            beta *= bs.weight;
+            bsdf_pdf = bs.pdf;
+            if depth >= 3 {
+                let survive = beta.max_element().min(1.0);
+                if u_rr >= survive {
+                    break;
+                }
+                beta /= survive;
+            }
+            ray = Ray::new(sh.p + sh.ng * self.eps, wi);
+            rays.bounce += 1;
+        }
+        radiance
+    }
+
+    /// Environment sample + shadow ray, weighted for the strategy.
+    fn direct(&self, sh: &Shading, wo: Vec3, u: Vec2, rays: &mut RayCounts) -> Rgb {
+        let Some(es) = self.env.sample(u) else { return Rgb::ZERO };
+        if es.pdf <= 0.0 || es.dir.dot(sh.ng) <= 0.0 {
+            return Rgb::ZERO;
+        }
+        let wi = sh.frame.to_local(es.dir);
+        let f = sh.phong.eval(wo, wi);
+        if f == Rgb::ZERO || es.radiance == Rgb::ZERO {
+            return Rgb::ZERO;
+        }
+        rays.shadow += 1;
+        if self.accel.occluded(&Ray::new(sh.p + sh.ng * self.eps, es.dir)) {
+            return Rgb::ZERO;
+        }
+        let w = match self.strategy {
+            Strategy::Mis => self.settings.heuristic.weight(es.pdf, sh.phong.pdf(wo, wi)),
+            _ => 1.0,
+        };
+        f * wi.z * es.radiance * (w / es.pdf)
+    }
+
+    fn shading(&self, hit: &Hit, dir: Vec3) -> Option<Shading> {
+        if hit.ng == Vec3::ZERO {
+            return None;
+        }
+        let mesh = &self.scene.meshes[hit.geom as usize];
+        let [a, b, c] = mesh.triangle(hit.prim as usize);
+        let (u, v) = (hit.u, hit.v);
+        let w = 1.0 - u - v;
+        let p = a * w + b * u + c * v;
+        // Two-sided: both normals are turned towards the viewer.
+        let ng = if hit.ng.dot(dir) > 0.0 { -hit.ng } else { hit.ng };
+        let ns = match &mesh.normals {
+            Some(nrm) => {
+                let [i0, i1, i2] = mesh.indices[hit.prim as usize];
+                let n = (nrm[i0 as usize] * w + nrm[i1 as usize] * u + nrm[i2 as usize] * v).normalize_or_zero();
+                if n == Vec3::ZERO {
+                    ng
+                } else if n.dot(ng) < 0.0 {
+                    -n
+                } else {
+                    n
+                }
+            }
+            None => ng,
+        };
+        let material = &self.scene.materials[mesh.material as usize];
+        Some(Shading { p, ng, frame: Frame::from_z(ns), phong: material.phong_at(None) })
+    }
+}
+
+#[derive(Default)]
+struct TileResult {
+    coords: Vec<(u32, u32)>,
+    mean: Vec<Rgb>,
+    var: Vec<Rgb>,
+    rays: RayCounts,
+    invalid: u64,
+}

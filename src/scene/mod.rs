@@ -1,1 +1,139 @@
-//! scene (placeholder; see issues)
+//! What a render needs of a glTF file: world-space triangle meshes, materials, one camera, and the
+//! environment the file names. Nothing else is kept (UVs only where a material has a texture).
+
+mod camera;
+mod gltf;
+
+use std::path::{Path, PathBuf};
+
+use glam::{Vec2, Vec3};
+
+pub use self::camera::Camera;
+use crate::bsdf::Material;
+use crate::error::Result;
+
+/// One glTF primitive, transformed to world space.
+#[derive(Clone, Debug, Default)]
+pub struct Mesh {
+    /// Vertex positions. The allocation always holds one initialised element past `len()`
+    /// because Embree reads the last vertex with a 16-byte load.
+    pub positions: Vec<Vec3>,
+    /// Counter-clockwise triangles (indices into `positions`).
+    pub indices: Vec<[u32; 3]>,
+    /// Unit shading normals, one per vertex, when the file has them.
+    pub normals: Option<Vec<Vec3>>,
+    /// Texture coordinates, kept only when the material samples a texture.
+    pub uvs: Option<Vec<Vec2>>,
+    /// Index into [`Scene::materials`].
+    pub material: u32,
+}
+
+impl Mesh {
+    /// A mesh; pads the positions' allocation for Embree (see [`Mesh::positions`]).
+    pub fn new(mut positions: Vec<Vec3>, indices: Vec<[u32; 3]>, normals: Option<Vec<Vec3>>, material: u32) -> Self {
+        positions.reserve_exact(1);
+        positions.push(Vec3::ZERO);
+        positions.pop();
+        Mesh { positions, indices, normals, uvs: None, material }
+    }
+
+    /// The three corners of triangle `i`.
+    #[inline]
+    pub fn triangle(&self, i: usize) -> [Vec3; 3] {
+        let [a, b, c] = self.indices[i];
+        [self.positions[a as usize], self.positions[b as usize], self.positions[c as usize]]
+    }
+
+    /// Position and index arrays for a backend that reads them in place (see [`Mesh::positions`]).
+    pub fn padded_buffers(&self) -> (&[Vec3], &[[u32; 3]]) {
+        debug_assert!(self.positions.capacity() > self.positions.len());
+        (&self.positions, &self.indices)
+    }
+
+    /// Bytes of the arrays this mesh keeps.
+    pub fn memory_bytes(&self) -> usize {
+        std::mem::size_of_val(self.positions.as_slice())
+            + std::mem::size_of_val(self.indices.as_slice())
+            + self.normals.as_ref().map_or(0, |n| std::mem::size_of_val(n.as_slice()))
+            + self.uvs.as_ref().map_or(0, |n| std::mem::size_of_val(n.as_slice()))
+    }
+}
+
+/// Where the glTF root's `extras.environment` points (the uri already resolved against the file).
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnvironmentRef {
+    /// The map file.
+    pub path: PathBuf,
+    /// `latlong`, `angular` or `cube`.
+    pub mapping: Option<String>,
+    /// Radiance scale.
+    pub scale: Option<f32>,
+    /// Rotation about +Y in degrees.
+    pub rotate_deg: Option<f32>,
+}
+
+/// A loaded scene.
+#[derive(Debug)]
+pub struct Scene {
+    /// The file it came from.
+    pub path: PathBuf,
+    /// Triangle meshes in world space, one per glTF primitive instance.
+    pub meshes: Vec<Mesh>,
+    /// Materials; the last one is the glTF default material when any primitive lacks one.
+    pub materials: Vec<Material>,
+    /// Cameras found in the default scene, in node order, as (node name, camera).
+    pub cameras: Vec<(String, Camera)>,
+    /// World bounding box (min, max).
+    pub bounds: (Vec3, Vec3),
+    /// The environment named in the file, if any.
+    pub environment: Option<EnvironmentRef>,
+    /// Warnings met while loading (e.g. energy conservation), for the user.
+    pub warnings: Vec<String>,
+}
+
+impl Scene {
+    /// Loads a `.gltf` or `.glb` file (SPEC section 2 conventions).
+    pub fn load(path: &Path) -> Result<Scene> {
+        gltf::load(path)
+    }
+
+    /// Total triangle count.
+    pub fn triangle_count(&self) -> usize {
+        self.meshes.iter().map(|m| m.indices.len()).sum()
+    }
+
+    /// Centre and radius of the bounding sphere of the bounding box.
+    pub fn bounding_sphere(&self) -> (Vec3, f32) {
+        let (lo, hi) = self.bounds;
+        ((lo + hi) * 0.5, (hi - lo).length() * 0.5)
+    }
+
+    /// The camera to render with: `index` into [`Scene::cameras`], else the first, else a framing
+    /// of the bounding sphere from +Z (SPEC section 2).
+    pub fn camera(&self, index: Option<usize>, aspect: f32) -> Result<Camera> {
+        match index {
+            Some(i) => self.cameras.get(i).map(|c| c.1).ok_or_else(|| {
+                crate::error::Error::file(
+                    &self.path,
+                    format!("--camera {i}: the scene has {} camera(s)", self.cameras.len()),
+                )
+            }),
+            None => Ok(self.cameras.first().map(|c| c.1).unwrap_or_else(|| {
+                let (c, r) = self.bounding_sphere();
+                Camera::framing(c, r, aspect)
+            })),
+        }
+    }
+
+    /// Bytes of scene memory: vertex, index, normal and UV arrays plus materials.
+    pub fn memory_bytes(&self) -> usize {
+        self.meshes.iter().map(Mesh::memory_bytes).sum::<usize>()
+            + self.meshes.len() * std::mem::size_of::<Mesh>()
+            + self.materials.len() * std::mem::size_of::<Material>()
+    }
+
+    /// A scale for ray offsets: the bounding radius, at least 1.
+    pub fn extent(&self) -> f32 {
+        self.bounding_sphere().1.max(1.0)
+    }
+}

@@ -1,0 +1,271 @@
+//! Intel Embree through our own bindgen bindings: the only module with `unsafe` and raw pointers.
+//!
+//! One device per process; every Embree error reaches us through the device's error callback and
+//! becomes a Rust error. Scene buffers are shared with Embree, not copied.
+
+#![allow(unsafe_code)]
+
+use std::ffi::{c_char, c_void, CStr};
+use std::marker::PhantomData;
+use std::ptr;
+use std::sync::atomic::{AtomicI64, Ordering};
+use std::sync::{Mutex, OnceLock};
+
+use super::{refine_hit, Accel, Hit, Ray};
+use crate::error::{Error, Result};
+use crate::scene::Scene;
+
+#[allow(non_camel_case_types, non_snake_case, non_upper_case_globals, dead_code, clippy::all)]
+mod sys {
+    include!(concat!(env!("OUT_DIR"), "/embree_bindings.rs"));
+}
+
+/// `RTC_INVALID_GEOMETRY_ID`, a macro bindgen drops.
+const INVALID_ID: u32 = u32::MAX;
+
+struct Device(sys::RTCDevice);
+// SAFETY: Embree devices are thread-safe by design; the handle is only a reference-counted pointer.
+unsafe impl Send for Device {}
+unsafe impl Sync for Device {}
+
+static DEVICE: OnceLock<std::result::Result<Device, String>> = OnceLock::new();
+static LAST_ERROR: Mutex<Option<String>> = Mutex::new(None);
+static BYTES: AtomicI64 = AtomicI64::new(0);
+
+unsafe extern "C" fn on_error(_user: *mut c_void, code: sys::RTCError, message: *const c_char) {
+    let text = if message.is_null() {
+        String::new()
+    } else {
+        // SAFETY: Embree passes a NUL-terminated string valid for the duration of the call.
+        unsafe { CStr::from_ptr(message) }.to_string_lossy().into_owned()
+    };
+    if let Ok(mut slot) = LAST_ERROR.lock() {
+        *slot = Some(format!("Embree error {code:?}: {text}"));
+    }
+}
+
+unsafe extern "C" fn on_memory(_user: *mut c_void, bytes: isize, _post: bool) -> bool {
+    BYTES.fetch_add(bytes as i64, Ordering::Relaxed);
+    true
+}
+
+fn take_error() -> Option<String> {
+    LAST_ERROR.lock().ok().and_then(|mut e| e.take())
+}
+
+fn device() -> Result<sys::RTCDevice> {
+    let dev = DEVICE.get_or_init(|| {
+        // SAFETY: a null config string asks for the defaults.
+        let d = unsafe { sys::rtcNewDevice(ptr::null()) };
+        if d.is_null() {
+            return Err(take_error().unwrap_or_else(|| "rtcNewDevice failed".into()));
+        }
+        // SAFETY: d is a live device; the callbacks are 'static functions.
+        unsafe {
+            sys::rtcSetDeviceErrorFunction(d, Some(on_error), ptr::null_mut());
+            sys::rtcSetDeviceMemoryMonitorFunction(d, Some(on_memory), ptr::null_mut());
+        }
+        Ok(Device(d))
+    });
+    match dev {
+        Ok(d) => Ok(d.0),
+        Err(e) => Err(Error::internal(e)),
+    }
+}
+
+/// The linked Embree's version, e.g. "3.13.5".
+pub fn version() -> Option<String> {
+    let d = device().ok()?;
+    // SAFETY: d is a live device; the property is a plain integer query.
+    let v = unsafe { sys::rtcGetDeviceProperty(d, sys::RTCDeviceProperty::RTC_DEVICE_PROPERTY_VERSION) };
+    Some(format!("{}.{}.{}", v / 10000, (v / 100) % 100, v % 100))
+}
+
+/// Sets flush-to-zero and denormals-are-zero in MXCSR for the calling thread, as Embree asks.
+pub fn set_ftz_daz() {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let mut csr: u32 = 0;
+        // SAFETY: stmxcsr/ldmxcsr only read and write the calling thread's SSE control register.
+        unsafe {
+            std::arch::asm!("stmxcsr [{}]", in(reg) &mut csr, options(nostack));
+            csr |= 0x8040; // FTZ (bit 15) | DAZ (bit 6)
+            std::arch::asm!("ldmxcsr [{}]", in(reg) &csr, options(nostack, readonly));
+        }
+    }
+}
+
+/// An Embree scene over the scene's meshes, one triangle geometry per glTF primitive.
+pub struct EmbreeAccel<'a> {
+    scene: sys::RTCScene,
+    meshes: &'a Scene,
+    bytes: usize,
+    _borrow: PhantomData<&'a Scene>,
+}
+
+// SAFETY: a committed Embree scene is immutable and may be traversed from any number of threads.
+unsafe impl Send for EmbreeAccel<'_> {}
+unsafe impl Sync for EmbreeAccel<'_> {}
+
+impl<'a> EmbreeAccel<'a> {
+    /// Builds and commits the BVH; Embree reads the scene's vertex and index arrays in place.
+    pub fn new(scene: &'a Scene) -> Result<Self> {
+        let dev = device()?;
+        set_ftz_daz();
+        take_error();
+        let before = BYTES.load(Ordering::Relaxed);
+        // SAFETY: dev is live; every handle created here is released in Drop or right after
+        // attaching; the shared buffers outlive the scene because of the 'a borrow, and each
+        // positions array keeps one initialised spare element after its end (Mesh guarantees it)
+        // because Embree reads vertices with 16-byte loads.
+        let handle = unsafe {
+            let s = sys::rtcNewScene(dev);
+            if s.is_null() {
+                return Err(Error::internal(take_error().unwrap_or_else(|| "rtcNewScene failed".into())));
+            }
+            for (id, mesh) in scene.meshes.iter().enumerate() {
+                let g = sys::rtcNewGeometry(dev, sys::RTCGeometryType_RTC_GEOMETRY_TYPE_TRIANGLE);
+                if g.is_null() {
+                    sys::rtcReleaseScene(s);
+                    return Err(Error::internal(take_error().unwrap_or_else(|| "rtcNewGeometry failed".into())));
+                }
+                let (pos, idx) = mesh.padded_buffers();
+                sys::rtcSetSharedGeometryBuffer(
+                    g,
+                    sys::RTCBufferType_RTC_BUFFER_TYPE_VERTEX,
+                    0,
+                    sys::RTCFormat_RTC_FORMAT_FLOAT3,
+                    pos.as_ptr() as *const c_void,
+                    0,
+                    12,
+                    mesh.positions.len(),
+                );
+                sys::rtcSetSharedGeometryBuffer(
+                    g,
+                    sys::RTCBufferType_RTC_BUFFER_TYPE_INDEX,
+                    0,
+                    sys::RTCFormat_RTC_FORMAT_UINT3,
+                    idx.as_ptr() as *const c_void,
+                    0,
+                    12,
+                    idx.len(),
+                );
+                sys::rtcCommitGeometry(g);
+                sys::rtcAttachGeometryByID(s, g, id as u32);
+                sys::rtcReleaseGeometry(g);
+            }
+            sys::rtcCommitScene(s);
+            if let Some(e) = take_error() {
+                sys::rtcReleaseScene(s);
+                return Err(Error::internal(e));
+            }
+            s
+        };
+        let bytes = (BYTES.load(Ordering::Relaxed) - before).max(0) as usize;
+        Ok(EmbreeAccel { scene: handle, meshes: scene, bytes, _borrow: PhantomData })
+    }
+
+    fn ray_hit(ray: &Ray) -> sys::RTCRayHit {
+        let mut rh = sys::RTCRayHit::default();
+        rh.ray.org_x = ray.org.x;
+        rh.ray.org_y = ray.org.y;
+        rh.ray.org_z = ray.org.z;
+        rh.ray.dir_x = ray.dir.x;
+        rh.ray.dir_y = ray.dir.y;
+        rh.ray.dir_z = ray.dir.z;
+        rh.ray.tnear = ray.tnear;
+        rh.ray.tfar = ray.tfar;
+        rh.ray.mask = u32::MAX;
+        rh.hit.geomID = INVALID_ID;
+        rh.hit.primID = INVALID_ID;
+        rh.hit.instID[0] = INVALID_ID;
+        rh
+    }
+
+    #[cfg(embree3)]
+    fn context() -> sys::RTCIntersectContext {
+        // rtcInitIntersectContext is force-inlined C, so bindgen emits nothing for it.
+        let mut ctx = sys::RTCIntersectContext::default();
+        ctx.flags = sys::RTCIntersectContextFlags_RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+        ctx.filter = None;
+        for id in ctx.instID.iter_mut() {
+            *id = INVALID_ID;
+        }
+        ctx
+    }
+
+    fn raw_intersect(&self, rh: &mut sys::RTCRayHit) {
+        // SAFETY: the scene is committed; rh is a properly aligned RTCRayHit owned by the caller.
+        #[cfg(embree3)]
+        unsafe {
+            let mut ctx = Self::context();
+            sys::rtcIntersect1(self.scene, &mut ctx, rh);
+        }
+        // SAFETY: as above; a null argument pointer selects Embree 4's default arguments.
+        #[cfg(embree4)]
+        unsafe {
+            sys::rtcIntersect1(self.scene, rh, ptr::null_mut());
+        }
+    }
+}
+
+impl Accel for EmbreeAccel<'_> {
+    fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        let mut rh = Self::ray_hit(ray);
+        self.raw_intersect(&mut rh);
+        if rh.hit.geomID == INVALID_ID {
+            return None;
+        }
+        let (geom, prim) = (rh.hit.geomID, rh.hit.primID);
+        let mesh = &self.meshes.meshes[geom as usize];
+        // Our own triangle test gives the answer so both backends agree to the bit; Embree's own
+        // numbers stand in on the rare edge where the two tests disagree about a grazing hit.
+        refine_hit(mesh, geom, prim, ray).or_else(|| {
+            let ng = glam::Vec3::new(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
+            let [p0, p1, p2] = mesh.triangle(prim as usize);
+            let own = (p1 - p0).cross(p2 - p0);
+            let ng = if own.dot(ng) < 0.0 { -ng } else { ng };
+            Some(Hit { t: rh.ray.tfar, geom, prim, u: rh.hit.u, v: rh.hit.v, ng: ng.normalize_or_zero() })
+        })
+    }
+
+    fn occluded(&self, ray: &Ray) -> bool {
+        let mut r = Self::ray_hit(ray).ray;
+        // SAFETY: the scene is committed; r is a properly aligned RTCRay owned by this frame.
+        #[cfg(embree3)]
+        unsafe {
+            let mut ctx = Self::context();
+            sys::rtcOccluded1(self.scene, &mut ctx, &mut r);
+        }
+        // SAFETY: as above, with Embree 4's default arguments.
+        #[cfg(embree4)]
+        unsafe {
+            sys::rtcOccluded1(self.scene, &mut r, ptr::null_mut());
+        }
+        // An occluded ray comes back with tfar = −∞.
+        r.tfar == f32::NEG_INFINITY
+    }
+
+    fn name(&self) -> &'static str {
+        "embree"
+    }
+
+    fn memory_bytes(&self) -> usize {
+        self.bytes
+    }
+
+    fn prepare_thread(&self) {
+        set_ftz_daz();
+    }
+
+    fn version(&self) -> Option<String> {
+        version()
+    }
+}
+
+impl Drop for EmbreeAccel<'_> {
+    fn drop(&mut self) {
+        // SAFETY: the scene handle was created in new() and is released exactly once.
+        unsafe { sys::rtcReleaseScene(self.scene) };
+    }
+}
