@@ -385,14 +385,15 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
     }
     let _ = writeln!(out, "bounds      {:.4?} .. {:.4?}", lo.to_array(), hi.to_array());
     match scene.cameras.first() {
-        Some((name, c)) => let _ = writeln!(out, 
+        Some((name, c)) => writeln!(out, 
             "camera      \"{name}\" at {:.3?} looking {:.3?}, yfov {:.1}° ({} in file)",
             c.position.to_array(),
             c.forward.to_array(),
             c.yfov.to_degrees(),
             scene.cameras.len()
-        ),
-        None => let _ = writeln!(out, "camera      none (framed from +Z, yfov 40°)"),
+        )
+        .ok(),
+        None => writeln!(out, "camera      none (framed from +Z, yfov 40°)").ok(),
     }
     if let Some(e) = &scene.environment {
         let _ = writeln!(out, "environment {}", e.path.display());
