@@ -394,7 +394,7 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
         )
         .ok(),
         None => writeln!(out, "camera      none (framed from +Z, yfov 40°)").ok(),
-    }
+    };
     if let Some(e) = &scene.environment {
         let _ = writeln!(out, "environment {}", e.path.display());
     }
