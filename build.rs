@@ -43,7 +43,11 @@ mod embree {
             // whose libembree-dev ships no .pc file.
             if let Ok(lib) = pkg_config::Config::new().cargo_metadata(false).probe(&format!("embree{generation}")) {
                 if let Some(inc) = lib.include_paths.iter().find(|p| header(p, generation)) {
-                    return Some(Found { generation, include: Some(inc.clone()), lib: lib.link_paths.first().cloned() });
+                    return Some(Found {
+                        generation,
+                        include: Some(inc.clone()),
+                        lib: lib.link_paths.first().cloned(),
+                    });
                 }
             }
             if SYSTEM_INCLUDES.iter().any(|d| header(Path::new(d), generation)) {

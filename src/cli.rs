@@ -333,7 +333,9 @@ fn progress_bar(quiet: bool) -> Option<indicatif::ProgressBar> {
         return None;
     }
     let bar = indicatif::ProgressBar::new(1);
-    if let Ok(style) = indicatif::ProgressStyle::with_template("{spinner} rendering [{bar:40}] {pos}/{len} tiles, {elapsed} elapsed, ETA {eta}") {
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{spinner} rendering [{bar:40}] {pos}/{len} tiles, {elapsed} elapsed, ETA {eta}",
+    ) {
         bar.set_style(style.progress_chars("=> "));
     }
     Some(bar)
@@ -374,7 +376,8 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
     let _ = writeln!(out, "meshes      {}", scene.meshes.len());
     let _ = writeln!(out, "materials   {}", scene.materials.len());
     for m in &scene.materials {
-        let _ = writeln!(out, 
+        let _ = writeln!(
+            out,
             "  {:<20} diffuse {:.3?} specular {:.3?} exponent {}{}",
             m.name,
             m.rho_d.to_array(),
@@ -385,7 +388,8 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
     }
     let _ = writeln!(out, "bounds      {:.4?} .. {:.4?}", lo.to_array(), hi.to_array());
     match scene.cameras.first() {
-        Some((name, c)) => writeln!(out, 
+        Some((name, c)) => writeln!(
+            out,
             "camera      \"{name}\" at {:.3?} looking {:.3?}, yfov {:.1}° ({} in file)",
             c.position.to_array(),
             c.forward.to_array(),

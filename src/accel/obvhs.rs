@@ -82,9 +82,7 @@ impl Accel for ObvhsAccel<'_> {
     }
 
     fn occluded(&self, ray: &Ray) -> bool {
-        !self
-            .bvh
-            .ray_traverse_miss(Self::bvh_ray(ray), |_, slot| self.test(ray, slot).unwrap_or(f32::INFINITY))
+        !self.bvh.ray_traverse_miss(Self::bvh_ray(ray), |_, slot| self.test(ray, slot).unwrap_or(f32::INFINITY))
     }
 
     fn name(&self) -> &'static str {

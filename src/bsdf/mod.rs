@@ -30,7 +30,12 @@ pub struct Material {
 
 impl Material {
     /// Default material.
-    pub fn from_metallic_roughness(name: &str, base: Rgb, _metallic: f32, _roughness: f32) -> (Material, Option<String>) {
+    pub fn from_metallic_roughness(
+        name: &str,
+        base: Rgb,
+        _metallic: f32,
+        _roughness: f32,
+    ) -> (Material, Option<String>) {
         (Material { name: name.into(), rho_d: base, rho_s: Rgb::ZERO, exponent: 0.0, base_color_texture: None }, None)
     }
     /// The BRDF at a point.
@@ -81,7 +86,8 @@ impl Phong {
         let z = (1.0 - u.y).max(0.0).sqrt();
         let wi = Vec3::new(r * phi.cos(), r * phi.sin(), z);
         let _ = wi;
-        let wi = Vec3::new((1.0 - u.y).max(0.0).sqrt() * phi.cos(), (1.0 - u.y).max(0.0).sqrt() * phi.sin(), u.y.sqrt());
+        let wi =
+            Vec3::new((1.0 - u.y).max(0.0).sqrt() * phi.cos(), (1.0 - u.y).max(0.0).sqrt() * phi.sin(), u.y.sqrt());
         let pdf = wi.z / std::f32::consts::PI;
         (pdf > 0.0).then(|| BsdfSample { wi, f: self.rho_d / std::f32::consts::PI, pdf, weight: self.rho_d })
     }
@@ -89,7 +95,21 @@ impl Phong {
 
 impl Material {
     /// Stub.
-    pub fn from_phong_extras(name: &str, d: [f32; 3], s: [f32; 3], n: f32) -> Result<(Material, Option<String>), String> {
-        Ok((Material { name: name.into(), rho_d: Rgb::from(d), rho_s: Rgb::from(s), exponent: n, base_color_texture: None }, None))
+    pub fn from_phong_extras(
+        name: &str,
+        d: [f32; 3],
+        s: [f32; 3],
+        n: f32,
+    ) -> Result<(Material, Option<String>), String> {
+        Ok((
+            Material {
+                name: name.into(),
+                rho_d: Rgb::from(d),
+                rho_s: Rgb::from(s),
+                exponent: n,
+                base_color_texture: None,
+            },
+            None,
+        ))
     }
 }

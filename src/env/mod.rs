@@ -63,7 +63,11 @@ impl Environment {
         let z = 1.0 - 2.0 * u.y;
         let r = (1.0 - z * z).max(0.0).sqrt();
         let phi = 2.0 * std::f32::consts::PI * u.x;
-        Some(EnvSample { dir: Vec3::new(r * phi.cos(), r * phi.sin(), z), radiance: self.radiance, pdf: 0.25 / std::f32::consts::PI })
+        Some(EnvSample {
+            dir: Vec3::new(r * phi.cos(), r * phi.sin(), z),
+            radiance: self.radiance,
+            pdf: 0.25 / std::f32::consts::PI,
+        })
     }
     /// Pdf.
     pub fn pdf(&self, _dir: Vec3) -> f32 {

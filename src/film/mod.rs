@@ -47,9 +47,7 @@ impl Film {
         }
         let img = image::RgbImage::from_raw(self.width, self.height, bytes)
             .ok_or_else(|| Error::internal("PNG buffer size mismatch"))?;
-        atomically(path, |tmp| {
-            img.save_with_format(tmp, image::ImageFormat::Png).map_err(|e| e.to_string())
-        })
+        atomically(path, |tmp| img.save_with_format(tmp, image::ImageFormat::Png).map_err(|e| e.to_string()))
     }
 }
 
@@ -102,8 +100,7 @@ fn temp_name(path: &Path) -> PathBuf {
 /// Writes through `write(tmp)` and renames into place; removes the temporary on any failure.
 fn atomically(path: &Path, write: impl FnOnce(&Path) -> std::result::Result<(), String>) -> Result<()> {
     let tmp = temp_name(path);
-    let result = write(&tmp)
-        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| e.to_string()));
+    let result = write(&tmp).and_then(|()| std::fs::rename(&tmp, path).map_err(|e| e.to_string()));
     if let Err(e) = result {
         let _ = std::fs::remove_file(&tmp);
         return Err(Error::file(path, format!("cannot write output: {e}")));

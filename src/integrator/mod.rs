@@ -223,7 +223,8 @@ impl<'a> Integrator<'a> {
         let seconds = start.elapsed().as_secs_f64();
 
         let n = (s.width * s.height) as usize;
-        let mut film = Film { width: s.width, height: s.height, pixels: vec![Rgb::ZERO; n], variance: vec![Rgb::ZERO; n] };
+        let mut film =
+            Film { width: s.width, height: s.height, pixels: vec![Rgb::ZERO; n], variance: vec![Rgb::ZERO; n] };
         let mut rays = RayCounts::default();
         let mut invalid = 0;
         for t in results {

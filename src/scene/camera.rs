@@ -36,13 +36,7 @@ impl Camera {
         let half_h = (half_v.tan() * aspect).atan();
         let half = half_v.min(half_h);
         let dist = radius.max(1e-6) / half.sin();
-        Camera {
-            position: center + Vec3::Z * dist,
-            right: Vec3::X,
-            up: Vec3::Y,
-            forward: Vec3::NEG_Z,
-            yfov,
-        }
+        Camera { position: center + Vec3::Z * dist, right: Vec3::X, up: Vec3::Y, forward: Vec3::NEG_Z, yfov }
     }
 
     /// Unit direction through image point (x, y) in pixels, (0, 0) the top-left corner.

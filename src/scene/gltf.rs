@@ -45,8 +45,7 @@ struct RootExtras {
 pub(super) fn load(path: &Path) -> Result<Scene> {
     let (doc, buffers, _images) = gltf::import(path).map_err(|e| Error::file(path, describe(&e)))?;
 
-    let unsupported: Vec<&str> =
-        doc.extensions_required().filter(|e| !SUPPORTED_REQUIRED.contains(e)).collect();
+    let unsupported: Vec<&str> = doc.extensions_required().filter(|e| !SUPPORTED_REQUIRED.contains(e)).collect();
     if !unsupported.is_empty() {
         return Err(Error::file(path, format!("requires unsupported glTF extension(s): {}", unsupported.join(", "))));
     }
@@ -64,15 +63,12 @@ pub(super) fn load(path: &Path) -> Result<Scene> {
     let default_material = materials.len() as u32;
     let mut uses_default = false;
 
-    let gscene = doc
-        .default_scene()
-        .or_else(|| doc.scenes().next())
-        .ok_or_else(|| Error::file(path, "has no scene"))?;
+    let gscene =
+        doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| Error::file(path, "has no scene"))?;
 
     let mut meshes = Vec::new();
     let mut cameras = Vec::new();
-    let mut stack: Vec<(gltf::Node, Mat4, usize)> =
-        gscene.nodes().map(|n| (n, Mat4::IDENTITY, 0)).collect();
+    let mut stack: Vec<(gltf::Node, Mat4, usize)> = gscene.nodes().map(|n| (n, Mat4::IDENTITY, 0)).collect();
     stack.reverse();
     while let Some((node, parent, depth)) = stack.pop() {
         if depth > MAX_DEPTH {
@@ -84,7 +80,8 @@ pub(super) fn load(path: &Path) -> Result<Scene> {
         }
         if let Some(cam) = node.camera() {
             if let gltf::camera::Projection::Perspective(p) = cam.projection() {
-                let name = node.name().or(cam.name()).map(str::to_owned).unwrap_or_else(|| format!("node {}", node.index()));
+                let name =
+                    node.name().or(cam.name()).map(str::to_owned).unwrap_or_else(|| format!("node {}", node.index()));
                 cameras.push((name, Camera::from_world(&world, p.yfov())));
             }
         }
@@ -179,9 +176,18 @@ fn primitive(
     material: u32,
     uv_set: Option<u32>,
 ) -> Result<Mesh> {
-    let what = || format!("mesh {} primitive {}", mesh.name().map_or_else(|| mesh.index().to_string(), |n| format!("\"{n}\"")), prim.index());
+    let what = || {
+        format!(
+            "mesh {} primitive {}",
+            mesh.name().map_or_else(|| mesh.index().to_string(), |n| format!("\"{n}\"")),
+            prim.index()
+        )
+    };
     if prim.mode() != Mode::Triangles {
-        return Err(Error::file(path, format!("{}: primitive mode {:?} is not supported (only TRIANGLES)", what(), prim.mode())));
+        return Err(Error::file(
+            path,
+            format!("{}: primitive mode {:?} is not supported (only TRIANGLES)", what(), prim.mode()),
+        ));
     }
     let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
     let positions: Vec<Vec3> = reader
@@ -206,10 +212,8 @@ fn primitive(
     // A mirroring transform turns counter-clockwise faces clockwise: swap two corners so that the
     // geometric normal keeps pointing outward, as the glTF spec asks.
     let mirrored = Mat3::from_mat4(*world).determinant() < 0.0;
-    let indices: Vec<[u32; 3]> = flat
-        .chunks_exact(3)
-        .map(|c| if mirrored { [c[0], c[2], c[1]] } else { [c[0], c[1], c[2]] })
-        .collect();
+    let indices: Vec<[u32; 3]> =
+        flat.chunks_exact(3).map(|c| if mirrored { [c[0], c[2], c[1]] } else { [c[0], c[1], c[2]] }).collect();
     let normal_matrix = Mat3::from_mat4(*world).inverse().transpose();
     let normals = match reader.read_normals() {
         Some(it) => {
@@ -241,8 +245,8 @@ fn root_environment(path: &Path, doc: &gltf::Document) -> Result<Option<Environm
     let Some(raw) = doc.as_json().extras.as_ref() else {
         return Ok(None);
     };
-    let root: RootExtras = serde_json::from_str(raw.get())
-        .map_err(|e| Error::file(path, format!("malformed root extras: {e}")))?;
+    let root: RootExtras =
+        serde_json::from_str(raw.get()).map_err(|e| Error::file(path, format!("malformed root extras: {e}")))?;
     Ok(root.environment.map(|e| EnvironmentRef {
         path: path.parent().unwrap_or(Path::new(".")).join(e.uri),
         mapping: e.mapping,

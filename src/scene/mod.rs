@@ -3,6 +3,7 @@
 
 mod camera;
 mod gltf;
+pub mod procedural;
 
 use std::path::{Path, PathBuf};
 

@@ -1,0 +1,34 @@
+# Quick start: `make render` (set up, build, render a bundled scene), `make test` (the whole suite).
+CARGO ?= cargo
+OUT   ?= out
+
+.PHONY: setup build render test test-embree test-rust lint scenes
+
+setup:
+	@./scripts/setup.sh
+
+build: setup
+	$(CARGO) build --release --features obvhs
+
+render: build
+	@mkdir -p $(OUT)
+	./target/release/embrace render scenes/studio.glb -o $(OUT)/studio.exr --png $(OUT)/studio.png \
+		--width 640 --height 400 --spp 64
+	@echo "wrote $(OUT)/studio.exr and $(OUT)/studio.png"
+
+# Both backends in one binary (runs the cross-checks), then the pure-Rust build on its own.
+test: setup test-embree test-rust
+
+test-embree:
+	$(CARGO) test --features obvhs
+
+test-rust:
+	$(CARGO) test --no-default-features --features obvhs
+
+lint:
+	$(CARGO) fmt --all -- --check
+	$(CARGO) clippy --all-targets --features obvhs -- -D warnings
+	$(CARGO) clippy --all-targets --no-default-features --features obvhs -- -D warnings
+
+scenes:
+	$(CARGO) run --example make_scenes
