@@ -1,0 +1,195 @@
+//! The command line as scripts see it: exit codes, one-line errors, no partial outputs, and
+//! bit-identical output for any thread count.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn run(args: &[&str], cwd: &Path) -> Output {
+    Command::new(common::bin()).args(args).current_dir(cwd).output().expect("run embrace")
+}
+
+/// Asserts exit 2, exactly one line on stderr, no panic text, and no file left in `cwd` except
+/// those listed in `keep`.
+fn assert_input_error(out: &Output, cwd: &Path, keep: &[&str], what: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{what}: exit {:?}, stderr: {err}", out.status.code());
+    assert_eq!(err.trim_end().lines().count(), 1, "{what}: stderr should be one line: {err:?}");
+    assert!(!err.contains("panicked"), "{what}: {err}");
+    let left: Vec<String> = std::fs::read_dir(cwd)
+        .expect("read_dir")
+        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+        .filter(|n| !keep.contains(&n.as_str()))
+        .collect();
+    assert!(left.is_empty(), "{what}: left files behind: {left:?}");
+}
+
+#[test]
+fn threads_one_and_two_give_identical_exr_files() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/studio.glb");
+    let scene = scene.to_str().expect("utf-8 path");
+    let mut files = Vec::new();
+    for t in ["1", "2"] {
+        let out_name = format!("t{t}.exr");
+        let o = run(
+            &[
+                "render",
+                scene,
+                "-o",
+                &out_name,
+                "--width",
+                "40",
+                "--height",
+                "24",
+                "--spp",
+                "4",
+                "--threads",
+                t,
+                "--quiet",
+            ],
+            dir.path(),
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        files.push(std::fs::read(dir.path().join(out_name)).expect("read exr"));
+    }
+    assert!(files[0] == files[1], "EXR files differ between --threads 1 and --threads 2");
+}
+
+#[test]
+fn render_writes_exr_png_stats_and_variance() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scene = common::furnace_sphere(dir.path(), 0.5);
+    let o = run(
+        &[
+            "render",
+            scene.to_str().expect("utf-8"),
+            "--width",
+            "16",
+            "--height",
+            "16",
+            "--spp",
+            "2",
+            "--png",
+            "p.png",
+            "--stats",
+            "s.json",
+            "--variance",
+            "v.exr",
+            "--quiet",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["furnace.exr", "p.png", "s.json", "v.exr"] {
+        assert!(dir.path().join(f).is_file(), "{f} missing");
+    }
+    let stats: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("s.json")).expect("read")).expect("json");
+    for key in [
+        "backend",
+        "embree_version",
+        "width",
+        "height",
+        "spp",
+        "strategy",
+        "sampler",
+        "seconds_total",
+        "seconds_build",
+        "seconds_render",
+        "rays_traced",
+        "rays_per_second",
+        "triangles",
+        "threads",
+    ] {
+        assert!(stats.get(key).is_some(), "stats lack {key}");
+    }
+    assert_eq!(stats["width"], 16);
+    assert_eq!(stats["spp"], 2);
+    let (w, h, px) = embrace::film::read_exr(&dir.path().join("furnace.exr")).expect("read exr");
+    assert_eq!((w, h), (16, 16));
+    assert_eq!(px[0], embrace::Rgb::ONE, "corner pixel sees the furnace");
+}
+
+#[test]
+fn bad_input_exits_2_with_one_line_and_no_output() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let good = common::furnace_sphere(d, 0.5);
+    let good_s = good.to_str().expect("utf-8").to_owned();
+    std::fs::write(d.join("notgltf.gltf"), b"this is not json").expect("write");
+    let bytes = std::fs::read(&good).expect("read");
+    std::fs::write(d.join("truncated.glb"), &bytes[..bytes.len() / 2]).expect("write");
+    std::fs::write(d.join("empty.gltf"), br#"{"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[]}]}"#)
+        .expect("write");
+    std::fs::write(
+        d.join("points.gltf"),
+        br#"{"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],
+            "meshes":[{"primitives":[{"attributes":{"POSITION":0},"mode":0}]}],
+            "buffers":[{"byteLength":12,"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAA"}],
+            "bufferViews":[{"buffer":0,"byteLength":12}],
+            "accessors":[{"bufferView":0,"componentType":5126,"count":1,"type":"VEC3","min":[0,0,0],"max":[0,0,0]}]}"#,
+    )
+    .expect("write");
+    std::fs::write(
+        d.join("badbuffer.gltf"),
+        br#"{"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],
+            "meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],
+            "buffers":[{"byteLength":36,"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAA"}],
+            "bufferViews":[{"buffer":5,"byteLength":36}],
+            "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[0,0,0]}]}"#,
+    )
+    .expect("write");
+    let keep = ["furnace.glb", "notgltf.gltf", "truncated.glb", "empty.gltf", "points.gltf", "badbuffer.gltf"];
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (vec!["render".into(), "missing.glb".into()], "missing file"),
+        (vec!["render".into(), "notgltf.gltf".into()], "not glTF"),
+        (vec!["render".into(), "truncated.glb".into()], "truncated glb"),
+        (vec!["render".into(), "empty.gltf".into()], "no triangles"),
+        (vec!["render".into(), "points.gltf".into()], "points primitive"),
+        (vec!["render".into(), "badbuffer.gltf".into()], "buffer index out of range"),
+        (vec!["render".into(), good_s.clone(), "--spp".into(), "0".into()], "--spp 0"),
+        (vec!["render".into(), good_s.clone(), "--frobnicate".into()], "unknown flag"),
+        (vec!["render".into(), good_s.clone(), "-o".into(), "/nonexistent-dir/x.exr".into()], "unwritable output"),
+        (vec!["render".into(), good_s.clone(), "--backend".into(), "optix".into()], "unknown backend"),
+        (vec!["info".into(), "truncated.glb".into()], "info on truncated glb"),
+    ];
+    for (args, what) in cases {
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        let out = run(&a, d);
+        assert_input_error(&out, d, &keep, what);
+        let err = String::from_utf8_lossy(&out.stderr);
+        if let Some(file) = a.get(1).filter(|f| f.ends_with(".glb") || f.ends_with(".gltf")) {
+            if !what.starts_with("--")
+                && what != "unknown flag"
+                && what != "unwritable output"
+                && what != "unknown backend"
+            {
+                assert!(err.contains(file), "{what}: message should name {file}: {err}");
+            }
+        }
+    }
+}
+
+#[cfg(not(feature = "embree"))]
+#[test]
+fn asking_for_an_uncompiled_backend_names_the_feature() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scene = common::furnace_sphere(dir.path(), 0.5);
+    let out = run(&["render", scene.to_str().expect("utf-8"), "--backend", "embree"], dir.path());
+    assert_input_error(&out, dir.path(), &["furnace.glb"], "uncompiled backend");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("feature"));
+}
+
+#[test]
+fn info_reports_the_scene() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scene = common::furnace_sphere(dir.path(), 0.5);
+    let out = run(&["info", scene.to_str().expect("utf-8"), "--json"], dir.path());
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["triangles"], 24 * 48 * 2 - 2 * 48);
+    assert!(v["scene_bytes"].as_u64().unwrap_or(0) > 0);
+    assert_eq!(v["camera"], serde_json::Value::Null);
+}
