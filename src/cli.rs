@@ -30,6 +30,23 @@ enum Command {
     Render(RenderArgs),
     /// Describe a scene: triangles, meshes, materials, bounds, camera, memory.
     Info(InfoArgs),
+    /// Raw ray rates of each compiled backend, BVH build time and memory per triangle.
+    Bench(BenchArgs),
+}
+
+#[derive(Args, Debug)]
+struct BenchArgs {
+    /// The scene [default: ../shared/assets/models/stanford_bunny_100k.glb].
+    scene: Option<PathBuf>,
+    /// Camera rays form a SIDE×SIDE grid.
+    #[arg(long, default_value_t = 512)]
+    side: u32,
+    /// Passes over each ray set.
+    #[arg(long, default_value_t = 3)]
+    repeats: usize,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Arguments of `embrace render` (SPEC section 6).
@@ -142,6 +159,10 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Render(a) => render(&a).map(|_| ()),
         Command::Info(a) => info(&a.scene, a.json),
+        Command::Bench(a) => {
+            let path = a.scene.unwrap_or_else(|| PathBuf::from("../shared/assets/models/stanford_bunny_100k.glb"));
+            Scene::load(&path).and_then(|s| crate::bench::run(&s, a.side.max(1), a.repeats.max(1), a.json)).map(|_| ())
+        }
     };
     match result {
         Ok(()) => 0,
