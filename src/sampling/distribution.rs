@@ -1,0 +1,422 @@
+//! Discrete 1D distributions: a CDF inverted by bisection ([`Distribution1D`]), its
+//! piecewise-constant continuous version on [0,1) ([`PiecewiseConstant1D`]) and Vose's alias
+//! table ([`AliasTable`]).
+
+use crate::error::{Error, Result};
+
+/// Largest f32 below 1: uniforms are clamped to [0, ONE_MINUS_EPSILON].
+pub const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
+
+/// Clamp a uniform variate into [0, 1) (NaN → 0), so that u = 1 or rounding noise never
+/// indexes past the table.
+#[inline]
+pub(crate) fn clamp_unit(u: f32) -> f32 {
+    if u >= 0.0 {
+        u.min(ONE_MINUS_EPSILON)
+    } else {
+        0.0
+    }
+}
+
+/// Checks weights and returns their sum in f64: each must be finite and ≥ 0, the sum > 0
+/// (unless `allow_zero_sum`).
+pub(crate) fn check_weights<T: Copy + Into<f64>>(
+    weights: &[T],
+    allow_zero_sum: bool,
+) -> Result<f64> {
+    if weights.is_empty() {
+        return Err(Error::input("sampling distribution: no weights"));
+    }
+    if weights.len() >= u32::MAX as usize {
+        return Err(Error::input(format!(
+            "sampling distribution: {} weights is too many",
+            weights.len()
+        )));
+    }
+    let mut sum = 0.0f64;
+    for (i, &w) in weights.iter().enumerate() {
+        let w: f64 = w.into();
+        if !w.is_finite() || w < 0.0 {
+            return Err(Error::input(format!(
+                "sampling distribution: weight {i} is {w} (weights must be finite and >= 0)"
+            )));
+        }
+        sum += w;
+    }
+    if !sum.is_finite() {
+        return Err(Error::input("sampling distribution: weights overflow"));
+    }
+    if sum <= 0.0 && !allow_zero_sum {
+        return Err(Error::input(
+            "sampling distribution: all weights are zero (nothing to sample)",
+        ));
+    }
+    Ok(sum)
+}
+
+/// Discrete distribution over 0..n with P(i) ∝ wᵢ, sampled by bisection on the CDF
+/// cdf[0] = 0, cdf[i] = Σ_{k<i} w_k / Σ w, cdf[n] = 1 (stored in f64: weights spanning 10⁸ over
+/// 10⁶ entries keep their relative precision).
+#[derive(Clone, Debug)]
+pub struct Distribution1D {
+    cdf: Vec<f64>,
+    total: f64,
+}
+
+impl Distribution1D {
+    /// CDF of `weights`; error if empty, any weight is negative or non-finite, or all are zero.
+    pub fn new(weights: &[f32]) -> Result<Self> {
+        let total = check_weights(weights, false)?;
+        Ok(Self::build(
+            weights.iter().map(|&w| w as f64),
+            weights.len(),
+            total,
+        ))
+    }
+
+    /// Same as [`Distribution1D::new`] from f64 weights.
+    pub fn from_f64(weights: &[f64]) -> Result<Self> {
+        let total = check_weights(weights, false)?;
+        Ok(Self::build(weights.iter().copied(), weights.len(), total))
+    }
+
+    /// Distribution of already validated weights with sum `total`; `total == 0` gives a
+    /// uniform CDF that callers must never sample (a zero row of a 2D table).
+    pub(crate) fn build(weights: impl Iterator<Item = f64>, n: usize, total: f64) -> Self {
+        let mut cdf = Vec::with_capacity(n + 1);
+        cdf.push(0.0);
+        if total > 0.0 {
+            let mut acc = 0.0f64;
+            for w in weights {
+                acc += w;
+                // Division by the same positive number is monotone, so the CDF stays sorted
+                // and zero-weight bins get exactly equal neighbours.
+                cdf.push(acc / total);
+            }
+        } else {
+            cdf.extend((1..=n).map(|i| i as f64 / n as f64));
+        }
+        cdf[n] = 1.0;
+        Distribution1D { cdf, total }
+    }
+
+    /// Number of entries n.
+    pub fn len(&self) -> usize {
+        self.cdf.len() - 1
+    }
+
+    /// Always false: a distribution has at least one entry.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Σ wᵢ, the unnormalised total (0 only for the internal zero rows of a 2D table).
+    pub fn integral(&self) -> f64 {
+        self.total
+    }
+
+    /// Alias of [`Distribution1D::integral`]: Σ wᵢ.
+    pub fn total(&self) -> f64 {
+        self.total
+    }
+
+    /// The normalised CDF, n + 1 values from 0 to 1.
+    pub fn cdf(&self) -> &[f64] {
+        &self.cdf
+    }
+
+    /// P(i) = cdf[i+1] − cdf[i] = wᵢ / Σw (0 out of range).
+    pub fn pmf(&self, i: usize) -> f32 {
+        self.pmf_f64(i) as f32
+    }
+
+    /// [`Distribution1D::pmf`] in f64.
+    pub fn pmf_f64(&self, i: usize) -> f64 {
+        if i < self.len() {
+            self.cdf[i + 1] - self.cdf[i]
+        } else {
+            0.0
+        }
+    }
+
+    /// Index i with cdf[i] ≤ u < cdf[i+1] (bisection), its probability, and u re-scaled to
+    /// [0,1) within that bin: (u − cdf[i]) / P(i). A bin with P(i) = 0 is never returned.
+    pub fn sample(&self, u: f32) -> (usize, f32, f32) {
+        let (i, p, ur) = self.sample_f64(clamp_unit(u) as f64);
+        (i, p as f32, ur as f32)
+    }
+
+    /// [`Distribution1D::sample`] for an f64 uniform u ∈ [0,1).
+    pub fn sample_f64(&self, u: f64) -> (usize, f64, f64) {
+        let n = self.len();
+        let u = if u >= 0.0 { u.min(1.0) } else { 0.0 };
+        // Largest i in 0..n with cdf[i] <= u: bisection over cdf[1..n]. Because cdf[n] = 1 > u,
+        // equal neighbours (zero-weight bins) are always skipped to the last of the run.
+        let (mut lo, mut hi) = (0usize, n);
+        while hi - lo > 1 {
+            let mid = lo + (hi - lo) / 2;
+            if self.cdf[mid] <= u {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let mut i = lo;
+        let mut p = self.cdf[i + 1] - self.cdf[i];
+        if p <= 0.0 {
+            // Only reachable for u ≥ 1 (the caller passed an f64 1.0): take the last non-empty bin.
+            while i > 0 && self.cdf[i + 1] - self.cdf[i] <= 0.0 {
+                i -= 1;
+            }
+            p = self.cdf[i + 1] - self.cdf[i];
+        }
+        let ur = ((u - self.cdf[i]) / p).clamp(0.0, ONE_MINUS_EPSILON as f64);
+        (i, p, ur)
+    }
+}
+
+/// Piecewise-constant density on [0,1) with n equal bins: p(x) = n·P(⌊n x⌋).
+#[derive(Clone, Debug)]
+pub struct PiecewiseConstant1D {
+    dist: Distribution1D,
+}
+
+impl PiecewiseConstant1D {
+    /// Density ∝ the step function of `weights`; errors as [`Distribution1D::new`].
+    pub fn new(weights: &[f32]) -> Result<Self> {
+        Ok(PiecewiseConstant1D {
+            dist: Distribution1D::new(weights)?,
+        })
+    }
+
+    /// The discrete distribution over bins.
+    pub fn distribution(&self) -> &Distribution1D {
+        &self.dist
+    }
+
+    /// Number of bins.
+    pub fn len(&self) -> usize {
+        self.dist.len()
+    }
+
+    /// Always false.
+    pub fn is_empty(&self) -> bool {
+        self.dist.is_empty()
+    }
+
+    /// x = (i + u')/n in bin i, pdf n·P(i) and the bin index i (inverse of the piecewise-linear CDF).
+    pub fn sample(&self, u: f32) -> (f32, f32, usize) {
+        let (i, p, ur) = self.dist.sample(u);
+        let n = self.len();
+        let x = (((i as f64 + ur as f64) / n as f64) as f32).min(ONE_MINUS_EPSILON);
+        (x, (p as f64 * n as f64) as f32, i)
+    }
+
+    /// p(x) = n·P(⌊n x⌋) for x ∈ [0,1), 0 outside.
+    pub fn pdf(&self, x: f32) -> f32 {
+        if !(0.0..1.0).contains(&x) {
+            return 0.0;
+        }
+        let n = self.len();
+        let i = ((x as f64 * n as f64) as usize).min(n - 1);
+        (self.dist.pmf_f64(i) * n as f64) as f32
+    }
+}
+
+/// Vose's alias table: O(1) sampling of P(i) ∝ wᵢ; bin i keeps i with probability qᵢ, else
+/// returns alias[i], and P(i) = (qᵢ + Σ_{j: alias[j]=i} (1 − q_j)) / n.
+#[derive(Clone, Debug)]
+pub struct AliasTable {
+    bins: Vec<AliasBin>,
+    pmf: Vec<f32>,
+    total: f64,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct AliasBin {
+    q: f32,
+    alias: u32,
+}
+
+impl AliasTable {
+    /// Alias table of `weights` (Vose 1991, built in f64, O(n)); errors as [`Distribution1D::new`].
+    pub fn new(weights: &[f32]) -> Result<Self> {
+        let total = check_weights(weights, false)?;
+        let n = weights.len();
+        let scaled: Vec<f64> = weights
+            .iter()
+            .map(|&w| w as f64 / total * n as f64)
+            .collect();
+        let mut bins = vec![AliasBin { q: 1.0, alias: 0 }; n];
+        for (i, b) in bins.iter_mut().enumerate() {
+            b.alias = i as u32;
+        }
+        let mut prob = scaled.clone();
+        let mut small: Vec<u32> = Vec::new();
+        let mut large: Vec<u32> = Vec::new();
+        for (i, &p) in prob.iter().enumerate() {
+            if p < 1.0 {
+                small.push(i as u32);
+            } else {
+                large.push(i as u32);
+            }
+        }
+        while let (Some(&s), Some(&l)) = (small.last(), large.last()) {
+            small.pop();
+            large.pop();
+            bins[s as usize] = AliasBin {
+                q: prob[s as usize] as f32,
+                alias: l,
+            };
+            prob[l as usize] -= 1.0 - prob[s as usize];
+            if prob[l as usize] < 1.0 {
+                small.push(l);
+            } else {
+                large.push(l);
+            }
+        }
+        // What is left has probability 1 up to rounding; a leftover "small" bin with q ≈ 1
+        // (round-off) keeps itself, which is what q = 1 with alias = self means.
+        let heaviest = (0..n).fold(0, |m, i| if scaled[i] > scaled[m] { i } else { m }) as u32;
+        for i in small.into_iter().chain(large) {
+            bins[i as usize] = if scaled[i as usize] > 0.0 {
+                AliasBin { q: 1.0, alias: i }
+            } else {
+                AliasBin {
+                    q: 0.0,
+                    alias: heaviest,
+                }
+            };
+        }
+        // A zero-weight bin must never be returned: its q is exactly 0 here (0/total·n), and
+        // `u' < q` is false for every u' ≥ 0.
+        let pmf = weights.iter().map(|&w| (w as f64 / total) as f32).collect();
+        Ok(AliasTable { bins, pmf, total })
+    }
+
+    /// Number of entries n.
+    pub fn len(&self) -> usize {
+        self.bins.len()
+    }
+
+    /// Always false.
+    pub fn is_empty(&self) -> bool {
+        self.bins.is_empty()
+    }
+
+    /// Σ wᵢ.
+    pub fn total(&self) -> f64 {
+        self.total
+    }
+
+    /// P(i) = wᵢ / Σw (0 out of range).
+    pub fn pmf(&self, i: usize) -> f32 {
+        self.pmf.get(i).copied().unwrap_or(0.0)
+    }
+
+    /// One uniform: bin ⌊u n⌋, then the fraction u n − ⌊u n⌋ against its threshold.
+    /// The fraction has only 24 − log₂ n bits of an f32 u, so for n ≳ 10⁵ prefer
+    /// [`AliasTable::sample_2d`].
+    pub fn sample(&self, u: f32) -> (usize, f32) {
+        let n = self.bins.len();
+        let un = clamp_unit(u) as f64 * n as f64;
+        let i = (un as usize).min(n - 1);
+        let frac = (un - i as f64) as f32;
+        self.pick(i, frac)
+    }
+
+    /// Two uniforms: bin ⌊u.0 n⌋, threshold test with u.1 (full precision for any n).
+    pub fn sample_2d(&self, u0: f32, u1: f32) -> (usize, f32) {
+        let n = self.bins.len();
+        let i = ((clamp_unit(u0) as f64 * n as f64) as usize).min(n - 1);
+        self.pick(i, clamp_unit(u1))
+    }
+
+    #[inline]
+    fn pick(&self, i: usize, frac: f32) -> (usize, f32) {
+        let b = self.bins[i];
+        let j = if frac < b.q { i } else { b.alias as usize };
+        (j, self.pmf[j])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_weights_are_errors() {
+        for w in [
+            vec![],
+            vec![0.0, 0.0],
+            vec![1.0, -1.0],
+            vec![f32::NAN, 1.0],
+            vec![f32::INFINITY],
+        ] {
+            assert!(Distribution1D::new(&w).is_err(), "{w:?}");
+            assert!(AliasTable::new(&w).is_err(), "{w:?}");
+            assert!(PiecewiseConstant1D::new(&w).is_err(), "{w:?}");
+        }
+        let e = Distribution1D::new(&[0.0]).unwrap_err();
+        assert!(matches!(e, Error::Input(_)));
+    }
+
+    #[test]
+    fn zero_bins_are_never_chosen_even_at_cdf_steps() {
+        let d = Distribution1D::new(&[0.0, 1.0, 0.0, 0.0, 3.0, 0.0]).unwrap();
+        assert_eq!(d.cdf(), &[0.0, 0.0, 0.25, 0.25, 0.25, 1.0, 1.0]);
+        for u in [
+            0.0,
+            0.25,
+            0.2499999,
+            0.25000003,
+            0.5,
+            ONE_MINUS_EPSILON,
+            1.0,
+            2.0,
+            -1.0,
+        ] {
+            let (i, p, ur) = d.sample(u);
+            assert!(i == 1 || i == 4, "u={u} -> {i}");
+            assert_eq!(p, d.pmf(i));
+            assert!((0.0..1.0).contains(&ur), "u={u} ur={ur}");
+        }
+        assert_eq!(d.sample(0.25).0, 4);
+        assert_eq!(d.sample(0.0).0, 1);
+        assert_eq!(d.sample(f32::NAN).0, 1);
+        let a = AliasTable::new(&[0.0, 1.0, 0.0, 0.0, 3.0, 0.0]).unwrap();
+        for k in 0..6000 {
+            let u = k as f32 / 6000.0;
+            let i = a.sample(u).0;
+            assert!(i == 1 || i == 4);
+            let j = a.sample_2d(u, 1.0 - u).0;
+            assert!(j == 1 || j == 4);
+        }
+    }
+
+    #[test]
+    fn single_weight_and_wide_range() {
+        let d = Distribution1D::new(&[5.0]).unwrap();
+        assert_eq!(d.sample(0.7), (0, 1.0, 0.7));
+        let mut w = vec![1e-8f32; 1000];
+        w[500] = 1.0;
+        let d = Distribution1D::new(&w).unwrap();
+        let tiny = d.pmf(3) as f64;
+        let want = 1e-8f32 as f64 / (1.0 + 999.0 * 1e-8f32 as f64);
+        assert!((tiny - want).abs() < 1e-6 * want);
+        assert!(((0..1000).map(|i| d.pmf_f64(i)).sum::<f64>() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn piecewise_pdf_matches_sample() {
+        let d = PiecewiseConstant1D::new(&[1.0, 0.0, 2.0, 5.0]).unwrap();
+        for k in 0..100 {
+            let (x, p, i) = d.sample(k as f32 / 100.0);
+            assert_eq!(i, (x * 4.0) as usize);
+            assert!((d.pdf(x) - p).abs() < 1e-6, "{x} {p}");
+            assert!(p > 0.0);
+        }
+        assert_eq!(d.pdf(1.0), 0.0);
+        assert_eq!(d.pdf(-0.1), 0.0);
+    }
+}

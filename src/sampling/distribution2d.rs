@@ -1,0 +1,256 @@
+//! 2D discrete and piecewise-constant distributions over a W×H table of weights (row y,
+//! column x, row-major), as the lecture's two options: marginal-then-conditional
+//! ([`Distribution2D`], option 2) and the flattened 1D pmf ([`FlatDistribution2D`], option 1).
+
+use super::distribution::{check_weights, clamp_unit, Distribution1D, ONE_MINUS_EPSILON};
+use crate::error::{Error, Result};
+use glam::Vec2;
+
+fn check_shape(weights: &[f32], width: usize, height: usize) -> Result<()> {
+    if width == 0 || height == 0 {
+        return Err(Error::input(format!(
+            "2D sampling distribution: size {width}x{height} is empty"
+        )));
+    }
+    match width.checked_mul(height) {
+        Some(n) if n == weights.len() => Ok(()),
+        _ => Err(Error::input(format!(
+            "2D sampling distribution: {} weights for a {width}x{height} table",
+            weights.len()
+        ))),
+    }
+}
+
+/// p(x, y) = p(y)·p(x | y): the marginal over rows p(y) = Σₓ w(x,y)/Σw, then the conditional
+/// within the row p(x | y) = w(x,y)/Σₓ w(x,y); each a [`Distribution1D`] inverted by bisection.
+/// Build O(W·H), sampling O(log W + log H).
+#[derive(Clone, Debug)]
+pub struct Distribution2D {
+    width: usize,
+    height: usize,
+    marginal: Distribution1D,
+    conditional: Vec<Distribution1D>,
+}
+
+impl Distribution2D {
+    /// Marginal and conditionals of the row-major `weights` (`width·height` of them). Rows of
+    /// zeros are allowed (the marginal gives them probability 0); error on a wrong length,
+    /// negative or non-finite weights, or an all-zero table.
+    pub fn new(weights: &[f32], width: usize, height: usize) -> Result<Self> {
+        check_shape(weights, width, height)?;
+        check_weights(weights, false)?;
+        let mut row_sums = Vec::with_capacity(height);
+        let mut conditional = Vec::with_capacity(height);
+        for row in weights.chunks_exact(width) {
+            let sum: f64 = row.iter().map(|&w| w as f64).sum();
+            row_sums.push(sum);
+            conditional.push(Distribution1D::build(
+                row.iter().map(|&w| w as f64),
+                width,
+                sum,
+            ));
+        }
+        let total: f64 = row_sums.iter().sum();
+        let marginal = Distribution1D::build(row_sums.into_iter(), height, total);
+        Ok(Distribution2D {
+            width,
+            height,
+            marginal,
+            conditional,
+        })
+    }
+
+    /// Columns W.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Rows H.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// Σ w(x, y).
+    pub fn integral(&self) -> f64 {
+        self.marginal.integral()
+    }
+
+    /// The marginal distribution over rows, p(y).
+    pub fn marginal(&self) -> &Distribution1D {
+        &self.marginal
+    }
+
+    /// The conditional distribution p(x | y) of row y; None for a row of zeros or y ≥ H.
+    pub fn conditional(&self, y: usize) -> Option<&Distribution1D> {
+        self.conditional.get(y).filter(|c| c.integral() > 0.0)
+    }
+
+    /// P(x, y) = p(y)·p(x | y) (0 out of range).
+    pub fn pmf(&self, x: usize, y: usize) -> f32 {
+        self.pmf_f64(x, y) as f32
+    }
+
+    /// [`Distribution2D::pmf`] in f64.
+    pub fn pmf_f64(&self, x: usize, y: usize) -> f64 {
+        if x >= self.width || y >= self.height {
+            return 0.0;
+        }
+        let py = self.marginal.pmf_f64(y);
+        if py <= 0.0 {
+            0.0
+        } else {
+            py * self.conditional[y].pmf_f64(x)
+        }
+    }
+
+    /// Row y from u.y by the marginal, column x from u.x by that row's conditional; returns
+    /// ((x, y), P(x, y), u re-scaled to [0,1)² within the texel). Never returns a zero texel.
+    pub fn sample_discrete(&self, u: Vec2) -> ((usize, usize), f32, Vec2) {
+        let (y, py, uy) = self.marginal.sample_f64(clamp_unit(u.y) as f64);
+        let (x, px, ux) = self.conditional[y].sample_f64(clamp_unit(u.x) as f64);
+        (
+            (x, y),
+            (py * px) as f32,
+            Vec2::new(ux as f32, uy as f32).min(Vec2::splat(ONE_MINUS_EPSILON)),
+        )
+    }
+
+    /// Continuous version on [0,1)²: uv = ((x + u'.x)/W, (y + u'.y)/H) with density
+    /// p(uv) = W·H·P(x, y) with respect to area in uv.
+    pub fn sample(&self, u: Vec2) -> (Vec2, f32) {
+        let ((x, y), _, ur) = self.sample_discrete(u);
+        let (w, h) = (self.width as f64, self.height as f64);
+        let uv = Vec2::new(
+            ((x as f64 + ur.x as f64) / w) as f32,
+            ((y as f64 + ur.y as f64) / h) as f32,
+        )
+        .min(Vec2::splat(ONE_MINUS_EPSILON));
+        (uv, (self.pmf_f64(x, y) * w * h) as f32)
+    }
+
+    /// Density of [`Distribution2D::sample`]: W·H·P(⌊u W⌋, ⌊v H⌋) in [0,1)², 0 outside.
+    pub fn pdf(&self, uv: Vec2) -> f32 {
+        if !(0.0..1.0).contains(&uv.x) || !(0.0..1.0).contains(&uv.y) {
+            return 0.0;
+        }
+        let (w, h) = (self.width as f64, self.height as f64);
+        let x = ((uv.x as f64 * w) as usize).min(self.width - 1);
+        let y = ((uv.y as f64 * h) as usize).min(self.height - 1);
+        (self.pmf_f64(x, y) * w * h) as f32
+    }
+}
+
+/// The lecture's option 1: the W×H pmf as one 1D vector (index y·W + x) inverted by bisection.
+/// Same distribution as [`Distribution2D`]; with one f32 uniform it resolves only 2⁻²⁴ of the
+/// CDF, so it is meant for comparison, not for large maps.
+#[derive(Clone, Debug)]
+pub struct FlatDistribution2D {
+    width: usize,
+    height: usize,
+    dist: Distribution1D,
+}
+
+impl FlatDistribution2D {
+    /// Flattened CDF of the row-major `weights`; errors as [`Distribution2D::new`].
+    pub fn new(weights: &[f32], width: usize, height: usize) -> Result<Self> {
+        check_shape(weights, width, height)?;
+        Ok(FlatDistribution2D {
+            width,
+            height,
+            dist: Distribution1D::new(weights)?,
+        })
+    }
+
+    /// Columns W.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Rows H.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// P(x, y) = w(x,y)/Σw (0 out of range).
+    pub fn pmf(&self, x: usize, y: usize) -> f32 {
+        if x >= self.width || y >= self.height {
+            return 0.0;
+        }
+        self.dist.pmf(y * self.width + x)
+    }
+
+    /// Index k = y·W + x from u.x by bisection; re-scaled u is (u.x within bin k, u.y), u.y
+    /// being independent of the choice and so uniform within the texel.
+    pub fn sample_discrete(&self, u: Vec2) -> ((usize, usize), f32, Vec2) {
+        let (k, p, ur) = self.dist.sample(u.x);
+        (
+            (k % self.width, k / self.width),
+            p,
+            Vec2::new(ur, clamp_unit(u.y)),
+        )
+    }
+
+    /// Continuous version on [0,1)², density W·H·P(x, y), as [`Distribution2D::sample`].
+    pub fn sample(&self, u: Vec2) -> (Vec2, f32) {
+        let ((x, y), p, ur) = self.sample_discrete(u);
+        let (w, h) = (self.width as f64, self.height as f64);
+        let uv = Vec2::new(
+            ((x as f64 + ur.x as f64) / w) as f32,
+            ((y as f64 + ur.y as f64) / h) as f32,
+        )
+        .min(Vec2::splat(ONE_MINUS_EPSILON));
+        (uv, (p as f64 * w * h) as f32)
+    }
+
+    /// Density W·H·P(⌊u W⌋, ⌊v H⌋) in [0,1)², 0 outside.
+    pub fn pdf(&self, uv: Vec2) -> f32 {
+        if !(0.0..1.0).contains(&uv.x) || !(0.0..1.0).contains(&uv.y) {
+            return 0.0;
+        }
+        let (w, h) = (self.width as f64, self.height as f64);
+        let x = ((uv.x as f64 * w) as usize).min(self.width - 1);
+        let y = ((uv.y as f64 * h) as usize).min(self.height - 1);
+        (self.pmf(x, y) as f64 * w * h) as f32
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shape_and_weight_errors() {
+        assert!(Distribution2D::new(&[1.0; 6], 2, 2).is_err());
+        assert!(Distribution2D::new(&[], 0, 0).is_err());
+        assert!(Distribution2D::new(&[0.0; 4], 2, 2).is_err());
+        assert!(Distribution2D::new(&[1.0, f32::NAN, 1.0, 1.0], 2, 2).is_err());
+        assert!(FlatDistribution2D::new(&[1.0; 3], 2, 2).is_err());
+        assert!(Distribution2D::new(&[1.0; 4], usize::MAX, 2).is_err());
+    }
+
+    #[test]
+    fn zero_rows_and_texels_are_never_sampled() {
+        #[rustfmt::skip]
+        let w = [
+            0.0, 0.0, 0.0,
+            0.0, 2.0, 0.0,
+            0.0, 0.0, 0.0,
+            1.0, 0.0, 1.0,
+        ];
+        let d = Distribution2D::new(&w, 3, 4).unwrap();
+        assert!(d.conditional(0).is_none() && d.conditional(1).is_some());
+        assert_eq!(d.pmf(1, 1), 0.5);
+        assert_eq!(d.pmf(0, 3), 0.25);
+        for i in 0..=40 {
+            for j in 0..=40 {
+                let u = Vec2::new(i as f32 / 40.0, j as f32 / 40.0);
+                let ((x, y), p, ur) = d.sample_discrete(u);
+                assert!(w[y * 3 + x] > 0.0, "{u:?} -> {x},{y}");
+                assert_eq!(p, d.pmf(x, y));
+                assert!(ur.x < 1.0 && ur.y < 1.0 && ur.x >= 0.0 && ur.y >= 0.0);
+                let (uv, pdf) = d.sample(u);
+                assert!((d.pdf(uv) - pdf).abs() <= 1e-6 * pdf, "{uv:?}");
+            }
+        }
+    }
+}
