@@ -4,10 +4,12 @@
 pub mod chi2;
 pub mod distribution;
 pub mod distribution2d;
+pub mod sampler;
 pub mod warp;
 
 pub use distribution::{AliasTable, Distribution1D, PiecewiseConstant1D, ONE_MINUS_EPSILON};
 pub use distribution2d::{Distribution2D, FlatDistribution2D};
+pub use sampler::{PixelSampler, Sampler, SamplerKind};
 pub use warp::{
     concentric_disk_pdf, cos_lobe_pdf, cosine_hemisphere_pdf, square_to_concentric_disk,
     square_to_cos_lobe, square_to_cosine_hemisphere, square_to_uniform_hemisphere,
