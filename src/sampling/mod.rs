@@ -2,13 +2,20 @@
 //! estimators and a chi-square goodness-of-fit harness that other modules test against.
 
 pub mod chi2;
+pub mod continuous;
 pub mod distribution;
 pub mod distribution2d;
+pub mod estimator;
 pub mod sampler;
 pub mod warp;
 
+pub use continuous::{
+    measure_rejection_efficiency, rejection_sample, Exponential, LinearDensity, PowerDensity,
+    RejectionEfficiency, Tabulated2D,
+};
 pub use distribution::{AliasTable, Distribution1D, PiecewiseConstant1D, ONE_MINUS_EPSILON};
 pub use distribution2d::{Distribution2D, FlatDistribution2D};
+pub use estimator::Estimate;
 pub use sampler::{PixelSampler, Sampler, SamplerKind};
 pub use warp::{
     concentric_disk_pdf, cos_lobe_pdf, cosine_hemisphere_pdf, square_to_concentric_disk,
