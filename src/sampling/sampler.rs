@@ -161,7 +161,7 @@ const fn first_primes<const N: usize>() -> [u32; N] {
         let mut d = 2;
         let mut prime = true;
         while d * d <= c {
-            if c % d == 0 {
+            if c.is_multiple_of(d) {
                 prime = false;
                 break;
             }
@@ -220,7 +220,7 @@ pub fn radical_inverse(base: u32, mut a: u64) -> f32 {
 pub fn strata_2d(spp: u32) -> (u32, u32) {
     let spp = spp.max(1);
     let mut nx = (spp as f64).sqrt() as u32;
-    while nx > 1 && spp % nx != 0 {
+    while nx > 1 && !spp.is_multiple_of(nx) {
         nx -= 1;
     }
     let nx = nx.max(1);
