@@ -225,7 +225,7 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
     }
     let strategy: Strategy = args.strategy.parse().map_err(Error::input)?;
     let heuristic: Heuristic = args.mis.parse().map_err(Error::input)?;
-    let sampler: SamplerKind = args.sampler.parse().map_err(|e: String| Error::input(e))?;
+    let sampler: SamplerKind = args.sampler.parse()?;
     if let Some(b) = &args.backend {
         // Fail before loading anything: the message names the missing feature.
         accel::build_check(b)?;

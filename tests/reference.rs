@@ -232,7 +232,11 @@ fn check_case(c: &Case, mappings: &[Mapping], strategies: &[Strategy], spp: u32)
                 strategy,
                 100.0 * (got - want) / want
             );
-            assert!((got - want).abs() <= tol, "{} {mapping:?} {strategy:?}: {got} vs reference {want} (tol {tol})", c.name);
+            assert!(
+                (got - want).abs() <= tol,
+                "{} {mapping:?} {strategy:?}: {got} vs reference {want} (tol {tol})",
+                c.name
+            );
             assert_eq!(out.invalid_samples, 0);
         }
     }

@@ -28,8 +28,14 @@ fn bsdf_env_and_mis_agree_within_noise() {
     let scene = Scene::load(&path).expect("load");
     let map = common::asset("hdri/blouberg_sunrise_2_1k.hdr").unwrap_or_else(|| {
         let p = dir.path().join("sky.hdr");
-        write_latlong_hdr(&p, 128, 64, |d| if d.y > 0.0 { Vec3::new(0.6, 0.7, 1.0) * (0.5 + d.y) } else { Vec3::splat(0.1) })
-            .expect("write sky");
+        write_latlong_hdr(&p, 128, 64, |d| {
+            if d.y > 0.0 {
+                Vec3::new(0.6, 0.7, 1.0) * (0.5 + d.y)
+            } else {
+                Vec3::splat(0.1)
+            }
+        })
+        .expect("write sky");
         p
     });
     let (env, _) = Environment::load(&map, Mapping::LatLong, 1.0, 30.0, true).expect("env");
@@ -50,8 +56,10 @@ fn bsdf_env_and_mis_agree_within_noise() {
             threads: 2,
             camera: scene.camera(None, 1.0).expect("camera"),
         };
-        let out =
-            Integrator::new(&scene, acc.as_ref(), &env, settings).expect("integrator").render(&|_, _| {}).expect("render");
+        let out = Integrator::new(&scene, acc.as_ref(), &env, settings)
+            .expect("integrator")
+            .render(&|_, _| {})
+            .expect("render");
         assert_eq!(out.invalid_samples, 0);
         // Means and standard errors over 4×4 blocks of 8×8 pixels (shadowed ground, sphere, sky).
         let mut blocks = Vec::new();
