@@ -211,8 +211,8 @@ impl Material {
     pub fn phong_at(&self, texel_color: Option<Rgb>) -> Phong {
         let rho_d = match texel_color {
             Some(t) => {
-                // `f32::max` maps NaN to the other operand, so NaN → 0 here.
-                let fix = |x: f32| x.max(0.0).min(1.0);
+                // f32::clamp would keep a NaN; a NaN texel reads as black.
+                let fix = |x: f32| if x.is_nan() { 0.0 } else { x.clamp(0.0, 1.0) };
                 self.rho_d * Rgb::new(fix(t.x), fix(t.y), fix(t.z))
             }
             None => self.rho_d,
@@ -227,8 +227,8 @@ impl Material {
 /// [0, 10⁶]; roughness 0 → 10⁶, roughness 1 → 0.
 pub fn roughness_to_exponent(roughness: f32) -> f32 {
     let a2 = (roughness as f64).powi(4);
-    // `!(a2 > 0)` also sends NaN to the clamp's upper end rather than through the division.
-    if !(a2 > 0.0) {
+    // NaN goes to the clamp's upper end too rather than through the division.
+    if a2.is_nan() || a2 <= 0.0 {
         return MAX_EXPONENT;
     }
     (2.0 / a2 - 2.0).clamp(0.0, MAX_EXPONENT as f64) as f32

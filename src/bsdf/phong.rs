@@ -70,6 +70,11 @@ pub fn mirror(wo: Vec3) -> Vec3 {
     Vec3::new(-wo.x, -wo.y, wo.z)
 }
 
+/// x > 0, false for NaN: the guard every direction and pdf passes before it is used.
+fn positive(x: f32) -> bool {
+    x > 0.0
+}
+
 /// cos of the angle between wi and R(wo), from the normalised f64 dot product (0 if degenerate).
 fn cos_alpha(wo: Vec3, wi: Vec3) -> f64 {
     let r = DVec3::new(-wo.x as f64, -wo.y as f64, wo.z as f64);
@@ -172,8 +177,7 @@ impl Phong {
 
     /// f (f32) and the pdf in f64, so that `sample` can form f·cos/pdf before rounding the pdf.
     fn eval_pdf_f64(&self, wo: Vec3, wi: Vec3) -> (Rgb, f64) {
-        // `!(x > 0)` also rejects NaN components.
-        if !(wo.z > 0.0 && wi.z > 0.0) {
+        if !(positive(wo.z) && positive(wi.z)) {
             return (Rgb::ZERO, 0.0);
         }
         let n = self.n as f64;
@@ -188,7 +192,7 @@ impl Phong {
     /// else a cos^n lobe direction about R (both from `u`); `None` is a zero-weight sample (lobe
     /// direction below the surface, wo.z ≤ 0, black BRDF, or a zero pdf) that the caller counts.
     pub fn sample(&self, wo: Vec3, u_component: f32, u: Vec2) -> Option<BsdfSample> {
-        if self.is_black() || !(wo.z > 0.0) {
+        if self.is_black() || !positive(wo.z) {
             return None;
         }
         // `<` (not the seed's `<=`): with pd = 0 the diffuse branch is never taken, with pd = 1
@@ -202,12 +206,12 @@ impl Phong {
             }
             Frame::from_z(r).to_world(square_to_cos_lobe(u, self.n))
         };
-        if !(wi.z > 0.0) {
+        if !positive(wi.z) {
             return None;
         }
         let (f, pdf) = self.eval_pdf_f64(wo, wi);
         let pdf32 = pdf as f32;
-        if !(pdf32 > 0.0 && pdf32.is_finite()) {
+        if !(positive(pdf32) && pdf32.is_finite()) {
             return None;
         }
         // f·cos/pdf is bounded by max(ρd/pd, ρs·(n+2)/((n+1)·ps)) per channel; forming it in f64
