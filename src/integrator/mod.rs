@@ -387,7 +387,15 @@ impl<'a> Integrator<'a> {
             None => ng,
         };
         let material = &self.scene.materials[mesh.material as usize];
-        Some(Shading { p, ng, frame: Frame::from_z(ns), phong: material.phong_at(None) })
+        let texel = match (material.base_color_texture, &mesh.uvs) {
+            (Some(t), Some(uv)) => {
+                let [i0, i1, i2] = mesh.indices[hit.prim as usize];
+                let st = uv[i0 as usize] * w + uv[i1 as usize] * u + uv[i2 as usize] * v;
+                self.scene.textures.get(t.index).map(|tex| tex.sample_bilinear(st))
+            }
+            _ => None,
+        };
+        Some(Shading { p, ng, frame: Frame::from_z(ns), phong: material.phong_at(texel) })
     }
 }
 

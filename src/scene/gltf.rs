@@ -7,6 +7,7 @@ use gltf::mesh::Mode;
 use serde::Deserialize;
 
 use super::{Camera, EnvironmentRef, Mesh, Scene};
+use crate::bsdf::texture::{Texture, Wrap};
 use crate::bsdf::{Material, TextureRef};
 use crate::error::{Error, Result};
 
@@ -43,7 +44,7 @@ struct RootExtras {
 }
 
 pub(super) fn load(path: &Path) -> Result<Scene> {
-    let (doc, buffers, _images) = gltf::import(path).map_err(|e| Error::file(path, describe(&e)))?;
+    let (doc, buffers, images) = gltf::import(path).map_err(|e| Error::file(path, describe(&e)))?;
 
     let unsupported: Vec<&str> = doc.extensions_required().filter(|e| !SUPPORTED_REQUIRED.contains(e)).collect();
     if !unsupported.is_empty() {
@@ -94,7 +95,7 @@ pub(super) fn load(path: &Path) -> Result<Scene> {
                 let needs_uv = materials
                     .get(material_index as usize)
                     .and_then(|m: &Material| m.base_color_texture)
-                    .map(|t| t.texcoord);
+                    .map(|t| t.tex_coord);
                 meshes.push(primitive(path, &mesh, &prim, &buffers, &world, material_index, needs_uv)?);
             }
         }
@@ -105,7 +106,7 @@ pub(super) fn load(path: &Path) -> Result<Scene> {
     }
     if uses_default {
         // glTF 2.0 §3.9.6: the default material is baseColor 1, metallic 1, roughness 1.
-        let (m, _) = Material::from_metallic_roughness("default", Vec3::ONE, 1.0, 1.0);
+        let (m, _) = Material::from_metallic_roughness("default", [1.0; 4], 1.0, 1.0)?;
         materials.push(m);
     }
 
@@ -122,8 +123,30 @@ pub(super) fn load(path: &Path) -> Result<Scene> {
         }
     }
 
+    // Decode only the textures some material samples; their indices are renumbered densely.
+    let mut textures = Vec::new();
+    let mut remap = std::collections::HashMap::new();
+    for m in materials.iter_mut() {
+        if let Some(t) = m.base_color_texture.as_mut() {
+            let next = remap.len();
+            let slot = *remap.entry(t.index).or_insert(next);
+            if slot == textures.len() {
+                textures.push(texture(path, &doc, &images, t.index)?);
+            }
+            t.index = slot;
+        }
+    }
     let environment = root_environment(path, &doc)?;
-    Ok(Scene { path: path.to_path_buf(), meshes, materials, cameras, bounds: (lo, hi), environment, warnings })
+    Ok(Scene {
+        path: path.to_path_buf(),
+        meshes,
+        materials,
+        textures,
+        cameras,
+        bounds: (lo, hi),
+        environment,
+        warnings,
+    })
 }
 
 fn describe(e: &gltf::Error) -> String {
@@ -154,17 +177,51 @@ fn material(path: &Path, name: &str, m: &gltf::Material) -> Result<(Material, Op
             ph.exponent.unwrap_or(0.0),
         )
         .map_err(|e| Error::file(path, e))?,
-        None => Material::from_metallic_roughness(
-            name,
-            Vec3::new(base[0], base[1], base[2]),
-            pbr.metallic_factor(),
-            pbr.roughness_factor(),
-        ),
+        None => Material::from_metallic_roughness(name, base, pbr.metallic_factor(), pbr.roughness_factor())
+            .map_err(|e| Error::file(path, e))?,
     };
     if let Some(info) = pbr.base_color_texture() {
-        mat.base_color_texture = Some(TextureRef { texture: info.texture().index(), texcoord: info.tex_coord() });
+        mat.base_color_texture = Some(TextureRef { index: info.texture().index(), tex_coord: info.tex_coord() });
     }
     Ok((mat, warn))
+}
+
+fn texture(path: &Path, doc: &gltf::Document, images: &[gltf::image::Data], index: usize) -> Result<Texture> {
+    use gltf::image::Format;
+    use gltf::texture::WrappingMode;
+    let tex = doc.textures().nth(index).ok_or_else(|| Error::file(path, format!("texture {index} does not exist")))?;
+    let img = images
+        .get(tex.source().index())
+        .ok_or_else(|| Error::file(path, format!("texture {index}: image {} missing", tex.source().index())))?;
+    let wrap = |m: WrappingMode| match m {
+        WrappingMode::ClampToEdge => Wrap::ClampToEdge,
+        WrappingMode::MirroredRepeat => Wrap::MirroredRepeat,
+        WrappingMode::Repeat => Wrap::Repeat,
+    };
+    let (ws, wt) = (wrap(tex.sampler().wrap_s()), wrap(tex.sampler().wrap_t()));
+    let channels8 = match img.format {
+        Format::R8 => Some(1),
+        Format::R8G8 => Some(2),
+        Format::R8G8B8 => Some(3),
+        Format::R8G8B8A8 => Some(4),
+        _ => None,
+    };
+    let channels16 = match img.format {
+        Format::R16 => Some(1),
+        Format::R16G16 => Some(2),
+        Format::R16G16B16 => Some(3),
+        Format::R16G16B16A16 => Some(4),
+        _ => None,
+    };
+    let what = |e| Error::file(path, format!("texture {index}: {e}"));
+    if let Some(c) = channels8 {
+        return Texture::from_rgba8(img.width, img.height, &img.pixels, c, ws, wt).map_err(what);
+    }
+    if let Some(c) = channels16 {
+        let words: Vec<u16> = img.pixels.chunks_exact(2).map(|b| u16::from_le_bytes([b[0], b[1]])).collect();
+        return Texture::from_rgba16(img.width, img.height, &words, c, ws, wt).map_err(what);
+    }
+    Err(Error::file(path, format!("texture {index}: pixel format {:?} is not supported", img.format)))
 }
 
 fn primitive(

@@ -82,6 +82,8 @@ pub struct Scene {
     pub meshes: Vec<Mesh>,
     /// Materials; the last one is the glTF default material when any primitive lacks one.
     pub materials: Vec<Material>,
+    /// Base-colour textures the materials sample ([`crate::bsdf::TextureRef::index`]).
+    pub textures: Vec<crate::bsdf::texture::Texture>,
     /// Cameras found in the default scene, in node order, as (node name, camera).
     pub cameras: Vec<(String, Camera)>,
     /// World bounding box (min, max).
@@ -131,6 +133,7 @@ impl Scene {
         self.meshes.iter().map(Mesh::memory_bytes).sum::<usize>()
             + self.meshes.len() * std::mem::size_of::<Mesh>()
             + self.materials.len() * std::mem::size_of::<Material>()
+            + self.textures.iter().map(|t| t.memory_bytes()).sum::<usize>()
     }
 
     /// A scale for ray offsets: the bounding radius, at least 1.
