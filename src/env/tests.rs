@@ -1,0 +1,417 @@
+//! Sampling tests of [`Environment`]: chi-square against the pdf (the shared `sampling::chi2`
+//! harness), normalisation, pdf consistency, bounded weights and rotation.
+
+use super::*;
+use crate::sampling::chi2::{self, ChiSquareConfig, ChiSquareResult};
+
+const ALL: [Mapping; 3] = [Mapping::LatLong, Mapping::Angular, Mapping::Cube];
+
+/// A small deterministic generator for test maps and sample points.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn vec2(&mut self) -> Vec2 {
+        Vec2::new(self.next() as f32, self.next() as f32).min(Vec2::splat(0.999_999_9))
+    }
+}
+
+/// A typical size for each mapping at scale `k` (latlong 2k×k, angular k×k, cube 4k/3 × k).
+fn size(m: Mapping, k: usize) -> (usize, usize) {
+    match m {
+        Mapping::LatLong => (2 * k, k),
+        Mapping::Angular => (k, k),
+        Mapping::Cube => (4 * (k / 3).max(1), 3 * (k / 3).max(1)),
+    }
+}
+
+fn env(m: Mapping, (w, h): (usize, usize), texels: Vec<Rgb>) -> Environment {
+    Environment::from_texels(w, h, texels, m, 1.0, 0.0)
+        .unwrap_or_else(|e| panic!("{m} {w}×{h}: {e}"))
+}
+
+fn constant(m: Mapping, wh: (usize, usize), c: Rgb) -> Environment {
+    env(m, wh, vec![c; wh.0 * wh.1])
+}
+
+/// Black except texel (x, y).
+fn single(m: Mapping, (w, h): (usize, usize), x: usize, y: usize) -> Environment {
+    let mut t = vec![Rgb::ZERO; w * h];
+    t[y * w + x] = Rgb::new(5.0, 3.0, 1.0);
+    env(m, (w, h), t)
+}
+
+/// Random texels, some of them black.
+fn random(m: Mapping, (w, h): (usize, usize), seed: u64) -> Environment {
+    let mut r = Rng(seed);
+    let t = (0..w * h)
+        .map(|_| {
+            let v = r.next();
+            if v < 0.2 {
+                Rgb::ZERO
+            } else {
+                Rgb::new(v as f32 * 4.0, r.next() as f32, 0.5)
+            }
+        })
+        .collect();
+    env(m, (w, h), t)
+}
+
+fn cfg(samples: usize, seed: u64) -> ChiSquareConfig {
+    ChiSquareConfig {
+        samples,
+        seed,
+        quadrature: 8,
+        ..Default::default()
+    }
+}
+
+/// Chi-square with bins aligned to the image: `nx × ny` equal cells of uv (texel-aligned when
+/// they divide W and H). A sample's bin is that of its map-frame uv; a bin's expected mass is
+/// ∫ pdf(d(uv)) |dω/d(uv)| duv by an m×m midpoint rule, so a texel's edges are never straddled.
+fn uv_chi2(e: &Environment, (nx, ny): (usize, usize), m: usize, c: &ChiSquareConfig) -> ChiSquareResult {
+    let map = e.mapping();
+    let mut counts = vec![0.0; nx * ny];
+    let mut unbinned = 0;
+    let mut rng = Rng(c.seed | 1);
+    let mut reason = None;
+    for _ in 0..c.samples {
+        match e.sample(rng.vec2()) {
+            None => unbinned += 1,
+            Some(s) => {
+                if !(s.dir.is_finite() && (s.dir.length() - 1.0).abs() < 1e-4) {
+                    reason.get_or_insert(format!("bad direction {}", s.dir));
+                    continue;
+                }
+                let uv = map.dir_to_uv(e.to_map * s.dir);
+                let i = ((uv.x as f64 * nx as f64) as usize).min(nx - 1);
+                let j = ((uv.y as f64 * ny as f64) as usize).min(ny - 1);
+                counts[j * nx + i] += 1.0;
+            }
+        }
+    }
+    let mut expected = vec![0.0; nx * ny];
+    for j in 0..ny {
+        for i in 0..nx {
+            let mut s = 0.0;
+            for b in 0..m {
+                for a in 0..m {
+                    let uv = Vec2::new(
+                        ((i as f64 + (a as f64 + 0.5) / m as f64) / nx as f64) as f32,
+                        ((j as f64 + (b as f64 + 0.5) / m as f64) / ny as f64) as f32,
+                    );
+                    if let Some(d) = map.uv_to_dir(uv) {
+                        s += e.pdf(e.to_world * d) as f64 * map.jacobian(uv) as f64;
+                    }
+                }
+            }
+            expected[j * nx + i] = s / (m * m * nx * ny) as f64;
+        }
+    }
+    chi2::test_counts(&counts, &expected, unbinned, reason, c)
+}
+
+fn sphere_chi2(e: &Environment, c: &ChiSquareConfig) -> ChiSquareResult {
+    chi2::sphere_test(
+        |u| e.sample(Vec2::new(u.y, u.z)).map(|s| s.dir),
+        |d| e.pdf(d),
+        c,
+    )
+}
+
+#[test]
+fn chi2_constant_maps_on_the_sphere() {
+    // Constant maps: the pdf is smooth enough for the harness's own (φ, cos θ) binning.
+    let maps = [
+        constant(Mapping::LatLong, (256, 128), Rgb::ONE),
+        constant(Mapping::LatLong, (2, 3), Rgb::ONE),
+        constant(Mapping::LatLong, (3, 2), Rgb::new(1.0, 0.5, 0.25)),
+        constant(Mapping::Angular, (128, 128), Rgb::ONE),
+        constant(Mapping::Cube, (128, 96), Rgb::ONE),
+        constant(Mapping::Cube, (4, 3), Rgb::ONE),
+        Environment::uniform(Rgb::ONE),
+    ];
+    let n = maps.len();
+    for (k, e) in maps.iter().enumerate() {
+        let mut c = cfg(200_000, 11 + k as u64);
+        c.num_tests = n;
+        let r = sphere_chi2(e, &c);
+        assert!(r.passed, "{} {}×{}: {r}", e.mapping(), e.width(), e.height());
+        assert!((r.pdf_integral - 1.0).abs() < 2e-3, "{r}");
+    }
+}
+
+#[test]
+fn chi2_texel_aligned() {
+    // Spiky maps: bins aligned with texels (2×2 per texel) test both the texel choice and the
+    // density within the texel.
+    let maps = [
+        single(Mapping::LatLong, (16, 8), 3, 0),
+        single(Mapping::LatLong, (16, 8), 15, 4),
+        single(Mapping::Angular, (16, 16), 8, 8),
+        single(Mapping::Angular, (16, 16), 0, 7),
+        single(Mapping::Angular, (16, 16), 13, 2),
+        single(Mapping::Cube, (16, 12), 4, 0),
+        single(Mapping::Cube, (16, 12), 15, 7),
+        constant(Mapping::LatLong, (2, 3), Rgb::ONE),
+        constant(Mapping::Angular, (6, 6), Rgb::ONE),
+        random(Mapping::LatLong, (12, 6), 3),
+        random(Mapping::Angular, (10, 10), 4),
+        random(Mapping::Cube, (8, 6), 5),
+    ];
+    let n = maps.len();
+    for (k, e) in maps.iter().enumerate() {
+        let mut c = cfg(100_000, 101 + k as u64);
+        c.num_tests = n;
+        let r = uv_chi2(e, (2 * e.width(), 2 * e.height()), 12, &c);
+        assert!(r.passed, "{} {}×{}: {r}", e.mapping(), e.width(), e.height());
+        assert!((r.pdf_integral - 1.0).abs() < 2e-3, "{r}");
+    }
+}
+
+#[test]
+fn pdf_integrates_to_one() {
+    // ∫ pdf dω = ∫ pdf·J duv over the image, by a fine texel-aligned midpoint rule.
+    for m in ALL {
+        for e in [
+            random(m, size(m, 12), 9),
+            single(m, size(m, 12), 5, 5),
+            constant(m, size(m, 24), Rgb::ONE),
+        ] {
+            let (w, h) = (e.width(), e.height());
+            let k = 16;
+            let mut s = 0.0;
+            for j in 0..h * k {
+                for i in 0..w * k {
+                    let uv = Vec2::new(
+                        ((i as f64 + 0.5) / (w * k) as f64) as f32,
+                        ((j as f64 + 0.5) / (h * k) as f64) as f32,
+                    );
+                    if let Some(d) = m.uv_to_dir(uv) {
+                        s += e.pdf(d) as f64 * m.jacobian(uv) as f64;
+                    }
+                }
+            }
+            s /= (w * h * k * k) as f64;
+            // The angular rim's clipped texels are integrated by a grid, so allow its error.
+            let tol = if m == Mapping::Angular { 5e-3 } else { 1e-4 };
+            assert!((s - 1.0).abs() < tol, "{m} {w}×{h}: ∫pdf = {s}");
+        }
+    }
+}
+
+#[test]
+fn sample_pdf_matches_pdf_and_radiance() {
+    for m in ALL {
+        for e in [random(m, size(m, 24), 21), constant(m, size(m, 6), Rgb::ONE)] {
+            let mut rng = Rng(77);
+            let mut none = 0;
+            for _ in 0..20_000 {
+                let Some(s) = e.sample(rng.vec2()) else {
+                    none += 1;
+                    continue;
+                };
+                let p = e.pdf(s.dir);
+                assert!(s.pdf > 0.0 && s.pdf.is_finite());
+                assert!((p - s.pdf).abs() <= 1e-4 * s.pdf, "{m}: pdf {p} vs {}", s.pdf);
+                assert_eq!(s.radiance, e.radiance(s.dir));
+                assert!(luminance(s.radiance) > 0.0, "{m}: sampled a black texel");
+            }
+            assert!(none < 5, "{m}: {none} zero-weight samples");
+        }
+    }
+}
+
+#[test]
+fn latlong_weights_equal_the_integral() {
+    let c = Rgb::new(0.5, 1.0, 2.0);
+    let scale = 3.0;
+    for (w, h) in [(1, 1), (2, 3), (64, 32), (512, 256)] {
+        let e = Environment::from_texels(w, h, vec![c; w * h], Mapping::LatLong, scale, 25.0)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let integral = c * scale * 4.0 * std::f32::consts::PI;
+        assert!((e.luminance_integral() as f32 - luminance(integral)).abs() < 1e-5 * luminance(integral));
+        let mut rng = Rng(5);
+        for _ in 0..20_000 {
+            let s = e.sample(rng.vec2()).unwrap_or_else(|| panic!("{w}×{h}: no sample"));
+            let wgt = s.radiance / s.pdf;
+            assert!(
+                (wgt - integral).abs().max_element() <= 2e-6 * integral.max_element(),
+                "{w}×{h}: L/pdf = {wgt} vs {integral} at {}",
+                s.dir
+            );
+        }
+    }
+    // Any lat-long map: Y(L)/pdf is the luminance integral for every sample, poles included.
+    let e = random(Mapping::LatLong, (32, 16), 8);
+    let sigma = e.luminance_integral();
+    let mut rng = Rng(6);
+    for _ in 0..20_000 {
+        let Some(s) = e.sample(rng.vec2()) else {
+            continue;
+        };
+        let r = luminance(s.radiance) as f64 / s.pdf as f64;
+        assert!((r - sigma).abs() < 1e-5 * sigma, "{r} vs {sigma}");
+    }
+}
+
+/// max over texels of (max J / mean J) within the texel's valid part, by an 8×8 grid.
+fn jacobian_spread(m: Mapping, w: usize, h: usize) -> f64 {
+    let k = 8;
+    let mut worst: f64 = 1.0;
+    for y in 0..h {
+        for x in 0..w {
+            let (mut sum, mut n, mut max) = (0.0, 0, 0.0f64);
+            for b in 0..k {
+                for a in 0..k {
+                    let uv = Vec2::new(
+                        ((x as f64 + (a as f64 + 0.5) / k as f64) / w as f64) as f32,
+                        ((y as f64 + (b as f64 + 0.5) / k as f64) / h as f64) as f32,
+                    );
+                    if m.uv_to_dir(uv).is_some() {
+                        let j = m.jacobian(uv) as f64;
+                        sum += j;
+                        n += 1;
+                        max = max.max(j);
+                    }
+                }
+            }
+            if n > 0 && sum > 0.0 {
+                worst = worst.max(max / (sum / n as f64));
+            }
+        }
+    }
+    worst
+}
+
+#[test]
+fn angular_and_cube_weights_are_bounded() {
+    for m in [Mapping::Angular, Mapping::Cube] {
+        for k in [6, 24, 96] {
+            let (w, h) = size(m, k);
+            let e = constant(m, (w, h), Rgb::ONE);
+            // Y(L)/pdf = Σ·J(uv)/J̄(texel) ≤ Σ·spread, with Σ = 4π for a constant map of 1.
+            let spread = jacobian_spread(m, w, h);
+            let bound = 4.0 * PI * spread * 1.1;
+            let mut rng = Rng(k as u64);
+            let mut max_w: f64 = 0.0;
+            for _ in 0..20_000 {
+                let Some(s) = e.sample(rng.vec2()) else {
+                    continue;
+                };
+                let wgt = luminance(s.radiance) as f64 / s.pdf as f64;
+                assert!(wgt.is_finite() && wgt <= bound, "{m} {w}×{h}: weight {wgt} > {bound}");
+                max_w = max_w.max(wgt);
+            }
+            if m == Mapping::Cube {
+                // The cube's Jacobian barely varies inside a texel: weights stay near 4π.
+                assert!(spread < 1.0 + 3.0 / (w / 4) as f64, "{spread}");
+            }
+            eprintln!("{m} {w}×{h}: J spread {spread:.4}, max L/pdf {max_w:.4} (4π = {:.4})", 4.0 * PI);
+        }
+    }
+}
+
+#[test]
+fn rotation_turns_the_map_about_y() {
+    let deg = 37.0f32;
+    let turn = Mat3::from_rotation_y(-deg.to_radians());
+    for m in ALL {
+        let (w, h) = size(m, 12);
+        let base = random(m, (w, h), 33);
+        let texels = base.texels.clone();
+        let rot = Environment::from_texels(w, h, texels, m, 1.0, deg).unwrap_or_else(|e| panic!("{e}"));
+        let mut checked = 0;
+        for y in 0..h {
+            for x in 0..w {
+                let uv = Vec2::new((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
+                let Some(d) = m.uv_to_dir(uv) else {
+                    continue;
+                };
+                assert_eq!(rot.radiance(turn * d), base.radiance(d), "{m} texel {x},{y}");
+                let (p0, p1) = (base.pdf(d), rot.pdf(turn * d));
+                assert!((p0 - p1).abs() <= 1e-4 * p0.max(1e-30), "{m}: {p0} vs {p1}");
+                checked += 1;
+            }
+        }
+        assert!(checked > w * h / 2);
+        // The map is not symmetric about Y, so the rotation must change what a direction sees.
+        let differ = (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .filter_map(|(x, y)| m.uv_to_dir(Vec2::new((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32)))
+            .filter(|&d| rot.radiance(d) != base.radiance(d))
+            .count();
+        assert!(differ > 0, "{m}: rotation changed nothing");
+        // Samples turn with the map.
+        let mut rng = Rng(4);
+        for _ in 0..200 {
+            let u = rng.vec2();
+            if let (Some(a), Some(b)) = (base.sample(u), rot.sample(u)) {
+                assert!((turn * a.dir - b.dir).length() < 1e-4, "{m}: {} vs {}", turn * a.dir, b.dir);
+            }
+        }
+    }
+}
+
+#[test]
+fn black_and_uniform_environments() {
+    for m in ALL {
+        let e = constant(m, size(m, 6), Rgb::ZERO);
+        assert!(!e.has_distribution());
+        assert!(e.sample(Vec2::splat(0.3)).is_none());
+        assert_eq!(e.pdf(Vec3::Y), 0.0);
+        assert_eq!(e.luminance_integral(), 0.0);
+    }
+    let u = Environment::uniform(Rgb::ONE);
+    assert!(u.has_distribution());
+    assert_eq!((u.width(), u.height(), u.mapping()), (1, 1, Mapping::LatLong));
+    let mut rng = Rng(3);
+    for _ in 0..1000 {
+        let s = u.sample(rng.vec2()).unwrap_or_else(|| panic!("no sample"));
+        assert_eq!(s.radiance, Rgb::ONE);
+        assert!((s.pdf - 1.0 / (4.0 * std::f32::consts::PI)).abs() < 1e-7);
+        assert!((s.dir.length() - 1.0).abs() < 1e-5);
+    }
+    assert_eq!(u.radiance(Vec3::new(0.3, -0.2, 0.9).normalize()), Rgb::ONE);
+    assert!(!Environment::uniform(Rgb::ZERO).has_distribution());
+    assert_eq!(Environment::uniform(Rgb::new(f32::NAN, -1.0, 2.0)).radiance(Vec3::X), Rgb::new(0.0, 0.0, 2.0));
+}
+
+#[test]
+fn shapes_and_arguments_are_checked() {
+    let msg = |r: Result<Environment>| r.err().map(|e| e.to_string()).unwrap_or_default();
+    let t = |n: usize| vec![Rgb::ONE; n];
+    let cube = msg(Environment::from_texels(8, 5, t(40), Mapping::Cube, 1.0, 0.0));
+    assert!(cube.contains("8×5") && cube.contains("4:3"), "{cube}");
+    let ang = msg(Environment::from_texels(8, 4, t(32), Mapping::Angular, 1.0, 0.0));
+    assert!(ang.contains("8×4") && ang.contains("square"), "{ang}");
+    assert!(msg(Environment::from_texels(0, 0, t(0), Mapping::LatLong, 1.0, 0.0)).contains("0×0"));
+    assert!(msg(Environment::from_texels(2, 2, t(3), Mapping::LatLong, 1.0, 0.0)).contains("3 texels"));
+    assert!(msg(Environment::from_texels(2, 1, t(2), Mapping::LatLong, -1.0, 0.0)).contains("scale"));
+    assert!(msg(Environment::from_texels(2, 1, t(2), Mapping::LatLong, 1.0, f32::NAN)).contains("rotation"));
+    let mut bad = t(2);
+    bad[1].y = f32::NAN;
+    assert!(msg(Environment::from_texels(2, 1, bad, Mapping::LatLong, 1.0, 0.0)).contains("1 of 2 texels"));
+    for m in ALL {
+        let e = constant(m, size(m, 6), Rgb::ONE);
+        assert!(e.memory_bytes() >= e.width() * e.height() * 12);
+    }
+}
+
+#[test]
+fn cube_and_angular_outside_texels_have_no_weight() {
+    let e = constant(Mapping::Cube, (8, 6), Rgb::ONE);
+    let dist = e.dist.as_ref().unwrap_or_else(|| panic!("no distribution"));
+    for (x, y) in [(0, 0), (7, 0), (6, 5), (0, 5), (4, 1), (2, 0), (3, 3), (7, 2)] {
+        let expect_zero = Face::at_cell(x / 2, y / 2).is_none();
+        assert_eq!(dist.pmf(x, y) == 0.0, expect_zero, "texel {x},{y}");
+    }
+    let e = constant(Mapping::Angular, (8, 8), Rgb::ONE);
+    let dist = e.dist.as_ref().unwrap_or_else(|| panic!("no distribution"));
+    assert_eq!(dist.pmf(0, 0), 0.0);
+    assert!(dist.pmf(0, 3) > 0.0 && dist.pmf(3, 3) > dist.pmf(0, 3));
+}
