@@ -45,7 +45,8 @@ pub fn read_image(path: &Path) -> Result<Image> {
             ),
         ));
     }
-    let meta = std::fs::metadata(path).map_err(|e| Error::file(path, format!("cannot open: {e}")))?;
+    let meta =
+        std::fs::metadata(path).map_err(|e| Error::file(path, format!("cannot open: {e}")))?;
     if meta.is_dir() {
         return Err(Error::file(path, "is a directory, not an image"));
     }
@@ -78,7 +79,8 @@ fn check_size(path: &Path, width: u64, height: u64) -> Result<()> {
 
 fn read_hdr(path: &Path) -> Result<Image> {
     use image::ImageDecoder;
-    let file = std::fs::File::open(path).map_err(|e| Error::file(path, format!("cannot open: {e}")))?;
+    let file =
+        std::fs::File::open(path).map_err(|e| Error::file(path, format!("cannot open: {e}")))?;
     let decoder = image::codecs::hdr::HdrDecoder::new(BufReader::new(file))
         .map_err(|e| Error::file(path, format!("not a readable Radiance .hdr file: {e}")))?;
     let (w, h) = decoder.dimensions();
@@ -91,9 +93,17 @@ fn read_hdr(path: &Path) -> Result<Image> {
         });
     }
     let img = image::DynamicImage::from_decoder(decoder)
-        .map_err(|e| Error::file(path, format!("cannot decode Radiance .hdr data (truncated?): {e}")))?
+        .map_err(|e| {
+            Error::file(
+                path,
+                format!("cannot decode Radiance .hdr data (truncated?): {e}"),
+            )
+        })?
         .into_rgb32f();
-    let texels = img.pixels().map(|p| Rgb::new(p.0[0], p.0[1], p.0[2])).collect();
+    let texels = img
+        .pixels()
+        .map(|p| Rgb::new(p.0[0], p.0[1], p.0[2]))
+        .collect();
     Ok(Image {
         width: w as usize,
         height: h as usize,
@@ -221,6 +231,9 @@ mod tests {
             .err()
             .map(|e| e.to_string())
             .unwrap_or_default();
-        assert!(msg.starts_with("sky.png:") && msg.contains(".hdr") && msg.contains(".exr"), "{msg}");
+        assert!(
+            msg.starts_with("sky.png:") && msg.contains(".hdr") && msg.contains(".exr"),
+            "{msg}"
+        );
     }
 }

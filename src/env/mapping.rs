@@ -53,6 +53,24 @@ impl Mapping {
         }
     }
 
+    /// [`Mapping::dir_to_uv`] unrounded, in f64 (cube points kept inside their face's cell), so
+    /// that tests can bin a sample exactly as the texel lookup sees it.
+    pub(crate) fn dir_to_uv_f64(self, d: Vec3) -> (f64, f64) {
+        match self {
+            Mapping::LatLong => latlong_uv64(d),
+            Mapping::Angular => angular_uv64(d),
+            Mapping::Cube => {
+                let (face, a, b) = cube_face(d);
+                let (col, row) = face.cell();
+                let inside = |t: f64| t.clamp(0.0, 1.0 - 1e-12);
+                (
+                    (col as f64 + inside((a + 1.0) * 0.5)) / 4.0,
+                    (row as f64 + inside((1.0 - b) * 0.5)) / 3.0,
+                )
+            }
+        }
+    }
+
     /// Unit direction (map frame) at whole-image `uv`; `None` outside the angular disk or the cube cross.
     pub fn uv_to_dir(self, uv: Vec2) -> Option<Vec3> {
         if !(uv.x.is_finite() && uv.y.is_finite()) {
@@ -132,10 +150,14 @@ impl Mapping {
     pub fn texel(self, d: Vec3, width: usize, height: usize) -> (usize, usize) {
         match self {
             Mapping::LatLong | Mapping::Angular => {
-                let uv = self.dir_to_uv(d);
+                let (u, v) = if self == Mapping::LatLong {
+                    latlong_uv64(d)
+                } else {
+                    angular_uv64(d)
+                };
                 (
-                    floor_clamp(uv.x as f64 * width as f64, width),
-                    floor_clamp(uv.y as f64 * height as f64, height),
+                    floor_clamp(u * width as f64, width),
+                    floor_clamp(v * height as f64, height),
                 )
             }
             Mapping::Cube => {
@@ -189,23 +211,39 @@ fn clamp01(x: f64) -> f32 {
 }
 
 fn latlong_dir_to_uv(d: Vec3) -> Vec2 {
-    let (x, y, z) = (d.x as f64, d.y as f64, d.z as f64);
-    let mut u = x.atan2(-z) / (2.0 * PI);
-    if u < 0.0 {
-        u += 1.0;
-    }
+    let (u, v) = latlong_uv64(d);
     // u can round to exactly 1 just below the seam; wrap it to the seam's other side.
     let mut uf = u as f32;
     if uf >= 1.0 {
         uf = 0.0;
     }
-    // atan2 of (sin θ, cos θ) equals SPEC's acos(y) for a unit d, but stays precise at the poles
-    // where acos of an f32 near ±1 loses most of its digits.
-    let v = x.hypot(z).atan2(y) / PI;
     Vec2::new(uf.max(0.0), clamp01(v))
 }
 
+/// Lat-long (u, v) in f64, u ∈ [0,1), v ∈ [0,1]: texel lookups use these unrounded values so that
+/// a point just inside a texel edge is not pushed across it by rounding to f32.
+fn latlong_uv64(d: Vec3) -> (f64, f64) {
+    let (x, y, z) = (d.x as f64, d.y as f64, d.z as f64);
+    let mut u = x.atan2(-z) / (2.0 * PI);
+    if u < 0.0 {
+        u += 1.0;
+    }
+    if u >= 1.0 {
+        u = 0.0;
+    }
+    // atan2 of (sin θ, cos θ) equals SPEC's acos(y) for a unit d, but stays precise at the poles
+    // where acos of an f32 near ±1 loses most of its digits.
+    let v = x.hypot(z).atan2(y) / PI;
+    (u, v)
+}
+
 fn angular_dir_to_uv(d: Vec3) -> Vec2 {
+    let (u, v) = angular_uv64(d);
+    Vec2::new(clamp01(u), clamp01(v))
+}
+
+/// Angular (u, v) in f64 (v down), on the closed disk; see [`latlong_uv64`] for why f64.
+fn angular_uv64(d: Vec3) -> (f64, f64) {
     let (x, y, z) = (d.x as f64, d.y as f64, d.z as f64);
     let s = x.hypot(y);
     // atan2(s, z) is SPEC's acos(z) for a unit d, precise near ±Z where acos is ill-conditioned.
@@ -221,7 +259,7 @@ fn angular_dir_to_uv(d: Vec3) -> Vec2 {
     } else {
         (0.0, 0.0)
     };
-    Vec2::new(clamp01(0.5 + ux), clamp01(0.5 - uy))
+    (0.5 + ux, 0.5 - uy)
 }
 
 /// 4π sin(πρ)/ρ for ρ ∈ [0,1] (limit 4π² at ρ = 0), 0 outside; sin(π(1−ρ)) keeps the rim precise.

@@ -213,9 +213,10 @@ impl Environment {
             }
         }
         if total > 0.0 && total.is_finite() {
-            env.dist = Some(Distribution2D::new(&weights, width, height).map_err(|e| {
-                Error::internal(format!("environment sampling distribution: {e}"))
-            })?);
+            env.dist =
+                Some(Distribution2D::new(&weights, width, height).map_err(|e| {
+                    Error::internal(format!("environment sampling distribution: {e}"))
+                })?);
             env.luminance_integral = total;
         }
         Ok(env)
@@ -279,14 +280,46 @@ impl Environment {
     pub fn sample(&self, u: Vec2) -> Option<EnvSample> {
         let dist = self.dist.as_ref()?;
         let ((x, y), _, s) = dist.sample_discrete(u);
+        // A point within ~1 ulp of a texel edge can land in the neighbouring texel once it is a
+        // rounded f32 direction (and rotated). Then pull it towards the texel's centre by 2⁻²⁰,
+        // then 2⁻¹⁰ of the texel: a deformation of measure ~10⁻⁷ that keeps the sample, its
+        // radiance and its pdf on the texel that was chosen.
+        let mut found = None;
+        for shrink in [0.0, 1.0 / 1048576.0, 1.0 / 1024.0] {
+            let s = Vec2::splat(0.5) + (s - Vec2::splat(0.5)) * (1.0 - shrink);
+            let dir = (self.to_world * self.point_in_texel(x, y, s)?).normalize();
+            let d_map = self.to_map * dir;
+            let texel = self.mapping.texel(d_map, self.width, self.height);
+            found = Some((dir, d_map, texel));
+            if texel == (x, y) {
+                break;
+            }
+        }
+        let (dir, d_map, (tx, ty)) = found?;
+        // The pdf and radiance come from the same lookup as for any other direction, so that
+        // pdf(sample.dir) == sample.pdf holds bit for bit.
+        let pdf = self.pdf_in_map_frame(d_map, tx, ty);
+        if !(pdf > 0.0 && pdf.is_finite()) {
+            return None;
+        }
+        Some(EnvSample {
+            dir,
+            radiance: self.texels[ty * self.width + tx],
+            pdf,
+        })
+    }
+
+    /// The map-frame direction at in-texel coordinates `s` ∈ [0,1]² of texel (x, y), placed with
+    /// the within-texel density described in the module docs.
+    fn point_in_texel(&self, x: usize, y: usize, s: Vec2) -> Option<Vec3> {
         let (sx, sy) = (s.x as f64, s.y as f64);
         let (w, h) = (self.width as f64, self.height as f64);
-        let d_map = match self.mapping {
+        Some(match self.mapping {
             Mapping::LatLong => {
                 let phi = 2.0 * PI * (x as f64 + sx) / w;
                 let c0 = (PI * y as f64 / h).cos();
                 let c1 = (PI * (y + 1) as f64 / h).cos();
-                // cos θ uniform over the row: density ∝ sin θ = ∝ |dω/d(u,v)| within the texel.
+                // cos θ uniform over the row: density ∝ sin θ ∝ |dω/d(u,v)| within the texel.
                 let ct = c0 + sy * (c1 - c0);
                 let st = ((1.0 - ct) * (1.0 + ct)).max(0.0).sqrt();
                 let (sp, cp) = phi.sin_cos();
@@ -308,31 +341,28 @@ impl Environment {
                 } else {
                     ClippedTexel::new(x0, x0 + 1.0, y0, y0 + 1.0, r).sample(sx, sy)?
                 };
+                // Texel rows run down, the probe's y runs up.
                 angular_point_to_dir(px / r, -py / r)
             }
-        };
-        let dir = (self.to_world * d_map).normalize();
-        // The pdf and radiance come from the same lookup as for any other direction, so that
-        // pdf(sample.dir) == sample.pdf holds bit for bit, even on a texel's edge.
-        let pdf = self.pdf(dir);
-        if !(pdf > 0.0 && pdf.is_finite()) {
-            return None;
-        }
-        Some(EnvSample {
-            dir,
-            radiance: self.radiance(dir),
-            pdf,
         })
     }
 
     /// Density of [`Environment::sample`] per unit solid angle at world direction `dir`:
     /// p(u,v)/|dω/d(u,v)| (latlong: P(texel)/Ω(texel)); 0 without a distribution.
     pub fn pdf(&self, dir: Vec3) -> f32 {
+        if self.dist.is_none() {
+            return 0.0;
+        }
+        let d = self.to_map * dir;
+        let (x, y) = self.mapping.texel(d, self.width, self.height);
+        self.pdf_in_map_frame(d, x, y)
+    }
+
+    /// The pdf at map-frame direction `d`, which lies in texel (x, y).
+    fn pdf_in_map_frame(&self, d: Vec3, x: usize, y: usize) -> f32 {
         let Some(dist) = self.dist.as_ref() else {
             return 0.0;
         };
-        let d = self.to_map * dir;
-        let (x, y) = self.mapping.texel(d, self.width, self.height);
         let p = dist.pmf_f64(x, y);
         if p <= 0.0 {
             return 0.0;

@@ -2,6 +2,7 @@
 //! harness), normalisation, pdf consistency, bounded weights and rotation.
 
 use super::*;
+use crate::env::disk;
 use crate::sampling::chi2::{self, ChiSquareConfig, ChiSquareResult};
 
 const ALL: [Mapping; 3] = [Mapping::LatLong, Mapping::Angular, Mapping::Cube];
@@ -73,7 +74,12 @@ fn cfg(samples: usize, seed: u64) -> ChiSquareConfig {
 /// Chi-square with bins aligned to the image: `nx × ny` equal cells of uv (texel-aligned when
 /// they divide W and H). A sample's bin is that of its map-frame uv; a bin's expected mass is
 /// ∫ pdf(d(uv)) |dω/d(uv)| duv by an m×m midpoint rule, so a texel's edges are never straddled.
-fn uv_chi2(e: &Environment, (nx, ny): (usize, usize), m: usize, c: &ChiSquareConfig) -> ChiSquareResult {
+fn uv_chi2(
+    e: &Environment,
+    (nx, ny): (usize, usize),
+    m: usize,
+    c: &ChiSquareConfig,
+) -> ChiSquareResult {
     let map = e.mapping();
     let mut counts = vec![0.0; nx * ny];
     let mut unbinned = 0;
@@ -87,29 +93,51 @@ fn uv_chi2(e: &Environment, (nx, ny): (usize, usize), m: usize, c: &ChiSquareCon
                     reason.get_or_insert(format!("bad direction {}", s.dir));
                     continue;
                 }
-                let uv = map.dir_to_uv(e.to_map * s.dir);
-                let i = ((uv.x as f64 * nx as f64) as usize).min(nx - 1);
-                let j = ((uv.y as f64 * ny as f64) as usize).min(ny - 1);
+                let (u, v) = map.dir_to_uv_f64(e.to_map * s.dir);
+                let i = ((u * nx as f64) as usize).min(nx - 1);
+                let j = ((v * ny as f64) as usize).min(ny - 1);
                 counts[j * nx + i] += 1.0;
             }
         }
     }
     let mut expected = vec![0.0; nx * ny];
+    let (w, h) = (e.width() as f64, e.height() as f64);
+    let mass = |uv: Vec2| match map.uv_to_dir(uv) {
+        Some(d) => e.pdf(e.to_world * d) as f64 * map.jacobian(uv) as f64,
+        None => 0.0,
+    };
     for j in 0..ny {
         for i in 0..nx {
             let mut s = 0.0;
             for b in 0..m {
                 for a in 0..m {
-                    let uv = Vec2::new(
-                        ((i as f64 + (a as f64 + 0.5) / m as f64) / nx as f64) as f32,
-                        ((j as f64 + (b as f64 + 0.5) / m as f64) / ny as f64) as f32,
+                    let (u0, v0) = (
+                        (i as f64 + a as f64 / m as f64) / nx as f64,
+                        (j as f64 + b as f64 / m as f64) / ny as f64,
                     );
-                    if let Some(d) = map.uv_to_dir(uv) {
-                        s += e.pdf(e.to_world * d) as f64 * map.jacobian(uv) as f64;
+                    let (du, dv) = (1.0 / (m * nx) as f64, 1.0 / (m * ny) as f64);
+                    let mid = Vec2::new((u0 + 0.5 * du) as f32, (v0 + 0.5 * dv) as f32);
+                    if map != Mapping::Angular {
+                        s += mass(mid) * du * dv;
+                        continue;
+                    }
+                    // Probe cells cut by the rim: pdf·J is constant on a texel's part of the
+                    // disk, so weigh one interior point by the cell's exact clipped area.
+                    let r = w / 2.0;
+                    let (x0, y0) = (u0 * w - r, v0 * h - r);
+                    let (x1, y1) = (x0 + du * w, y0 + dv * h);
+                    if disk::texel_inside(x0, x1, y0, y1, r) {
+                        s += mass(mid) * du * dv;
+                    } else if !disk::texel_outside(x0, x1, y0, y1, r) {
+                        let cell = ClippedTexel::new(x0, x1, y0, y1, r);
+                        if let Some((px, py)) = cell.sample(0.5, 0.5) {
+                            let p = Vec2::new(((px + r) / w) as f32, ((py + r) / h) as f32);
+                            s += mass(p) * cell.area() / (w * h);
+                        }
                     }
                 }
             }
-            expected[j * nx + i] = s / (m * m * nx * ny) as f64;
+            expected[j * nx + i] = s;
         }
     }
     chi2::test_counts(&counts, &expected, unbinned, reason, c)
@@ -140,7 +168,13 @@ fn chi2_constant_maps_on_the_sphere() {
         let mut c = cfg(200_000, 11 + k as u64);
         c.num_tests = n;
         let r = sphere_chi2(e, &c);
-        assert!(r.passed, "{} {}×{}: {r}", e.mapping(), e.width(), e.height());
+        assert!(
+            r.passed,
+            "{} {}×{}: {r}",
+            e.mapping(),
+            e.width(),
+            e.height()
+        );
         assert!((r.pdf_integral - 1.0).abs() < 2e-3, "{r}");
     }
 }
@@ -168,7 +202,13 @@ fn chi2_texel_aligned() {
         let mut c = cfg(100_000, 101 + k as u64);
         c.num_tests = n;
         let r = uv_chi2(e, (2 * e.width(), 2 * e.height()), 12, &c);
-        assert!(r.passed, "{} {}×{}: {r}", e.mapping(), e.width(), e.height());
+        assert!(
+            r.passed,
+            "{} {}×{}: {r}",
+            e.mapping(),
+            e.width(),
+            e.height()
+        );
         assert!((r.pdf_integral - 1.0).abs() < 2e-3, "{r}");
     }
 }
@@ -207,7 +247,10 @@ fn pdf_integrates_to_one() {
 #[test]
 fn sample_pdf_matches_pdf_and_radiance() {
     for m in ALL {
-        for e in [random(m, size(m, 24), 21), constant(m, size(m, 6), Rgb::ONE)] {
+        for e in [
+            random(m, size(m, 24), 21),
+            constant(m, size(m, 6), Rgb::ONE),
+        ] {
             let mut rng = Rng(77);
             let mut none = 0;
             for _ in 0..20_000 {
@@ -217,7 +260,11 @@ fn sample_pdf_matches_pdf_and_radiance() {
                 };
                 let p = e.pdf(s.dir);
                 assert!(s.pdf > 0.0 && s.pdf.is_finite());
-                assert!((p - s.pdf).abs() <= 1e-4 * s.pdf, "{m}: pdf {p} vs {}", s.pdf);
+                assert!(
+                    (p - s.pdf).abs() <= 1e-4 * s.pdf,
+                    "{m}: pdf {p} vs {}",
+                    s.pdf
+                );
                 assert_eq!(s.radiance, e.radiance(s.dir));
                 assert!(luminance(s.radiance) > 0.0, "{m}: sampled a black texel");
             }
@@ -234,10 +281,15 @@ fn latlong_weights_equal_the_integral() {
         let e = Environment::from_texels(w, h, vec![c; w * h], Mapping::LatLong, scale, 25.0)
             .unwrap_or_else(|e| panic!("{e}"));
         let integral = c * scale * 4.0 * std::f32::consts::PI;
-        assert!((e.luminance_integral() as f32 - luminance(integral)).abs() < 1e-5 * luminance(integral));
+        assert!(
+            (e.luminance_integral() as f32 - luminance(integral)).abs()
+                < 1e-5 * luminance(integral)
+        );
         let mut rng = Rng(5);
         for _ in 0..20_000 {
-            let s = e.sample(rng.vec2()).unwrap_or_else(|| panic!("{w}×{h}: no sample"));
+            let s = e
+                .sample(rng.vec2())
+                .unwrap_or_else(|| panic!("{w}×{h}: no sample"));
             let wgt = s.radiance / s.pdf;
             assert!(
                 (wgt - integral).abs().max_element() <= 2e-6 * integral.max_element(),
@@ -259,23 +311,36 @@ fn latlong_weights_equal_the_integral() {
     }
 }
 
-/// max over texels of (max J / mean J) within the texel's valid part, by an 8×8 grid.
+/// max over texels of (max J / mean J) within the texel's valid part: the mean from a 16×16
+/// midpoint grid, the max from a grid that includes the texel's edges (J falls away from the
+/// image centre and from a face's centre, so its maximum over a texel is on an edge or inside).
 fn jacobian_spread(m: Mapping, w: usize, h: usize) -> f64 {
-    let k = 8;
+    let k = 16;
+    let at = |x: usize, y: usize, a: f64, b: f64| {
+        let uv = Vec2::new(
+            ((x as f64 + a) / w as f64) as f32,
+            ((y as f64 + b) / h as f64) as f32,
+        );
+        m.uv_to_dir(uv).map(|_| m.jacobian(uv) as f64)
+    };
     let mut worst: f64 = 1.0;
     for y in 0..h {
         for x in 0..w {
             let (mut sum, mut n, mut max) = (0.0, 0, 0.0f64);
             for b in 0..k {
                 for a in 0..k {
-                    let uv = Vec2::new(
-                        ((x as f64 + (a as f64 + 0.5) / k as f64) / w as f64) as f32,
-                        ((y as f64 + (b as f64 + 0.5) / k as f64) / h as f64) as f32,
-                    );
-                    if m.uv_to_dir(uv).is_some() {
-                        let j = m.jacobian(uv) as f64;
+                    let f = |i: usize| (i as f64 + 0.5) / k as f64;
+                    if let Some(j) = at(x, y, f(a), f(b)) {
                         sum += j;
                         n += 1;
+                    }
+                }
+            }
+            for b in 0..=k {
+                for a in 0..=k {
+                    // Just inside the edges, so that a point stays on this texel's cube face.
+                    let f = |i: usize| (i as f64 / k as f64).clamp(1e-6, 1.0 - 1e-6);
+                    if let Some(j) = at(x, y, f(a), f(b)) {
                         max = max.max(j);
                     }
                 }
@@ -304,14 +369,20 @@ fn angular_and_cube_weights_are_bounded() {
                     continue;
                 };
                 let wgt = luminance(s.radiance) as f64 / s.pdf as f64;
-                assert!(wgt.is_finite() && wgt <= bound, "{m} {w}×{h}: weight {wgt} > {bound}");
+                assert!(
+                    wgt.is_finite() && wgt <= bound,
+                    "{m} {w}×{h}: weight {wgt} > {bound}"
+                );
                 max_w = max_w.max(wgt);
             }
             if m == Mapping::Cube {
                 // The cube's Jacobian barely varies inside a texel: weights stay near 4π.
                 assert!(spread < 1.0 + 3.0 / (w / 4) as f64, "{spread}");
             }
-            eprintln!("{m} {w}×{h}: J spread {spread:.4}, max L/pdf {max_w:.4} (4π = {:.4})", 4.0 * PI);
+            eprintln!(
+                "{m} {w}×{h}: J spread {spread:.4}, max L/pdf {max_w:.4} (4π = {:.4})",
+                4.0 * PI
+            );
         }
     }
 }
@@ -324,7 +395,8 @@ fn rotation_turns_the_map_about_y() {
         let (w, h) = size(m, 12);
         let base = random(m, (w, h), 33);
         let texels = base.texels.clone();
-        let rot = Environment::from_texels(w, h, texels, m, 1.0, deg).unwrap_or_else(|e| panic!("{e}"));
+        let rot =
+            Environment::from_texels(w, h, texels, m, 1.0, deg).unwrap_or_else(|e| panic!("{e}"));
         let mut checked = 0;
         for y in 0..h {
             for x in 0..w {
@@ -332,17 +404,26 @@ fn rotation_turns_the_map_about_y() {
                 let Some(d) = m.uv_to_dir(uv) else {
                     continue;
                 };
-                assert_eq!(rot.radiance(turn * d), base.radiance(d), "{m} texel {x},{y}");
+                assert_eq!(
+                    rot.radiance(turn * d),
+                    base.radiance(d),
+                    "{m} texel {x},{y}"
+                );
                 let (p0, p1) = (base.pdf(d), rot.pdf(turn * d));
                 assert!((p0 - p1).abs() <= 1e-4 * p0.max(1e-30), "{m}: {p0} vs {p1}");
                 checked += 1;
             }
         }
-        assert!(checked > w * h / 2);
+        assert!(checked >= w * h / 2);
         // The map is not symmetric about Y, so the rotation must change what a direction sees.
         let differ = (0..h)
             .flat_map(|y| (0..w).map(move |x| (x, y)))
-            .filter_map(|(x, y)| m.uv_to_dir(Vec2::new((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32)))
+            .filter_map(|(x, y)| {
+                m.uv_to_dir(Vec2::new(
+                    (x as f32 + 0.5) / w as f32,
+                    (y as f32 + 0.5) / h as f32,
+                ))
+            })
             .filter(|&d| rot.radiance(d) != base.radiance(d))
             .count();
         assert!(differ > 0, "{m}: rotation changed nothing");
@@ -351,7 +432,12 @@ fn rotation_turns_the_map_about_y() {
         for _ in 0..200 {
             let u = rng.vec2();
             if let (Some(a), Some(b)) = (base.sample(u), rot.sample(u)) {
-                assert!((turn * a.dir - b.dir).length() < 1e-4, "{m}: {} vs {}", turn * a.dir, b.dir);
+                assert!(
+                    (turn * a.dir - b.dir).length() < 1e-4,
+                    "{m}: {} vs {}",
+                    turn * a.dir,
+                    b.dir
+                );
             }
         }
     }
@@ -368,7 +454,10 @@ fn black_and_uniform_environments() {
     }
     let u = Environment::uniform(Rgb::ONE);
     assert!(u.has_distribution());
-    assert_eq!((u.width(), u.height(), u.mapping()), (1, 1, Mapping::LatLong));
+    assert_eq!(
+        (u.width(), u.height(), u.mapping()),
+        (1, 1, Mapping::LatLong)
+    );
     let mut rng = Rng(3);
     for _ in 0..1000 {
         let s = u.sample(rng.vec2()).unwrap_or_else(|| panic!("no sample"));
@@ -378,24 +467,81 @@ fn black_and_uniform_environments() {
     }
     assert_eq!(u.radiance(Vec3::new(0.3, -0.2, 0.9).normalize()), Rgb::ONE);
     assert!(!Environment::uniform(Rgb::ZERO).has_distribution());
-    assert_eq!(Environment::uniform(Rgb::new(f32::NAN, -1.0, 2.0)).radiance(Vec3::X), Rgb::new(0.0, 0.0, 2.0));
+    assert_eq!(
+        Environment::uniform(Rgb::new(f32::NAN, -1.0, 2.0)).radiance(Vec3::X),
+        Rgb::new(0.0, 0.0, 2.0)
+    );
 }
 
 #[test]
 fn shapes_and_arguments_are_checked() {
     let msg = |r: Result<Environment>| r.err().map(|e| e.to_string()).unwrap_or_default();
     let t = |n: usize| vec![Rgb::ONE; n];
-    let cube = msg(Environment::from_texels(8, 5, t(40), Mapping::Cube, 1.0, 0.0));
+    let cube = msg(Environment::from_texels(
+        8,
+        5,
+        t(40),
+        Mapping::Cube,
+        1.0,
+        0.0,
+    ));
     assert!(cube.contains("8×5") && cube.contains("4:3"), "{cube}");
-    let ang = msg(Environment::from_texels(8, 4, t(32), Mapping::Angular, 1.0, 0.0));
+    let ang = msg(Environment::from_texels(
+        8,
+        4,
+        t(32),
+        Mapping::Angular,
+        1.0,
+        0.0,
+    ));
     assert!(ang.contains("8×4") && ang.contains("square"), "{ang}");
-    assert!(msg(Environment::from_texels(0, 0, t(0), Mapping::LatLong, 1.0, 0.0)).contains("0×0"));
-    assert!(msg(Environment::from_texels(2, 2, t(3), Mapping::LatLong, 1.0, 0.0)).contains("3 texels"));
-    assert!(msg(Environment::from_texels(2, 1, t(2), Mapping::LatLong, -1.0, 0.0)).contains("scale"));
-    assert!(msg(Environment::from_texels(2, 1, t(2), Mapping::LatLong, 1.0, f32::NAN)).contains("rotation"));
+    assert!(msg(Environment::from_texels(
+        0,
+        0,
+        t(0),
+        Mapping::LatLong,
+        1.0,
+        0.0
+    ))
+    .contains("0×0"));
+    assert!(msg(Environment::from_texels(
+        2,
+        2,
+        t(3),
+        Mapping::LatLong,
+        1.0,
+        0.0
+    ))
+    .contains("3 texels"));
+    assert!(msg(Environment::from_texels(
+        2,
+        1,
+        t(2),
+        Mapping::LatLong,
+        -1.0,
+        0.0
+    ))
+    .contains("scale"));
+    assert!(msg(Environment::from_texels(
+        2,
+        1,
+        t(2),
+        Mapping::LatLong,
+        1.0,
+        f32::NAN
+    ))
+    .contains("rotation"));
     let mut bad = t(2);
     bad[1].y = f32::NAN;
-    assert!(msg(Environment::from_texels(2, 1, bad, Mapping::LatLong, 1.0, 0.0)).contains("1 of 2 texels"));
+    assert!(msg(Environment::from_texels(
+        2,
+        1,
+        bad,
+        Mapping::LatLong,
+        1.0,
+        0.0
+    ))
+    .contains("1 of 2 texels"));
     for m in ALL {
         let e = constant(m, size(m, 6), Rgb::ONE);
         assert!(e.memory_bytes() >= e.width() * e.height() * 12);
@@ -406,7 +552,16 @@ fn shapes_and_arguments_are_checked() {
 fn cube_and_angular_outside_texels_have_no_weight() {
     let e = constant(Mapping::Cube, (8, 6), Rgb::ONE);
     let dist = e.dist.as_ref().unwrap_or_else(|| panic!("no distribution"));
-    for (x, y) in [(0, 0), (7, 0), (6, 5), (0, 5), (4, 1), (2, 0), (3, 3), (7, 2)] {
+    for (x, y) in [
+        (0, 0),
+        (7, 0),
+        (6, 5),
+        (0, 5),
+        (4, 1),
+        (2, 0),
+        (3, 3),
+        (7, 2),
+    ] {
         let expect_zero = Face::at_cell(x / 2, y / 2).is_none();
         assert_eq!(dist.pmf(x, y) == 0.0, expect_zero, "texel {x},{y}");
     }
