@@ -186,7 +186,7 @@ pub fn environment(args: &RenderArgs, scene: &Scene) -> Result<(Environment, Opt
         .clone()
         .or_else(|| if args.env.is_none() { from_scene.and_then(|e| e.mapping.clone()) } else { None })
         .unwrap_or_else(|| "latlong".into());
-    let mapping: Mapping = mapping_name.parse().map_err(|e: String| Error::file(&scene.path, e))?;
+    let mapping: Mapping = mapping_name.parse().map_err(|e: Error| Error::file(&scene.path, e))?;
     let pick = |flag: Option<f32>, extra: Option<f32>, default: f32| {
         flag.or(if args.env.is_none() { extra } else { None }).unwrap_or(default)
     };

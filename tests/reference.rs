@@ -201,7 +201,8 @@ fn check_case(c: &Case, mappings: &[Mapping], strategies: &[Strategy], spp: u32)
         let q = quadrature(&map, k);
         let (want, pixels) = reference(&scene, acc.as_ref(), c, &q);
         assert!(pixels.len() > 150, "only {} interior pixels", pixels.len());
-        let env = Environment::from_texels(map.w, map.h, map.texels.clone(), mapping, 1.0, 0.0).expect("env");
+        let env = Environment::from_texels(map.w as usize, map.h as usize, map.texels.clone(), mapping, 1.0, 0.0)
+            .expect("env");
         for &strategy in strategies {
             let settings = Settings {
                 width: SIZE,
