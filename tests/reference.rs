@@ -17,7 +17,7 @@ use embrace::scene::Scene;
 use embrace::Rgb;
 use glam::Vec3;
 
-const SIZE: u32 = 24;
+const SIZE: u32 = 32;
 
 /// A smooth sky with colour variation and a bright blob of ~25° radius.
 fn sky(d: Vec3) -> Rgb {
@@ -189,6 +189,8 @@ fn reference(scene: &Scene, acc: &dyn Accel, c: &Case, q: &[(Vec3, Rgb)]) -> (f6
 }
 
 fn check_case(c: &Case, mappings: &[Mapping], strategies: &[Strategy], spp: u32) {
+    // REF_SPP=1024 (with --release) runs a sharper version of the same check by hand.
+    let spp = std::env::var("REF_SPP").ok().and_then(|v| v.parse().ok()).unwrap_or(spp);
     let dir = tempfile::tempdir().expect("tempdir");
     let scene = sphere_scene(dir.path(), c);
     let acc = accel::build(&scene, None).expect("accel");
@@ -249,23 +251,23 @@ const ALL_STRATEGIES: [Strategy; 3] = [Strategy::Bsdf, Strategy::Env, Strategy::
 #[test]
 fn diffuse_sphere_matches_quadrature_in_every_mapping_and_strategy() {
     let c = Case { name: "diffuse", rd: Rgb::splat(0.7), rs: Rgb::ZERO, n: 0.0 };
-    check_case(&c, &ALL_MAPPINGS, &ALL_STRATEGIES, 32);
+    check_case(&c, &ALL_MAPPINGS, &ALL_STRATEGIES, 128);
 }
 
 #[test]
 fn phong_sphere_n1_matches_quadrature() {
     let c = Case { name: "phong1", rd: Rgb::splat(0.3), rs: Rgb::splat(0.5), n: 1.0 };
-    check_case(&c, &ALL_MAPPINGS, &ALL_STRATEGIES, 32);
+    check_case(&c, &ALL_MAPPINGS, &ALL_STRATEGIES, 128);
 }
 
 #[test]
 fn phong_sphere_n20_matches_quadrature() {
     let c = Case { name: "phong20", rd: Rgb::splat(0.3), rs: Rgb::splat(0.5), n: 20.0 };
-    check_case(&c, &ALL_MAPPINGS, &ALL_STRATEGIES, 48);
+    check_case(&c, &ALL_MAPPINGS, &ALL_STRATEGIES, 192);
 }
 
 #[test]
 fn phong_sphere_n200_matches_quadrature() {
     let c = Case { name: "phong200", rd: Rgb::splat(0.2), rs: Rgb::splat(0.7), n: 200.0 };
-    check_case(&c, &ALL_MAPPINGS, &ALL_STRATEGIES, 64);
+    check_case(&c, &ALL_MAPPINGS, &ALL_STRATEGIES, 256);
 }
