@@ -6,11 +6,11 @@ use embrace::scene::procedural::{ground, uv_sphere, write_glb, write_latlong_hdr
 use glam::Vec3;
 use serde_json::json;
 
-/// A clear sky: a blue gradient over a dim ground and a small sun of about 1° radius.
+/// A clear sky: a blue gradient over a dim ground and a small sun of about 2.5° radius.
 fn sky(d: Vec3) -> Vec3 {
     let sun = Vec3::new(0.55, 0.55, 0.63).normalize();
-    if d.dot(sun) > 0.99985 {
-        return Vec3::new(2600.0, 2400.0, 2100.0);
+    if d.dot(sun) > 0.999 {
+        return Vec3::new(420.0, 390.0, 340.0);
     }
     if d.y < 0.0 {
         return Vec3::new(0.12, 0.10, 0.08);
@@ -28,7 +28,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         meshes: vec![
             uv_sphere(Vec3::new(-0.55, 0.5, 0.0), 0.5, 48, 96, true, 0),
             uv_sphere(Vec3::new(0.6, 0.35, 0.25), 0.35, 48, 96, true, 1),
-            ground(Vec3::ZERO, 4.0, 2),
+            ground(Vec3::ZERO, 40.0, 2),
         ],
         materials: vec![
             MaterialData::phong("glossy copper", [0.35, 0.18, 0.08], [0.5, 0.4, 0.3], 300.0),
