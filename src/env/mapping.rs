@@ -55,6 +55,7 @@ impl Mapping {
 
     /// [`Mapping::dir_to_uv`] unrounded, in f64 (cube points kept inside their face's cell), so
     /// that tests can bin a sample exactly as the texel lookup sees it.
+    #[cfg(test)]
     pub(crate) fn dir_to_uv_f64(self, d: Vec3) -> (f64, f64) {
         match self {
             Mapping::LatLong => latlong_uv64(d),
@@ -365,7 +366,8 @@ pub(crate) fn cube_face(d: Vec3) -> (Face, f64, f64) {
     let (x, y, z) = (d.x as f64, d.y as f64, d.z as f64);
     let (ax, ay, az) = (x.abs(), y.abs(), z.abs());
     // A zero or NaN direction has no face; −Z's centre is as good an answer as any.
-    if !(ax.max(ay).max(az) > 0.0) {
+    let largest = ax.max(ay).max(az);
+    if largest.is_nan() || largest <= 0.0 {
         return (Face::NegZ, 0.0, 0.0);
     }
     let (face, a, b) = if ax >= ay && ax >= az {

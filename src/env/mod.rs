@@ -455,10 +455,16 @@ fn check_shape(path: Option<&Path>, width: usize, height: usize, mapping: Mappin
         Some("has no texels".to_string())
     } else {
         match mapping {
-            Mapping::Cube if width % 4 != 0 || height % 3 != 0 || width / 4 != height / 3 => Some(
-                "is not a 4:3 horizontal cross (cube maps need width = 4S, height = 3S)"
-                    .to_string(),
-            ),
+            Mapping::Cube
+                if !width.is_multiple_of(4)
+                    || !height.is_multiple_of(3)
+                    || width / 4 != height / 3 =>
+            {
+                Some(
+                    "is not a 4:3 horizontal cross (cube maps need width = 4S, height = 3S)"
+                        .to_string(),
+                )
+            }
             Mapping::Angular if width != height => {
                 Some("is not square (angular light probes are square)".to_string())
             }
