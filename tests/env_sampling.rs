@@ -200,7 +200,49 @@ fn chi2_real_hdris() {
     }
 }
 
-/// `cargo test --release --test env_sampling -- --ignored --nocapture` prints ns per sample.
+#[test]
+fn chi2_real_probe() {
+    let Some(path) = asset("probes/rnl_probe.hdr") else {
+        return;
+    };
+    let (e, _) = Environment::load(&path, Mapping::Angular, 1.0, 0.0, false)
+        .unwrap_or_else(|err| panic!("{err}"));
+    // 4×4-texel blocks; the rim's clipped texels are read at their centres only, which misses
+    // a sliver of mass where J → 0, hence the looser normalisation check.
+    let r = block_chi2(&e, (225, 225), 400_000);
+    assert!(r.passed, "rnl_probe: {r}");
+    assert!((r.pdf_integral - 1.0).abs() < 1e-3, "rnl_probe: {r}");
+    eprintln!("rnl_probe (angular): {r}");
+}
+
+/// CPU seconds this thread has used (utime + stime from /proc, 10 ms ticks), or `None` off Linux:
+/// on a shared machine wall-clock time mostly measures the other jobs.
+fn thread_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/thread-self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
+/// Runs `f` n times; (wall ns, CPU ns) per call.
+fn time_per_call(n: usize, mut f: impl FnMut()) -> (f64, Option<f64>) {
+    let cpu0 = thread_cpu_seconds();
+    let t = std::time::Instant::now();
+    for _ in 0..n {
+        f();
+    }
+    let wall = t.elapsed().as_nanos() as f64 / n as f64;
+    let cpu = match (cpu0, thread_cpu_seconds()) {
+        (Some(a), Some(b)) => Some((b - a) * 1e9 / n as f64),
+        _ => None,
+    };
+    (wall, cpu)
+}
+
+/// `cargo test --test env_sampling time_ -- --ignored --nocapture` prints ns per sample
+/// (wall and thread CPU time; add `CARGO_PROFILE_DEV_OPT_LEVEL=3` for optimised code).
 #[test]
 #[ignore]
 fn time_sampling_quarry() {
@@ -211,26 +253,34 @@ fn time_sampling_quarry() {
     let (e, _) = Environment::load(&path, Mapping::LatLong, 1.0, 0.0, false)
         .unwrap_or_else(|err| panic!("{err}"));
     let load = t0.elapsed();
-    let n = 2_000_000;
-    let mut rng = Lcg(1);
-    let t = std::time::Instant::now();
+    let n = 4_000_000;
     let mut acc = 0.0f32;
-    for _ in 0..n {
+    let mut rng = Lcg(1);
+    let (ws, cs) = time_per_call(n, || {
         if let Some(s) = e.sample(rng.next()) {
             acc += s.pdf;
         }
-    }
-    let ns_sample = t.elapsed().as_nanos() as f64 / n as f64;
-    let t = std::time::Instant::now();
+    });
     let mut rng = Lcg(2);
-    for _ in 0..n {
-        let u = rng.next();
-        let d = Mapping::LatLong.uv_to_dir(u).unwrap_or(glam::Vec3::Y);
+    let (wp, cp) = time_per_call(n, || {
+        let d = Mapping::LatLong
+            .uv_to_dir(rng.next())
+            .unwrap_or(glam::Vec3::Y);
         acc += e.pdf(d);
-    }
-    let ns_pdf = t.elapsed().as_nanos() as f64 / n as f64;
+    });
+    let mut rng = Lcg(2);
+    let (wu, cu) = time_per_call(n, || {
+        acc += Mapping::LatLong
+            .uv_to_dir(rng.next())
+            .unwrap_or(glam::Vec3::Y)
+            .x;
+    });
     eprintln!(
-        "quarry 1024×512: load+build {:.1} ms, sample {ns_sample:.1} ns, pdf {ns_pdf:.1} ns (includes uv→dir) [{acc:e}]",
-        load.as_secs_f64() * 1e3
+        "quarry 1024×512: load+build {:.1} ms; ns per call wall/CPU: sample {ws:.0}/{:.0}, \
+         uv_to_dir+pdf {wp:.0}/{:.0}, uv_to_dir alone {wu:.0}/{:.0} [{acc:e}]",
+        load.as_secs_f64() * 1e3,
+        cs.unwrap_or(f64::NAN),
+        cp.unwrap_or(f64::NAN),
+        cu.unwrap_or(f64::NAN),
     );
 }

@@ -63,6 +63,8 @@ pub struct Environment {
     dist: Option<Distribution2D>,
     /// latlong only: the exact solid angle of a texel in each row, 2π/W·(cos θ₀ − cos θ₁).
     row_solid_angle: Vec<f64>,
+    /// latlong only: cos θ at each row edge, cos(π y/H) for y = 0..=H (saves two cos per sample).
+    row_edge_cos: Vec<f64>,
     /// Σ Y(texel)·Ω(texel) with scale applied: the map's luminance integral over the sphere.
     luminance_integral: f64,
 }
@@ -84,6 +86,7 @@ impl Environment {
             to_world: Mat3::IDENTITY,
             dist: None,
             row_solid_angle: vec![4.0 * PI],
+            row_edge_cos: vec![1.0, -1.0],
             luminance_integral: 0.0,
         };
         let w = luminance(texel) as f64 * 4.0 * PI;
@@ -187,15 +190,17 @@ impl Environment {
             to_world: to_map.transpose(),
             dist: None,
             row_solid_angle: Vec::new(),
+            row_edge_cos: Vec::new(),
             luminance_integral: 0.0,
         };
         if mapping == Mapping::LatLong {
-            env.row_solid_angle = (0..height)
-                .map(|y| {
-                    let c0 = (PI * y as f64 / height as f64).cos();
-                    let c1 = (PI * (y + 1) as f64 / height as f64).cos();
-                    2.0 * PI / width as f64 * (c0 - c1)
-                })
+            env.row_edge_cos = (0..=height)
+                .map(|y| (PI * y as f64 / height as f64).cos())
+                .collect();
+            env.row_solid_angle = env
+                .row_edge_cos
+                .windows(2)
+                .map(|c| 2.0 * PI / width as f64 * (c[0] - c[1]))
                 .collect();
         }
         let mut weights = vec![0f32; width * height];
@@ -428,7 +433,7 @@ impl Environment {
     /// Bytes held: texels (12 each) plus the distribution's f64 CDFs ((W+1)·H + H + 1 entries).
     pub fn memory_bytes(&self) -> usize {
         let texels = self.texels.len() * std::mem::size_of::<Rgb>();
-        let rows = self.row_solid_angle.len() * 8;
+        let rows = (self.row_solid_angle.len() + self.row_edge_cos.len()) * 8;
         let dist = if self.dist.is_some() {
             ((self.width + 1) * self.height + self.height + 1) * 8
                 + self.height * 4 * std::mem::size_of::<usize>()
