@@ -41,7 +41,8 @@ impl Mapping {
         }
     }
 
-    /// Whole-image uv ∈ [0,1)² of a unit direction in the map frame; defined for every unit `d`.
+    /// Whole-image uv ∈ [0,1)² of a direction in the map frame (any length; exactly −Z, which is
+    /// the whole angular rim, goes to the rim point (0, ½) rather than SPEC's r = 0 centre).
     pub fn dir_to_uv(self, d: Vec3) -> Vec2 {
         match self {
             Mapping::LatLong => latlong_dir_to_uv(d),
