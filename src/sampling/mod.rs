@@ -3,6 +3,7 @@
 
 pub mod chi2;
 pub mod continuous;
+pub mod convergence;
 pub mod distribution;
 pub mod distribution2d;
 pub mod estimator;
