@@ -27,7 +27,7 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Render a glTF scene to OpenEXR.
-    Render(RenderArgs),
+    Render(Box<RenderArgs>),
     /// Describe a scene: triangles, meshes, materials, bounds, camera, memory.
     Info(InfoArgs),
     /// Raw ray rates of each compiled backend, BVH build time and memory per triangle.

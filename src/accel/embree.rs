@@ -185,9 +185,11 @@ impl<'a> EmbreeAccel<'a> {
     #[cfg(embree3)]
     fn context() -> sys::RTCIntersectContext {
         // rtcInitIntersectContext is force-inlined C, so bindgen emits nothing for it.
-        let mut ctx = sys::RTCIntersectContext::default();
-        ctx.flags = sys::RTCIntersectContextFlags_RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
-        ctx.filter = None;
+        let mut ctx = sys::RTCIntersectContext {
+            flags: sys::RTCIntersectContextFlags_RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT,
+            filter: None,
+            ..Default::default()
+        };
         for id in ctx.instID.iter_mut() {
             *id = INVALID_ID;
         }

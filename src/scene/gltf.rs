@@ -260,7 +260,7 @@ fn primitive(
         Some(ix) => ix.into_u32().collect(),
         None => (0..n as u32).collect(),
     };
-    if flat.len() % 3 != 0 {
+    if !flat.len().is_multiple_of(3) {
         return Err(Error::file(path, format!("{}: {} indices is not a multiple of 3", what(), flat.len())));
     }
     if let Some(bad) = flat.iter().find(|&&i| i as usize >= n) {

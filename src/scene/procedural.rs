@@ -154,7 +154,7 @@ pub fn to_gltf(spec: &SceneSpec) -> (Value, Vec<u8>) {
     let mut meshes = Vec::new();
     let mut nodes = Vec::new();
     let mut push_view = |bin: &mut Vec<u8>, bytes: &[u8], target: u32| {
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         let off = bin.len();
@@ -186,7 +186,7 @@ pub fn to_gltf(spec: &SceneSpec) -> (Value, Vec<u8>) {
         meshes.push(json!({"name": format!("mesh{i}"), "primitives": [{"attributes": attributes, "indices": accessors.len() - 1, "material": m.material, "mode": 4}]}));
         nodes.push(json!({"name": format!("mesh{i}"), "mesh": i}));
     }
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let materials: Vec<Value> = spec
@@ -229,7 +229,7 @@ pub fn to_gltf(spec: &SceneSpec) -> (Value, Vec<u8>) {
 /// Packs glTF JSON and a binary buffer as a `.glb` byte string.
 pub fn glb_bytes(json: &Value, bin: &[u8]) -> Vec<u8> {
     let mut text = json.to_string().into_bytes();
-    while text.len() % 4 != 0 {
+    while !text.len().is_multiple_of(4) {
         text.push(b' ');
     }
     let total = 12 + 8 + text.len() + 8 + bin.len();
