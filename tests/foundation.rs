@@ -3,15 +3,13 @@
 
 mod common;
 
-use embrace::accel::{self, Ray};
+use embrace::accel;
 use embrace::env::Environment;
 use embrace::integrator::{Heuristic, Integrator, Settings, Strategy};
 use embrace::sampling::SamplerKind;
-use embrace::scene::procedural::{sphere_cloud, write_glb, MaterialData, SceneSpec};
 use embrace::scene::Scene;
 use embrace::Rgb;
-use glam::{Vec2, Vec3};
-use rand_core::{RngCore, SeedableRng};
+use glam::Vec2;
 
 fn settings(scene: &Scene, size: u32, spp: u32, strategy: Strategy) -> Settings {
     Settings {
@@ -27,89 +25,6 @@ fn settings(scene: &Scene, size: u32, spp: u32, strategy: Strategy) -> Settings 
         threads: 2,
         camera: scene.camera(None, 1.0).expect("camera"),
     }
-}
-
-/// The mesh for the agreement test: the 100k-triangle Stanford bunny when the shared assets are
-/// present, else a procedural mesh of 60k overlapping-sphere triangles (never a silent pass).
-fn agreement_mesh(dir: &std::path::Path) -> Scene {
-    if let Some(p) = common::asset("models/stanford_bunny_100k.glb") {
-        return Scene::load(&p).expect("load bunny");
-    }
-    eprintln!("note: using a procedural 60k-triangle mesh instead");
-    let spec = SceneSpec {
-        meshes: vec![sphere_cloud(20, 25, 60, 0)],
-        materials: vec![MaterialData::phong("m", [0.5; 3], [0.0; 3], 0.0)],
-        ..Default::default()
-    };
-    let p = dir.join("cloud.glb");
-    write_glb(&spec, &p).expect("write");
-    Scene::load(&p).expect("load")
-}
-
-fn unit(r: &mut rand_pcg::Pcg32) -> f32 {
-    (r.next_u32() >> 8) as f32 / (1u32 << 24) as f32
-}
-
-#[cfg(all(feature = "embree", feature = "obvhs"))]
-#[test]
-fn backends_agree_on_a_real_mesh() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let scene = agreement_mesh(dir.path());
-    assert!(scene.triangle_count() >= 50_000, "mesh has {} triangles", scene.triangle_count());
-    let a = accel::build(&scene, Some("embree")).expect("embree");
-    let b = accel::build(&scene, Some("obvhs")).expect("obvhs");
-    let cam = scene.camera(None, 1.0).expect("camera");
-    let mut rng = rand_pcg::Pcg32::seed_from_u64(1);
-    let mut rays = Vec::new();
-    for _ in 0..50_000 {
-        let d = cam.direction(unit(&mut rng) * 256.0, unit(&mut rng) * 256.0, 256, 256);
-        rays.push(Ray::new(cam.position, d));
-    }
-    // Rays leaving random surface points in uniformly random directions, offset like the
-    // integrator offsets continuation rays.
-    let eps = 5e-5 * scene.bounding_sphere().1;
-    let mesh_tris: Vec<(usize, usize)> =
-        scene.meshes.iter().enumerate().flat_map(|(g, m)| (0..m.indices.len()).map(move |i| (g, i))).collect();
-    while rays.len() < 100_000 {
-        let (g, i) = mesh_tris[(rng.next_u32() as usize) % mesh_tris.len()];
-        let [p0, p1, p2] = scene.meshes[g].triangle(i);
-        let (mut u, mut v) = (unit(&mut rng), unit(&mut rng));
-        if u + v > 1.0 {
-            (u, v) = (1.0 - u, 1.0 - v);
-        }
-        let p = p0 + (p1 - p0) * u + (p2 - p0) * v;
-        let ng = (p1 - p0).cross(p2 - p0).normalize_or_zero();
-        let z = 1.0 - 2.0 * unit(&mut rng);
-        let phi = 2.0 * std::f32::consts::PI * unit(&mut rng);
-        let r = (1.0 - z * z).max(0.0).sqrt();
-        let d = Vec3::new(r * phi.cos(), r * phi.sin(), z);
-        let side = if d.dot(ng) >= 0.0 { ng } else { -ng };
-        rays.push(Ray::new(p + side * eps, d));
-    }
-    let (mut same_hit, mut same_prim, mut both, mut hits) = (0usize, 0usize, 0usize, 0usize);
-    let mut worst_dt = 0f32;
-    for r in &rays {
-        let (ha, hb) = (a.intersect(r), b.intersect(r));
-        assert_eq!(a.occluded(r), ha.is_some());
-        assert_eq!(b.occluded(r), hb.is_some());
-        if ha.is_some() == hb.is_some() {
-            same_hit += 1;
-        }
-        if let (Some(x), Some(y)) = (ha, hb) {
-            both += 1;
-            if (x.geom, x.prim) == (y.geom, y.prim) {
-                same_prim += 1;
-            }
-            worst_dt = worst_dt.max((x.t - y.t).abs() / x.t.max(1e-30));
-        }
-        hits += ha.is_some() as usize;
-    }
-    let n = rays.len() as f64;
-    eprintln!("hits {hits}, same hit/miss {same_hit}, same prim {same_prim}/{both}, worst |Δt|/t {worst_dt:e}");
-    assert!(hits > 30_000, "too few hits ({hits}) for the test to mean anything");
-    assert!(same_hit as f64 / n >= 0.9999, "hit/miss agreement {}", same_hit as f64 / n);
-    assert!(same_prim as f64 / both as f64 >= 0.999, "primitive agreement {}", same_prim as f64 / both as f64);
-    assert!(worst_dt <= 1e-4, "worst relative Δt {worst_dt}");
 }
 
 /// Mean and standard error of the pixels accepted by `keep`, from the image's own variances.
@@ -172,24 +87,117 @@ fn furnace_diffuse_sphere_is_its_albedo() {
     }
 }
 
+/// Cross-checks that need both backends in one binary.
 #[cfg(all(feature = "embree", feature = "obvhs"))]
-#[test]
-fn both_backends_render_the_same_image() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let scene_path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/studio.glb");
-    let scene = Scene::load(&scene_path).expect("load");
-    let env = Environment::uniform(Rgb::new(0.9, 0.95, 1.0));
-    let _ = dir;
-    let mut images = Vec::new();
-    for backend in ["embree", "obvhs"] {
-        let accel = accel::build(&scene, Some(backend)).expect("accel");
-        let s = settings(&scene, 64, 4, Strategy::Mis);
-        let out =
-            Integrator::new(&scene, accel.as_ref(), &env, s).expect("integrator").render(&|_, _| {}).expect("render");
-        images.push(out.film.pixels);
+mod backends {
+    use super::*;
+    use embrace::accel::Ray;
+    use embrace::scene::procedural::{sphere_cloud, write_glb, MaterialData, SceneSpec};
+    use glam::Vec3;
+    use rand_core::{RngCore, SeedableRng};
+
+    /// The mesh for the agreement test: the 100k-triangle Stanford bunny when the shared assets are
+    /// present, else a procedural mesh of 60k overlapping-sphere triangles (never a silent pass).
+    fn agreement_mesh(dir: &std::path::Path) -> Scene {
+        if let Some(p) = common::asset("models/stanford_bunny_100k.glb") {
+            return Scene::load(&p).expect("load bunny");
+        }
+        eprintln!("note: using a procedural 60k-triangle mesh instead");
+        let spec = SceneSpec {
+            meshes: vec![sphere_cloud(20, 25, 60, 0)],
+            materials: vec![MaterialData::phong("m", [0.5; 3], [0.0; 3], 0.0)],
+            ..Default::default()
+        };
+        let p = dir.join("cloud.glb");
+        write_glb(&spec, &p).expect("write");
+        Scene::load(&p).expect("load")
     }
-    let same = images[0].iter().zip(&images[1]).filter(|(a, b)| a == b).count();
-    let frac = same as f64 / images[0].len() as f64;
-    eprintln!("bit-identical pixels: {same}/{} ({frac})", images[0].len());
-    assert!(frac >= 0.999, "only {frac} of pixels are bit-identical");
+
+    fn unit(r: &mut rand_pcg::Pcg32) -> f32 {
+        (r.next_u32() >> 8) as f32 / (1u32 << 24) as f32
+    }
+
+    #[test]
+    fn backends_agree_on_a_real_mesh() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let scene = agreement_mesh(dir.path());
+        assert!(scene.triangle_count() >= 50_000, "mesh has {} triangles", scene.triangle_count());
+        let a = accel::build(&scene, Some("embree")).expect("embree");
+        let b = accel::build(&scene, Some("obvhs")).expect("obvhs");
+        let cam = scene.camera(None, 1.0).expect("camera");
+        let mut rng = rand_pcg::Pcg32::seed_from_u64(1);
+        let mut rays = Vec::new();
+        for _ in 0..50_000 {
+            let d = cam.direction(unit(&mut rng) * 256.0, unit(&mut rng) * 256.0, 256, 256);
+            rays.push(Ray::new(cam.position, d));
+        }
+        // Rays leaving random surface points in uniformly random directions, offset like the
+        // integrator offsets continuation rays.
+        let eps = 5e-5 * scene.bounding_sphere().1;
+        let mesh_tris: Vec<(usize, usize)> =
+            scene.meshes.iter().enumerate().flat_map(|(g, m)| (0..m.indices.len()).map(move |i| (g, i))).collect();
+        while rays.len() < 100_000 {
+            let (g, i) = mesh_tris[(rng.next_u32() as usize) % mesh_tris.len()];
+            let [p0, p1, p2] = scene.meshes[g].triangle(i);
+            let (mut u, mut v) = (unit(&mut rng), unit(&mut rng));
+            if u + v > 1.0 {
+                (u, v) = (1.0 - u, 1.0 - v);
+            }
+            let p = p0 + (p1 - p0) * u + (p2 - p0) * v;
+            let ng = (p1 - p0).cross(p2 - p0).normalize_or_zero();
+            let z = 1.0 - 2.0 * unit(&mut rng);
+            let phi = 2.0 * std::f32::consts::PI * unit(&mut rng);
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            let d = Vec3::new(r * phi.cos(), r * phi.sin(), z);
+            let side = if d.dot(ng) >= 0.0 { ng } else { -ng };
+            rays.push(Ray::new(p + side * eps, d));
+        }
+        let (mut same_hit, mut same_prim, mut both, mut hits) = (0usize, 0usize, 0usize, 0usize);
+        let mut worst_dt = 0f32;
+        for r in &rays {
+            let (ha, hb) = (a.intersect(r), b.intersect(r));
+            assert_eq!(a.occluded(r), ha.is_some());
+            assert_eq!(b.occluded(r), hb.is_some());
+            if ha.is_some() == hb.is_some() {
+                same_hit += 1;
+            }
+            if let (Some(x), Some(y)) = (ha, hb) {
+                both += 1;
+                if (x.geom, x.prim) == (y.geom, y.prim) {
+                    same_prim += 1;
+                }
+                worst_dt = worst_dt.max((x.t - y.t).abs() / x.t.max(1e-30));
+            }
+            hits += ha.is_some() as usize;
+        }
+        let n = rays.len() as f64;
+        eprintln!("hits {hits}, same hit/miss {same_hit}, same prim {same_prim}/{both}, worst |Δt|/t {worst_dt:e}");
+        assert!(hits > 30_000, "too few hits ({hits}) for the test to mean anything");
+        assert!(same_hit as f64 / n >= 0.9999, "hit/miss agreement {}", same_hit as f64 / n);
+        assert!(same_prim as f64 / both as f64 >= 0.999, "primitive agreement {}", same_prim as f64 / both as f64);
+        assert!(worst_dt <= 1e-4, "worst relative Δt {worst_dt}");
+    }
+
+    #[test]
+    fn both_backends_render_the_same_image() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let scene_path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/studio.glb");
+        let scene = Scene::load(&scene_path).expect("load");
+        let env = Environment::uniform(Rgb::new(0.9, 0.95, 1.0));
+        let _ = dir;
+        let mut images = Vec::new();
+        for backend in ["embree", "obvhs"] {
+            let accel = accel::build(&scene, Some(backend)).expect("accel");
+            let s = settings(&scene, 64, 4, Strategy::Mis);
+            let out = Integrator::new(&scene, accel.as_ref(), &env, s)
+                .expect("integrator")
+                .render(&|_, _| {})
+                .expect("render");
+            images.push(out.film.pixels);
+        }
+        let same = images[0].iter().zip(&images[1]).filter(|(a, b)| a == b).count();
+        let frac = same as f64 / images[0].len() as f64;
+        eprintln!("bit-identical pixels: {same}/{} ({frac})", images[0].len());
+        assert!(frac >= 0.999, "only {frac} of pixels are bit-identical");
+    }
 }
