@@ -246,7 +246,7 @@ fn config(num_tests: usize, seed: u64) -> ChiSquareConfig {
     }
 }
 
-/// Histograms `cfg.samples` draws of `sample` (three uniforms, PCG32 from `cfg.seed`) in the
+/// Histograms `cfg.samples` draws of `sample` (three uniforms in (0, 1), PCG32) in the
 /// lobe bins of (wo, n) and tests them against `pdf` with the harness's statistics.
 fn lobe_test(
     wo: Vec3,
@@ -258,7 +258,11 @@ fn lobe_test(
     let bins = LobeBins::new(wo, n, cfg.resolution.0);
     let expected = bins.expected(pdf);
     let mut rng = Pcg32::new(cfg.seed, 0xda3e_39cb_94b9_5bdb);
-    let mut uniform = || (rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32;
+    // Open-interval uniforms (k + ½)/2²³ (23 bits, so the largest, 1 − 2⁻²⁴, is an f32 below
+    // 1): an exact u = 0 turns a cosine or lobe sample into a horizon direction (cos θ = 0,
+    // weight zero, returned as None) with probability 2⁻²⁴, and a None where the pdf has all its
+    // mass on the bins is, rightly, an outright failure.
+    let mut uniform = || ((rng.next_u32() >> 9) as f32 + 0.5) / (1u32 << 23) as f32;
     let mut observed = vec![0.0; bins.bins()];
     let (mut unbinned, mut bad) = (0usize, None);
     for _ in 0..cfg.samples {

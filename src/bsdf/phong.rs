@@ -188,16 +188,16 @@ impl Phong {
         (f, pdf)
     }
 
-    /// Draws wi: with probability pd (`u_component` < pd) a cosine-weighted direction about z,
-    /// else a cos^n lobe direction about R (both from `u`); `None` is a zero-weight sample (lobe
-    /// direction below the surface, wo.z ≤ 0, black BRDF, or a zero pdf) that the caller counts.
+    /// Draws wi: with probability pd (`u_component` < pd, or ps = 0) a cosine-weighted direction
+    /// about z, else a cos^n lobe direction about R (both from `u`); `None` is a zero-weight
+    /// sample (lobe direction below the surface, wo.z ≤ 0, black BRDF, zero pdf) to be counted.
     pub fn sample(&self, wo: Vec3, u_component: f32, u: Vec2) -> Option<BsdfSample> {
         if self.is_black() || !positive(wo.z) {
             return None;
         }
-        // `<` (not the seed's `<=`): with pd = 0 the diffuse branch is never taken, with pd = 1
-        // always, for u_component ∈ [0, 1).
-        let wi = if u_component < self.pd {
+        // `<` (not the seed's `<=`): with pd = 0 the diffuse branch is never taken. `ps == 0`
+        // too, so that u_component = 1 (a caller's closed interval) cannot pick an empty lobe.
+        let wi = if u_component < self.pd || self.ps == 0.0 {
             square_to_cosine_hemisphere(u)
         } else {
             let r = mirror(wo).normalize_or_zero();
@@ -253,6 +253,30 @@ mod tests {
             let sum = p.diffuse_probability() + p.specular_probability();
             assert!((sum - 1.0).abs() <= 1e-6, "{d} {s}: pd + ps = {sum}");
         }
+        // And over a deterministic spread of random reflectances, zeros included.
+        let mut x = 0x2545_f491_u32;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            let v = (x >> 8) as f32 / (1u32 << 24) as f32;
+            if v < 0.1 {
+                0.0
+            } else {
+                v
+            }
+        };
+        for _ in 0..10_000 {
+            let d = Rgb::new(next(), next(), next());
+            let s = Rgb::new(next(), next(), next()) * next();
+            let p = Phong::new(d, s, 1.0);
+            let sum = p.diffuse_probability() + p.specular_probability();
+            if d == Rgb::ZERO && s == Rgb::ZERO {
+                assert!(p.is_black());
+            } else {
+                assert!((sum - 1.0).abs() <= 1e-6, "{d} {s}: pd + ps = {sum}");
+            }
+        }
         let black = Phong::new(Rgb::ZERO, Rgb::ZERO, 10.0);
         assert!(black.is_black());
         assert_eq!(black.diffuse_probability(), 0.0);
@@ -271,6 +295,26 @@ mod tests {
         let p = Phong::new(Rgb::splat(0.2), Rgb::splat(0.6), 5.0);
         assert!((p.diffuse_probability() - 0.25).abs() < 1e-6);
         assert!((p.specular_probability() - 0.75).abs() < 1e-6);
+    }
+
+    #[test]
+    fn component_choice_respects_empty_components() {
+        // u_component = 1 (a closed-interval caller) must not pick the empty lobe of a pure
+        // diffuse BRDF: at grazing wo that lobe would put the direction below the surface.
+        let wo = Vec3::new(1.0, 0.0, 0.01).normalize();
+        let diffuse = Phong::new(Rgb::splat(0.5), Rgb::ZERO, 10.0);
+        for uy in [0.1, 0.5, 0.9] {
+            let s = diffuse
+                .sample(wo, 1.0, Vec2::new(0.5, uy))
+                .expect("a diffuse sample");
+            assert!((s.weight - Rgb::splat(0.5)).abs().max_element() < 1e-5);
+        }
+        // u_component = 0 never picks the empty diffuse side of a pure specular BRDF.
+        let spec = Phong::new(Rgb::ZERO, Rgb::splat(0.5), 1e4);
+        let s = spec
+            .sample(Vec3::Z, 0.0, Vec2::splat(0.5))
+            .expect("a lobe sample");
+        assert!(s.wi.z > 0.99);
     }
 
     #[test]
