@@ -2,8 +2,8 @@
 //! per-pixel scrambling and order-independent determinism.
 
 use embrace::sampling::convergence::{
-    estimate_pixel, log_log_slope, product, rmse_curve, smooth_2d, ConvergencePoint,
-    SMOOTH_2D_INTEGRAL,
+    disk_2d, estimate_pixel, log_log_slope, product, rmse_curve, smooth_2d, ConvergencePoint,
+    DISK_2D_INTEGRAL, SMOOTH_2D_INTEGRAL,
 };
 use embrace::sampling::{PixelSampler, Sampler, SamplerKind};
 
@@ -55,6 +55,26 @@ fn convergence_slopes() {
                 );
             }
             _ => assert!(s <= -0.7, "{report}"),
+        }
+    }
+    eprintln!("{report}");
+}
+
+/// A discontinuous integrand (a disk's edge, as at a shadow boundary): stratified and QMC
+/// generators fall back to about N^-3/4 (the theory for an edge in 2D), random stays at N^-1/2.
+/// Measured with 64 pixels: random −0.50, stratified −0.74, nrooks −0.50, halton −0.76, sobol −0.74.
+#[test]
+fn convergence_slopes_discontinuous() {
+    let ns = [16, 64, 256, 1024, 4096, 16384];
+    let mut report = String::new();
+    for kind in SamplerKind::ALL {
+        let (s, _) = slope(kind, 2, &disk_2d, DISK_2D_INTEGRAL, &ns, 64);
+        report += &format!("{kind}: slope {s:.3}\n");
+        match kind {
+            SamplerKind::Random | SamplerKind::NRooks => {
+                assert!((s + 0.5).abs() < 0.12, "{report}")
+            }
+            _ => assert!((s + 0.75).abs() < 0.12, "{report}"),
         }
     }
     eprintln!("{report}");
