@@ -55,7 +55,7 @@ pub(crate) fn check_weights<T: Copy + Into<f64>>(
 }
 
 /// Discrete distribution over 0..n with P(i) ∝ wᵢ, sampled by bisection on the CDF
-/// cdf[0] = 0, cdf[i] = Σ_{k<i} w_k / Σ w, cdf[n] = 1 (stored in f64: weights spanning 10⁸ over
+/// `cdf[0] = 0`, `cdf[i] = Σ_{k<i} w_k / Σ w`, `cdf[n] = 1` (stored in f64: weights spanning 10⁸ over
 /// 10⁶ entries keep their relative precision).
 #[derive(Clone, Debug)]
 pub struct Distribution1D {
@@ -125,7 +125,7 @@ impl Distribution1D {
         &self.cdf
     }
 
-    /// P(i) = cdf[i+1] − cdf[i] = wᵢ / Σw (0 out of range).
+    /// P(i) = `cdf[i+1] − cdf[i]` = wᵢ / Σw (0 out of range).
     pub fn pmf(&self, i: usize) -> f32 {
         self.pmf_f64(i) as f32
     }
@@ -139,8 +139,8 @@ impl Distribution1D {
         }
     }
 
-    /// Index i with cdf[i] ≤ u < cdf[i+1] (bisection), its probability, and u re-scaled to
-    /// [0,1) within that bin: (u − cdf[i]) / P(i). A bin with P(i) = 0 is never returned.
+    /// Index i with `cdf[i] ≤ u < cdf[i+1]` (bisection), its probability, and u re-scaled to
+    /// [0,1) within that bin: `(u − cdf[i]) / P(i)`. A bin with P(i) = 0 is never returned.
     pub fn sample(&self, u: f32) -> (usize, f32, f32) {
         let (i, p, ur) = self.sample_f64(clamp_unit(u) as f64);
         (i, p as f32, ur as f32)
@@ -224,7 +224,7 @@ impl PiecewiseConstant1D {
 }
 
 /// Vose's alias table: O(1) sampling of P(i) ∝ wᵢ; bin i keeps i with probability qᵢ, else
-/// returns alias[i], and P(i) = (qᵢ + Σ_{j: alias[j]=i} (1 − q_j)) / n.
+/// returns `alias[i]`, and P(i) = `(qᵢ + Σ_{j: alias[j]=i} (1 − q_j)) / n`.
 #[derive(Clone, Debug)]
 pub struct AliasTable {
     bins: Vec<AliasBin>,

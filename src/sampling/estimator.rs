@@ -3,7 +3,7 @@
 
 use rand_core::RngCore;
 
-/// An estimate of an integral with its standard error sqrt(Var[F]/n).
+/// An estimate of an integral with its standard error sqrt(Var(F)/n).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Estimate {
     /// The estimated integral.

@@ -176,7 +176,7 @@ const fn first_primes<const N: usize>() -> [u32; N] {
     out
 }
 
-/// Bases of the Halton dimensions: dimension d uses PRIMES[d]; beyond, hashed random values.
+/// Bases of the Halton dimensions: dimension d uses `PRIMES[d]`; beyond, hashed random values.
 pub const PRIMES: [u32; 128] = first_primes::<128>();
 
 /// Radical inverse of `a` in `base` with digit j permuted by Kensler's permute seeded by
