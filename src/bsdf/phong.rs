@@ -284,16 +284,12 @@ mod tests {
         let wo = Vec3::new(1.0, 0.0, 0.01).normalize();
         let diffuse = Phong::new(Rgb::splat(0.5), Rgb::ZERO, 10.0);
         for uy in [0.1, 0.5, 0.9] {
-            let s = diffuse
-                .sample(wo, 1.0, Vec2::new(0.5, uy))
-                .expect("a diffuse sample");
+            let s = diffuse.sample(wo, 1.0, Vec2::new(0.5, uy)).expect("a diffuse sample");
             assert!((s.weight - Rgb::splat(0.5)).abs().max_element() < 1e-5);
         }
         // u_component = 0 never picks the empty diffuse side of a pure specular BRDF.
         let spec = Phong::new(Rgb::ZERO, Rgb::splat(0.5), 1e4);
-        let s = spec
-            .sample(Vec3::Z, 0.0, Vec2::splat(0.5))
-            .expect("a lobe sample");
+        let s = spec.sample(Vec3::Z, 0.0, Vec2::splat(0.5)).expect("a lobe sample");
         assert!(s.wi.z > 0.99);
     }
 
