@@ -193,3 +193,89 @@ fn info_reports_the_scene() {
     assert!(v["scene_bytes"].as_u64().unwrap_or(0) > 0);
     assert_eq!(v["camera"], serde_json::Value::Null);
 }
+
+fn write_hdr(path: &Path, w: u32, h: u32, texel: impl Fn(u32, u32) -> [f32; 3]) {
+    // A flat (uncompressed) Radiance file with RGBE texels; NaN and negative values are written
+    // with exponent bits that decode to them only through our own encoder below.
+    use std::io::Write;
+    let mut f = std::fs::File::create(path).expect("create");
+    write!(f, "#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y {h} +X {w}\n").expect("header");
+    for y in 0..h {
+        for x in 0..w {
+            let c = texel(x, y);
+            let m = c[0].max(c[1]).max(c[2]);
+            let bytes = if m < 1e-32 {
+                [0, 0, 0, 0]
+            } else {
+                let e = m.log2().floor() as i32 + 1;
+                let s = 256.0 / 2f32.powi(e);
+                [(c[0] * s) as u8, (c[1] * s) as u8, (c[2] * s) as u8, (e + 128) as u8]
+            };
+            f.write_all(&bytes).expect("texel");
+        }
+    }
+}
+
+#[test]
+fn bad_environment_maps_exit_2_naming_the_file() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let scene = common::furnace_sphere(d, 0.5);
+    let scene = scene.to_str().expect("utf-8").to_owned();
+    std::fs::write(d.join("empty.hdr"), b"").expect("write");
+    write_hdr(&d.join("ok.hdr"), 16, 8, |_, _| [1.0, 1.0, 1.0]);
+    let full = std::fs::read(d.join("ok.hdr")).expect("read");
+    std::fs::write(d.join("truncated.hdr"), &full[..full.len() - 100]).expect("write");
+    std::fs::write(d.join("zero.hdr"), b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 0 +X 0\n").expect("write");
+    write_hdr(&d.join("cube.hdr"), 16, 8, |_, _| [1.0, 1.0, 1.0]);
+    // An EXR with a luminance channel only.
+    {
+        use exr::prelude::*;
+        let ch = AnyChannel::new("Y", FlatSamples::F32(vec![1.0f32; 16]));
+        let layer = Layer::new(
+            (4, 4),
+            LayerAttributes::named("y"),
+            Encoding::FAST_LOSSLESS,
+            AnyChannels::sort(SmallVec::from_vec(vec![ch])),
+        );
+        Image::from_layer(layer).write().to_file(d.join("lum.exr")).expect("write exr");
+    }
+    // An EXR with NaN texels: 3 of 16.
+    embrace::film::write_exr(
+        &d.join("nan.exr"),
+        4,
+        4,
+        &(0..16)
+            .map(|i| if i % 5 == 0 && i > 0 { embrace::Rgb::splat(f32::NAN) } else { embrace::Rgb::ONE })
+            .collect::<Vec<_>>(),
+    )
+    .expect("write nan exr");
+    let keep = ["furnace.glb", "empty.hdr", "ok.hdr", "truncated.hdr", "zero.hdr", "cube.hdr", "lum.exr", "nan.exr"];
+    for (env, extra, what) in [
+        ("empty.hdr", None, "empty file"),
+        ("truncated.hdr", None, "truncated .hdr"),
+        ("lum.exr", None, "EXR without RGB"),
+        ("zero.hdr", None, "0×0 map"),
+        ("cube.hdr", Some("cube"), "cube not 4:3"),
+        ("nan.exr", None, "NaN texels"),
+        ("missing.hdr", None, "missing map"),
+    ] {
+        let mut args = vec!["render", scene.as_str(), "--env", env, "--width", "8", "--height", "8", "--spp", "1"];
+        if let Some(m) = extra {
+            args.extend(["--env-mapping", m]);
+        }
+        let out = run(&args, d);
+        assert_input_error(&out, d, &keep, what);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(env), "{what}: message should name {env}: {err}");
+    }
+    // --env-sanitize renders the NaN map and says how many texels it zeroed.
+    let out = run(
+        &["render", &scene, "--env", "nan.exr", "--env-sanitize", "--width", "8", "--height", "8", "--spp", "1"],
+        d,
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("zeroed 3 texel"), "{err}");
+    assert!(d.join("furnace.exr").is_file());
+}
