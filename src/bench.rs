@@ -1,36 +1,48 @@
-//! `embrace bench`: raw ray rates of each compiled backend (camera, incoherent bounce and shadow
-//! rays; 1 and 2 threads), BVH build time, and scene memory per triangle — measured side by side
-//! in one process so that ratios between backends are trustworthy on a noisy machine.
+//! `embrace bench`: raw ray rates of each compiled backend (camera rays singly and in packets,
+//! incoherent bounce rays, shadow rays; 1 and 2 threads), the full integrator's rates on the same
+//! mesh, BVH build time, scene memory per triangle and peak resident memory — all measured side by
+//! side in one process, so ratios between backends and against the raw rate are trustworthy on a
+//! noisy machine.
 
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use glam::Vec3;
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
-use crate::accel::{self, Accel, Ray};
+use crate::accel::{self, Accel, Hit, Ray, PACKET};
+use crate::env::{Environment, Mapping};
 use crate::error::{Error, Result};
+use crate::integrator::{Heuristic, Integrator, Settings, Strategy};
+use crate::sampling::SamplerKind;
+use crate::scene::procedural::{sphere_cloud, write_glb, MaterialData, SceneSpec};
 use crate::scene::Scene;
 
 /// The ray sets every backend traces: identical for all of them.
 pub struct RaySets {
-    /// Primary rays on a regular pixel grid.
+    /// Primary rays, in 4×4 pixel blocks so that each run of 16 is a coherent packet.
     pub camera: Vec<Ray>,
     /// Rays leaving camera-ray hit points in cosine-distributed directions.
     pub bounce: Vec<Ray>,
-    /// Segments from hit points towards fixed distant directions (occlusion queries).
+    /// Segments from hit points towards a fixed direction (occlusion queries).
     pub shadow: Vec<Ray>,
 }
 
-/// Builds the ray sets with a reference backend: a `side`×`side` camera grid, then one bounce
-/// and one shadow ray per camera hit.
+/// Builds the ray sets with a reference backend: a `side`×`side` camera grid (side rounded up to a
+/// multiple of 4), then one bounce and one shadow ray per camera hit.
 pub fn ray_sets(scene: &Scene, reference: &dyn Accel, side: u32) -> Result<RaySets> {
+    let side = side.div_ceil(4) * 4;
     let cam = scene.camera(None, 1.0)?;
     let eps = 5e-5 * scene.bounding_sphere().1;
     let mut camera = Vec::with_capacity((side * side) as usize);
-    for y in 0..side {
-        for x in 0..side {
-            camera.push(Ray::new(cam.position, cam.direction(x as f32 + 0.5, y as f32 + 0.5, side, side)));
+    for by in (0..side).step_by(4) {
+        for bx in (0..side).step_by(4) {
+            for y in by..by + 4 {
+                for x in bx..bx + 4 {
+                    camera.push(Ray::new(cam.position, cam.direction(x as f32 + 0.5, y as f32 + 0.5, side, side)));
+                }
+            }
         }
     }
     let mut bounce = Vec::new();
@@ -61,12 +73,24 @@ pub fn ray_sets(scene: &Scene, reference: &dyn Accel, side: u32) -> Result<RaySe
     Ok(RaySets { camera, bounce, shadow })
 }
 
-fn rate(accel: &dyn Accel, rays: &[Ray], threads: usize, occlusion: bool, repeats: usize) -> Result<f64> {
-    let pool = rayon::ThreadPoolBuilder::new()
+#[derive(Clone, Copy, PartialEq)]
+enum Kind {
+    Closest,
+    Packet,
+    Occlusion,
+}
+
+fn pool(threads: usize) -> Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
-        .map_err(|e| Error::internal(format!("thread pool: {e}")))?;
+        .map_err(|e| Error::internal(format!("thread pool: {e}")))
+}
+
+/// Rays per second over `repeats` passes of `rays`, split into chunks over `threads` workers.
+fn rate(accel: &dyn Accel, rays: &[Ray], threads: usize, kind: Kind, repeats: usize) -> Result<f64> {
     let chunk = 4096;
+    let pool = pool(threads)?;
     let t = Instant::now();
     let hits: usize = pool.install(|| {
         (0..repeats)
@@ -74,10 +98,18 @@ fn rate(accel: &dyn Accel, rays: &[Ray], threads: usize, occlusion: bool, repeat
                 rays.par_chunks(chunk)
                     .map(|c| {
                         accel.prepare_thread();
-                        if occlusion {
-                            c.iter().filter(|r| accel.occluded(r)).count()
-                        } else {
-                            c.iter().filter(|r| accel.intersect(r).is_some()).count()
+                        match kind {
+                            Kind::Closest => c.iter().filter(|r| accel.intersect(r).is_some()).count(),
+                            Kind::Occlusion => c.iter().filter(|r| accel.occluded(r)).count(),
+                            Kind::Packet => {
+                                let mut out = [None::<Hit>; PACKET];
+                                c.chunks(PACKET)
+                                    .map(|p| {
+                                        accel.intersect_packet(p, &mut out[..p.len()]);
+                                        out[..p.len()].iter().filter(|h| h.is_some()).count()
+                                    })
+                                    .sum()
+                            }
                         }
                     })
                     .sum::<usize>()
@@ -88,61 +120,165 @@ fn rate(accel: &dyn Accel, rays: &[Ray], threads: usize, occlusion: bool, repeat
     Ok((rays.len() * repeats) as f64 / t.elapsed().as_secs_f64())
 }
 
-/// Runs the benchmark and returns its JSON report (also printed as a table unless `json`).
-pub fn run(scene: &Scene, side: u32, repeats: usize, json_out: bool) -> Result<Value> {
-    let mut results = Vec::new();
-    let mut sets = None;
-    for &name in accel::COMPILED {
+/// Peak resident memory of this process in bytes (Linux `VmHWM`), if known.
+pub fn peak_rss() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// A procedural mesh of about `triangles` triangles: overlapping spheres, for depth complexity.
+pub fn procedural_scene(dir: &Path, triangles: usize) -> Result<PathBuf> {
+    let per_sphere = 9_800; // 50 rings × 100 segments × 2 − 2·100 pole triangles
+    let count = triangles.div_ceil(per_sphere).max(1) as u32;
+    let spec = SceneSpec {
+        meshes: vec![sphere_cloud(count, 50, 100, 0)],
+        materials: vec![MaterialData::phong("grey", [0.6; 3], [0.2; 3], 50.0)],
+        ..Default::default()
+    };
+    let path = dir.join(format!("embrace-bench-{count}spheres.glb"));
+    write_glb(&spec, &path)?;
+    Ok(path)
+}
+
+/// What `embrace bench` measures.
+pub struct BenchConfig {
+    /// Scenes to measure.
+    pub scenes: Vec<PathBuf>,
+    /// Environment map for the integrator run (a uniform sky when None).
+    pub env: Option<PathBuf>,
+    /// Camera grid side for the raw rays.
+    pub side: u32,
+    /// Passes over each ray set.
+    pub repeats: usize,
+    /// Integrator image side and spp.
+    pub image: u32,
+    /// Integrator samples per pixel.
+    pub spp: u32,
+}
+
+/// Runs the benchmark over every scene and compiled backend; returns the JSON report.
+pub fn run(cfg: &BenchConfig) -> Result<Value> {
+    let mut scenes = Vec::new();
+    for path in &cfg.scenes {
         let t = Instant::now();
-        let accel = accel::build(scene, Some(name))?;
-        let build_s = t.elapsed().as_secs_f64();
-        if sets.is_none() {
-            sets = Some(ray_sets(scene, accel.as_ref(), side)?);
+        let scene = Scene::load(path)?;
+        let load_s = t.elapsed().as_secs_f64();
+        let env = match &cfg.env {
+            Some(p) => Environment::load(p, Mapping::LatLong, 1.0, 0.0, true)?.0,
+            None => Environment::uniform(crate::Rgb::ONE),
+        };
+        let mut sets = None;
+        let mut backends = Vec::new();
+        for &name in accel::COMPILED {
+            let t = Instant::now();
+            let accel = accel::build(&scene, Some(name))?;
+            let build_s = t.elapsed().as_secs_f64();
+            if sets.is_none() {
+                sets = Some(ray_sets(&scene, accel.as_ref(), cfg.side)?);
+            }
+            let s = sets.as_ref().ok_or_else(|| Error::internal("ray sets"))?;
+            let mut per_threads = Vec::new();
+            for threads in [1usize, 2] {
+                let camera = rate(accel.as_ref(), &s.camera, threads, Kind::Closest, cfg.repeats)?;
+                let packet = rate(accel.as_ref(), &s.camera, threads, Kind::Packet, cfg.repeats)?;
+                let bounce = rate(accel.as_ref(), &s.bounce, threads, Kind::Closest, cfg.repeats)?;
+                let shadow = rate(accel.as_ref(), &s.shadow, threads, Kind::Occlusion, cfg.repeats)?;
+                let settings = Settings {
+                    width: cfg.image,
+                    height: cfg.image,
+                    spp: cfg.spp,
+                    max_depth: 8,
+                    strategy: Strategy::Mis,
+                    heuristic: Heuristic::Power,
+                    sampler: SamplerKind::Sobol,
+                    scramble: true,
+                    seed: 0,
+                    threads,
+                    camera: scene.camera(None, 1.0)?,
+                };
+                let integrator = Integrator::new(&scene, accel.as_ref(), &env, settings)?;
+                let out = integrator.render(&|_, _| {})?;
+                let r = out.rays;
+                // The time the same rays would take at the raw rates, over the time they took.
+                let raw_s = r.camera as f64 / packet.max(camera) + r.bounce as f64 / bounce + r.shadow as f64 / shadow;
+                let paths = (cfg.image * cfg.image * cfg.spp) as f64;
+                per_threads.push(json!({
+                    "threads": threads,
+                    "camera_mrays": camera / 1e6,
+                    "camera_packet_mrays": packet / 1e6,
+                    "bounce_mrays": bounce / 1e6,
+                    "shadow_mrays": shadow / 1e6,
+                    "integrator_mpaths": paths / out.seconds / 1e6,
+                    "integrator_mrays": r.total() as f64 / out.seconds / 1e6,
+                    "integrator_fraction_of_raw": raw_s / out.seconds,
+                }));
+            }
+            backends.push(json!({"backend": name, "build_seconds": build_s, "accel_bytes": accel.memory_bytes(),
+                "runs": per_threads}));
         }
-        let s = sets.as_ref().ok_or_else(|| Error::internal("ray sets"))?;
-        for threads in [1usize, 2] {
-            let cam = rate(accel.as_ref(), &s.camera, threads, false, repeats)?;
-            let bnc = rate(accel.as_ref(), &s.bounce, threads, false, repeats)?;
-            let shd = rate(accel.as_ref(), &s.shadow, threads, true, repeats)?;
-            results.push(json!({"backend": name, "threads": threads, "build_seconds": build_s,
-                "camera_mrays": cam / 1e6, "bounce_mrays": bnc / 1e6, "shadow_mrays": shd / 1e6,
-                "accel_bytes": accel.memory_bytes()}));
+        let tris = scene.triangle_count();
+        scenes.push(json!({
+            "scene": path.display().to_string(),
+            "triangles": tris,
+            "load_seconds": load_s,
+            "scene_bytes": scene.memory_bytes(),
+            "scene_bytes_per_triangle": scene.memory_bytes() as f64 / tris.max(1) as f64,
+            "rays": sets.as_ref().map(|s| json!({"camera": s.camera.len(), "bounce": s.bounce.len(), "shadow": s.shadow.len()})),
+            "backends": backends,
+        }));
+    }
+    Ok(json!({"scenes": scenes, "peak_rss_bytes": peak_rss(), "image": cfg.image, "spp": cfg.spp,
+        "env": cfg.env.as_ref().map(|p| p.display().to_string())}))
+}
+
+/// The report as a table.
+pub fn table(report: &Value) -> String {
+    let f = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
+    let mut out = String::new();
+    for s in report["scenes"].as_array().into_iter().flatten() {
+        out += &format!(
+            "{} — {} triangles, scene memory {:.1} bytes/triangle\n",
+            s["scene"].as_str().unwrap_or("?"),
+            s["triangles"],
+            f(&s["scene_bytes_per_triangle"])
+        );
+        out += &format!(
+            "{:<7} {:>3} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>9}\n",
+            "backend",
+            "thr",
+            "build s",
+            "cam Mr/s",
+            "pkt Mr/s",
+            "bnc Mr/s",
+            "shd Mr/s",
+            "int Mr/s",
+            "int Mp/s",
+            "int/raw",
+            "accel MiB"
+        );
+        for b in s["backends"].as_array().into_iter().flatten() {
+            for r in b["runs"].as_array().into_iter().flatten() {
+                out += &format!(
+                    "{:<7} {:>3} {:>8.3} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.3} {:>7.0}% {:>9.1}\n",
+                    b["backend"].as_str().unwrap_or("?"),
+                    r["threads"],
+                    f(&b["build_seconds"]),
+                    f(&r["camera_mrays"]),
+                    f(&r["camera_packet_mrays"]),
+                    f(&r["bounce_mrays"]),
+                    f(&r["shadow_mrays"]),
+                    f(&r["integrator_mrays"]),
+                    f(&r["integrator_mpaths"]),
+                    100.0 * f(&r["integrator_fraction_of_raw"]),
+                    f(&b["accel_bytes"]) / (1024.0 * 1024.0)
+                );
+            }
         }
     }
-    let tris = scene.triangle_count();
-    let report = json!({
-        "scene": scene.path.display().to_string(),
-        "triangles": tris,
-        "scene_bytes": scene.memory_bytes(),
-        "scene_bytes_per_triangle": scene.memory_bytes() as f64 / tris.max(1) as f64,
-        "rays": sets.as_ref().map(|s| json!({"camera": s.camera.len(), "bounce": s.bounce.len(), "shadow": s.shadow.len()})),
-        "results": results,
-    });
-    if !json_out {
-        println!(
-            "{} — {} triangles, scene memory {:.1} bytes/triangle",
-            scene.path.display(),
-            tris,
-            scene.memory_bytes() as f64 / tris.max(1) as f64
-        );
-        println!(
-            "{:<8} {:>7} {:>9} {:>12} {:>12} {:>12} {:>12}",
-            "backend", "threads", "build s", "camera Mr/s", "bounce Mr/s", "shadow Mr/s", "accel MiB"
-        );
-        for r in report["results"].as_array().into_iter().flatten() {
-            println!(
-                "{:<8} {:>7} {:>9.3} {:>12.2} {:>12.2} {:>12.2} {:>12.1}",
-                r["backend"].as_str().unwrap_or("?"),
-                r["threads"],
-                r["build_seconds"].as_f64().unwrap_or(0.0),
-                r["camera_mrays"].as_f64().unwrap_or(0.0),
-                r["bounce_mrays"].as_f64().unwrap_or(0.0),
-                r["shadow_mrays"].as_f64().unwrap_or(0.0),
-                r["accel_bytes"].as_f64().unwrap_or(0.0) / (1024.0 * 1024.0),
-            );
-        }
-    } else {
-        println!("{}", serde_json::to_string_pretty(&report).map_err(Error::internal)?);
+    if let Some(p) = report["peak_rss_bytes"].as_f64() {
+        out += &format!("peak resident memory {:.0} MiB\n", p / (1024.0 * 1024.0));
     }
-    Ok(report)
+    out
 }

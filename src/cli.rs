@@ -36,14 +36,27 @@ enum Command {
 
 #[derive(Args, Debug)]
 struct BenchArgs {
-    /// The scene [default: ../shared/assets/models/stanford_bunny_100k.glb].
-    scene: Option<PathBuf>,
+    /// Scenes [default: a procedural mesh of --triangles triangles, and
+    /// ../shared/assets/models/lucy_100k.glb when present].
+    scenes: Vec<PathBuf>,
+    /// Size of the procedural mesh.
+    #[arg(long, default_value_t = 1_000_000)]
+    triangles: usize,
+    /// Environment map for the integrator runs [default: ../shared/assets/hdri/quarry_01_1k.hdr when present].
+    #[arg(long)]
+    env: Option<PathBuf>,
     /// Camera rays form a SIDE×SIDE grid.
     #[arg(long, default_value_t = 512)]
     side: u32,
     /// Passes over each ray set.
     #[arg(long, default_value_t = 3)]
     repeats: usize,
+    /// Integrator image side (pixels).
+    #[arg(long, default_value_t = 256)]
+    image: u32,
+    /// Integrator samples per pixel.
+    #[arg(long, default_value_t = 4)]
+    spp: u32,
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
@@ -159,10 +172,7 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Render(a) => render(&a).map(|_| ()),
         Command::Info(a) => info(&a.scene, a.json),
-        Command::Bench(a) => {
-            let path = a.scene.unwrap_or_else(|| PathBuf::from("../shared/assets/models/stanford_bunny_100k.glb"));
-            Scene::load(&path).and_then(|s| crate::bench::run(&s, a.side.max(1), a.repeats.max(1), a.json)).map(|_| ())
-        }
+        Command::Bench(a) => bench(a),
     };
     match result {
         Ok(()) => 0,
@@ -170,6 +180,38 @@ pub fn main() -> i32 {
             eprintln!("embrace: {e}");
             e.exit_code()
         }
+    }
+}
+
+fn bench(a: BenchArgs) -> Result<()> {
+    let tmp = std::env::temp_dir();
+    let mut scenes = a.scenes.clone();
+    if scenes.is_empty() {
+        scenes.push(crate::bench::procedural_scene(&tmp, a.triangles)?);
+        let lucy = PathBuf::from("../shared/assets/models/lucy_100k.glb");
+        if lucy.exists() {
+            scenes.push(lucy);
+        } else {
+            eprintln!("embrace: note: {} is absent; measuring the procedural mesh only", lucy.display());
+        }
+    }
+    let env = a.env.clone().or_else(|| {
+        let p = PathBuf::from("../shared/assets/hdri/quarry_01_1k.hdr");
+        p.exists().then_some(p)
+    });
+    let cfg = crate::bench::BenchConfig {
+        scenes,
+        env,
+        side: a.side.max(4),
+        repeats: a.repeats.max(1),
+        image: a.image.max(4),
+        spp: a.spp.max(1),
+    };
+    let report = crate::bench::run(&cfg)?;
+    if a.json {
+        emit(&format!("{}\n", serde_json::to_string_pretty(&report).map_err(Error::internal)?))
+    } else {
+        emit(&crate::bench::table(&report))
     }
 }
 

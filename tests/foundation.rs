@@ -201,3 +201,61 @@ mod backends {
         assert!(frac >= 0.999, "only {frac} of pixels are bit-identical");
     }
 }
+
+/// Embree's 16-wide packets must answer exactly as single rays, so the image does not depend on
+/// whether camera rays went through packets.
+#[cfg(feature = "embree")]
+mod packets {
+    use super::*;
+    use embrace::accel::{Ray, PACKET};
+    use glam::Vec3;
+
+    #[test]
+    fn packet_hits_equal_single_ray_hits() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/studio.glb");
+        let scene = Scene::load(&path).expect("load");
+        let acc = accel::build(&scene, Some("embree")).expect("embree");
+        assert!(acc.has_packets());
+        let cam = scene.camera(None, 1.0).expect("camera");
+        let mut rays = Vec::new();
+        for y in 0..64 {
+            for x in 0..64 {
+                rays.push(Ray::new(cam.position, cam.direction(x as f32 * 4.0, y as f32 * 2.5, 256, 160)));
+            }
+        }
+        // Incoherent packets too: rays from scattered origins in scattered directions.
+        for i in 0..1024 {
+            let a = i as f32 * 0.618;
+            let o = Vec3::new(a.sin() * 2.0, 0.5 + (a * 1.3).cos() * 0.4, (a * 0.7).cos() * 2.0);
+            rays.push(Ray::new(o, Vec3::new((a * 3.1).sin(), (a * 2.3).cos(), (a * 1.7).sin()).normalize()));
+        }
+        let mut out = vec![None; rays.len()];
+        for (r, o) in rays.chunks(PACKET).zip(out.chunks_mut(PACKET)) {
+            acc.intersect_packet(r, o);
+        }
+        let hits = out.iter().filter(|h| h.is_some()).count();
+        assert!(hits > 2000, "only {hits} hits");
+        for (r, o) in rays.iter().zip(&out) {
+            assert_eq!(*o, acc.intersect(r));
+        }
+    }
+
+    #[test]
+    fn image_is_the_same_with_and_without_packets() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/studio.glb");
+        let scene = Scene::load(&path).expect("load");
+        let acc = accel::build(&scene, Some("embree")).expect("embree");
+        let env = Environment::uniform(Rgb::ONE);
+        let mut images = Vec::new();
+        for on in [true, false] {
+            let s = settings(&scene, 32, 20, Strategy::Mis);
+            let out = Integrator::new(&scene, acc.as_ref(), &env, s)
+                .expect("integrator")
+                .with_packets(on)
+                .render(&|_, _| {})
+                .expect("render");
+            images.push(out.film);
+        }
+        assert!(images[0] == images[1], "packets changed the image");
+    }
+}

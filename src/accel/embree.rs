@@ -183,13 +183,9 @@ impl<'a> EmbreeAccel<'a> {
     }
 
     #[cfg(embree3)]
-    fn context() -> sys::RTCIntersectContext {
+    fn context(flags: sys::RTCIntersectContextFlags) -> sys::RTCIntersectContext {
         // rtcInitIntersectContext is force-inlined C, so bindgen emits nothing for it.
-        let mut ctx = sys::RTCIntersectContext {
-            flags: sys::RTCIntersectContextFlags_RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT,
-            filter: None,
-            ..Default::default()
-        };
+        let mut ctx = sys::RTCIntersectContext { flags, filter: None, ..Default::default() };
         for id in ctx.instID.iter_mut() {
             *id = INVALID_ID;
         }
@@ -200,13 +196,76 @@ impl<'a> EmbreeAccel<'a> {
         // SAFETY: the scene is committed; rh is a properly aligned RTCRayHit owned by the caller.
         #[cfg(embree3)]
         unsafe {
-            let mut ctx = Self::context();
+            let mut ctx = Self::context(sys::RTCIntersectContextFlags_RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT);
             sys::rtcIntersect1(self.scene, &mut ctx, rh);
         }
         // SAFETY: as above; a null argument pointer selects Embree 4's default arguments.
         #[cfg(embree4)]
         unsafe {
             sys::rtcIntersect1(self.scene, rh, ptr::null_mut());
+        }
+    }
+}
+
+/// The validity mask of a 16-wide packet, aligned as `rtcIntersect16` requires.
+#[repr(C, align(64))]
+struct Valid16([i32; 16]);
+
+impl EmbreeAccel<'_> {
+    /// The hit record for Embree's (geom, prim, t, u, v, Ng) answer to `ray`.
+    #[allow(clippy::too_many_arguments)]
+    fn finish(&self, ray: &Ray, geom: u32, prim: u32, t: f32, u: f32, v: f32, ng: [f32; 3]) -> Option<Hit> {
+        let mesh = &self.meshes.meshes[geom as usize];
+        // Our own triangle test gives the answer so both backends agree to the bit; Embree's own
+        // numbers stand in on the rare edge where the two tests disagree about a grazing hit.
+        refine_hit(mesh, geom, prim, ray).or_else(|| {
+            let ng = glam::Vec3::from(ng);
+            let [p0, p1, p2] = mesh.triangle(prim as usize);
+            let own = (p1 - p0).cross(p2 - p0);
+            let ng = if own.dot(ng) < 0.0 { -ng } else { ng };
+            Some(Hit { t, geom, prim, u, v, ng: ng.normalize_or_zero() })
+        })
+    }
+
+    fn packet16(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
+        let n = rays.len().min(16);
+        let mut valid = Valid16([0; 16]);
+        let mut rh = sys::RTCRayHit16::default();
+        for (i, r) in rays.iter().take(n).enumerate() {
+            valid.0[i] = -1;
+            rh.ray.org_x[i] = r.org.x;
+            rh.ray.org_y[i] = r.org.y;
+            rh.ray.org_z[i] = r.org.z;
+            rh.ray.dir_x[i] = r.dir.x;
+            rh.ray.dir_y[i] = r.dir.y;
+            rh.ray.dir_z[i] = r.dir.z;
+            rh.ray.tnear[i] = r.tnear;
+            rh.ray.tfar[i] = r.tfar;
+            rh.ray.mask[i] = u32::MAX;
+            rh.hit.geomID[i] = INVALID_ID;
+            rh.hit.primID[i] = INVALID_ID;
+            rh.hit.instID[0][i] = INVALID_ID;
+        }
+        // SAFETY: the scene is committed; `valid` and `rh` have the 64-byte alignment Embree
+        // requires (checked by bindgen's layout tests and the repr above) and live for the call.
+        #[cfg(embree3)]
+        unsafe {
+            let mut ctx = Self::context(sys::RTCIntersectContextFlags_RTC_INTERSECT_CONTEXT_FLAG_COHERENT);
+            sys::rtcIntersect16(valid.0.as_ptr(), self.scene, &mut ctx, &mut rh);
+        }
+        // SAFETY: as above, with Embree 4's default arguments.
+        #[cfg(embree4)]
+        unsafe {
+            sys::rtcIntersect16(valid.0.as_ptr(), self.scene, &mut rh, ptr::null_mut());
+        }
+        for (i, (r, o)) in rays.iter().zip(out.iter_mut()).take(n).enumerate() {
+            let (g, p) = (rh.hit.geomID[i], rh.hit.primID[i]);
+            *o = if g == INVALID_ID {
+                None
+            } else {
+                let ng = [rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]];
+                self.finish(r, g, p, rh.ray.tfar[i], rh.hit.u[i], rh.hit.v[i], ng)
+            };
         }
     }
 }
@@ -218,17 +277,18 @@ impl Accel for EmbreeAccel<'_> {
         if rh.hit.geomID == INVALID_ID {
             return None;
         }
-        let (geom, prim) = (rh.hit.geomID, rh.hit.primID);
-        let mesh = &self.meshes.meshes[geom as usize];
-        // Our own triangle test gives the answer so both backends agree to the bit; Embree's own
-        // numbers stand in on the rare edge where the two tests disagree about a grazing hit.
-        refine_hit(mesh, geom, prim, ray).or_else(|| {
-            let ng = glam::Vec3::new(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
-            let [p0, p1, p2] = mesh.triangle(prim as usize);
-            let own = (p1 - p0).cross(p2 - p0);
-            let ng = if own.dot(ng) < 0.0 { -ng } else { ng };
-            Some(Hit { t: rh.ray.tfar, geom, prim, u: rh.hit.u, v: rh.hit.v, ng: ng.normalize_or_zero() })
-        })
+        let h = &rh.hit;
+        self.finish(ray, h.geomID, h.primID, rh.ray.tfar, h.u, h.v, [h.Ng_x, h.Ng_y, h.Ng_z])
+    }
+
+    fn intersect_packet(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
+        for (r, o) in rays.chunks(16).zip(out.chunks_mut(16)) {
+            self.packet16(r, o);
+        }
+    }
+
+    fn has_packets(&self) -> bool {
+        true
     }
 
     fn occluded(&self, ray: &Ray) -> bool {
@@ -236,7 +296,7 @@ impl Accel for EmbreeAccel<'_> {
         // SAFETY: the scene is committed; r is a properly aligned RTCRay owned by this frame.
         #[cfg(embree3)]
         unsafe {
-            let mut ctx = Self::context();
+            let mut ctx = Self::context(sys::RTCIntersectContextFlags_RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT);
             sys::rtcOccluded1(self.scene, &mut ctx, &mut r);
         }
         // SAFETY: as above, with Embree 4's default arguments.

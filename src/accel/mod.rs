@@ -62,6 +62,17 @@ pub trait Accel: Send + Sync {
     fn intersect(&self, ray: &Ray) -> Option<Hit>;
     /// Whether anything blocks the segment.
     fn occluded(&self, ray: &Ray) -> bool;
+    /// Closest hits of up to [`PACKET`] coherent rays traced together; `out[i]` is exactly what
+    /// `intersect(&rays[i])` returns (backends without packets trace them one by one).
+    fn intersect_packet(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
+        for (r, o) in rays.iter().zip(out.iter_mut()) {
+            *o = self.intersect(r);
+        }
+    }
+    /// Whether [`Accel::intersect_packet`] is faster than single rays for coherent rays.
+    fn has_packets(&self) -> bool {
+        false
+    }
     /// `"embree"` or `"obvhs"`.
     fn name(&self) -> &'static str;
     /// Bytes the backend holds beyond the scene's own arrays (its BVH).
@@ -73,6 +84,9 @@ pub trait Accel: Send + Sync {
         None
     }
 }
+
+/// Rays per packet in [`Accel::intersect_packet`].
+pub const PACKET: usize = 16;
 
 /// The backends this binary was compiled with, in order of preference.
 pub const COMPILED: &[&str] = &[

@@ -10,7 +10,7 @@ use std::time::Instant;
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
-use crate::accel::{Accel, Hit, Ray};
+use crate::accel::{Accel, Hit, Ray, PACKET};
 use crate::bsdf::Phong;
 use crate::env::Environment;
 use crate::error::{Error, Result};
@@ -170,6 +170,8 @@ pub struct Integrator<'a> {
     /// continuation ray clears its own surface's rounding error without skipping real contacts.
     eps: f32,
     strategy: Strategy,
+    /// Trace each pixel's camera rays in packets (when the backend has them).
+    packets: bool,
 }
 
 struct Shading {
@@ -189,7 +191,23 @@ impl<'a> Integrator<'a> {
             return Err(Error::input("--spp must be at least 1"));
         }
         let strategy = if env.has_distribution() { settings.strategy } else { Strategy::Bsdf };
-        Ok(Integrator { scene, accel, env, eps: 5e-5 * scene.bounding_sphere().1.max(1e-3), strategy, settings })
+        let packets = accel.has_packets();
+        Ok(Integrator {
+            scene,
+            accel,
+            env,
+            eps: 5e-5 * scene.bounding_sphere().1.max(1e-3),
+            strategy,
+            settings,
+            packets,
+        })
+    }
+
+    /// Turns camera-ray packets off or on (on by default where the backend has them); the image
+    /// is the same either way.
+    pub fn with_packets(mut self, on: bool) -> Self {
+        self.packets = on && self.accel.has_packets();
+        self
     }
 
     /// True when the requested strategy could not be used (the map has no distribution).
@@ -245,21 +263,40 @@ impl<'a> Integrator<'a> {
         let mut sampler = PixelSampler::new(s.sampler, s.seed, s.spp, s.scramble);
         let mut out = TileResult::default();
         let inv_n = 1.0 / s.spp as f64;
+        let mut cam = [Ray::new(Vec3::ZERO, Vec3::Z); PACKET];
+        let mut cam_hits = [None; PACKET];
         for y in ty * TILE..((ty + 1) * TILE).min(s.height) {
             for x in tx * TILE..((tx + 1) * TILE).min(s.width) {
                 let mut sum = [0f64; 3];
                 let mut sq = [0f64; 3];
-                for i in 0..s.spp {
-                    sampler.start(y * s.width + x, i);
-                    let mut l = self.sample_pixel(x, y, &mut sampler, &mut out.rays);
-                    if !l.is_finite() {
-                        out.invalid += 1;
-                        l = Rgb::ZERO;
+                let pixel = y * s.width + x;
+                let mut first = 0;
+                while first < s.spp {
+                    // Up to PACKET samples of one pixel: their camera rays are coherent, so a
+                    // packet-capable backend traces them together (same hits as one by one).
+                    let n = (s.spp - first).min(PACKET as u32) as usize;
+                    if self.packets {
+                        for k in 0..n {
+                            sampler.start(pixel, first + k as u32);
+                            cam[k] = self.camera_ray(x, y, &mut sampler);
+                        }
+                        self.accel.intersect_packet(&cam[..n], &mut cam_hits[..n]);
                     }
-                    for c in 0..3 {
-                        sum[c] += l[c] as f64;
-                        sq[c] += (l[c] as f64) * (l[c] as f64);
+                    for k in 0..n {
+                        sampler.start(pixel, first + k as u32);
+                        let ray = self.camera_ray(x, y, &mut sampler);
+                        let hit = if self.packets { Some(cam_hits[k]) } else { None };
+                        let mut l = self.trace(ray, hit, &mut sampler, &mut out.rays);
+                        if !l.is_finite() {
+                            out.invalid += 1;
+                            l = Rgb::ZERO;
+                        }
+                        for c in 0..3 {
+                            sum[c] += l[c] as f64;
+                            sq[c] += (l[c] as f64) * (l[c] as f64);
+                        }
                     }
+                    first += n as u32;
                 }
                 let mean = sum.map(|v| v * inv_n);
                 let var = if s.spp > 1 {
@@ -278,17 +315,41 @@ impl<'a> Integrator<'a> {
 
     /// One path through pixel (x, y): an estimate of the pixel's mean radiance.
     pub fn sample_pixel(&self, x: u32, y: u32, sampler: &mut impl Sampler, rays: &mut RayCounts) -> Rgb {
+        let ray = self.camera_ray(x, y, sampler);
+        self.trace(ray, None, sampler, rays)
+    }
+
+    /// The camera ray through a jittered point of pixel (x, y) (the sampler's first 2D value).
+    #[inline]
+    fn camera_ray(&self, x: u32, y: u32, sampler: &mut impl Sampler) -> Ray {
         let s = &self.settings;
         let jitter = sampler.next_2d();
         let dir = s.camera.direction(x as f32 + jitter.x, y as f32 + jitter.y, s.width, s.height);
-        let mut ray = Ray::new(s.camera.position, dir);
+        Ray::new(s.camera.position, dir)
+    }
+
+    /// Radiance along one path starting with `ray`; `first_hit` is the camera ray's hit when it
+    /// was already traced (in a packet).
+    fn trace(
+        &self,
+        mut ray: Ray,
+        first_hit: Option<Option<Hit>>,
+        sampler: &mut impl Sampler,
+        rays: &mut RayCounts,
+    ) -> Rgb {
+        let s = &self.settings;
         rays.camera += 1;
         let mut beta = Rgb::ONE;
         let mut radiance = Rgb::ZERO;
         let mut depth = 0;
         let mut bsdf_pdf = 0.0f32;
+        let mut pending = first_hit;
         loop {
-            let Some(hit) = self.accel.intersect(&ray) else {
+            let found = match pending.take() {
+                Some(h) => h,
+                None => self.accel.intersect(&ray),
+            };
+            let Some(hit) = found else {
                 let le = self.env.radiance(ray.dir);
                 let w = if depth == 0 {
                     1.0
