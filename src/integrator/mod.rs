@@ -276,16 +276,16 @@ impl<'a> Integrator<'a> {
                     // packet-capable backend traces them together (same hits as one by one).
                     let n = (s.spp - first).min(PACKET as u32) as usize;
                     if self.packets {
-                        for k in 0..n {
+                        for (k, r) in cam[..n].iter_mut().enumerate() {
                             sampler.start(pixel, first + k as u32);
-                            cam[k] = self.camera_ray(x, y, &mut sampler);
+                            *r = self.camera_ray(x, y, &mut sampler);
                         }
                         self.accel.intersect_packet(&cam[..n], &mut cam_hits[..n]);
                     }
-                    for k in 0..n {
+                    for (k, &packet_hit) in cam_hits[..n].iter().enumerate() {
                         sampler.start(pixel, first + k as u32);
                         let ray = self.camera_ray(x, y, &mut sampler);
-                        let hit = if self.packets { Some(cam_hits[k]) } else { None };
+                        let hit = self.packets.then_some(packet_hit);
                         let mut l = self.trace(ray, hit, &mut sampler, &mut out.rays);
                         if !l.is_finite() {
                             out.invalid += 1;
