@@ -6,7 +6,7 @@
 
 use std::time::Duration;
 
-use glam::Vec3A;
+use glam::{Vec3, Vec3A};
 use obvhs::bvh2::builder::build_bvh2_from_tris;
 use obvhs::bvh2::Bvh2;
 use obvhs::ray::{Ray as BvhRay, RayHit};
@@ -17,47 +17,52 @@ use super::{intersect_triangle, refine_hit, Accel, Hit, Ray};
 use crate::error::{Error, Result};
 use crate::scene::Scene;
 
-/// A BVH2 over every triangle of the scene; global triangle ids map back to (mesh, triangle)
-/// through the meshes' running offsets.
+/// A BVH2 over every triangle of the scene. The triangles are copied once into BVH leaf order
+/// so that a leaf test reads one contiguous record instead of chasing vertex indices.
 pub struct ObvhsAccel<'a> {
     bvh: Bvh2,
     scene: &'a Scene,
-    /// offsets[g] = index of mesh g's first triangle in the global numbering; one extra at the end.
-    offsets: Vec<u32>,
+    /// Corners of the triangle in each BVH primitive slot.
+    tris: Vec<[Vec3; 3]>,
+    /// (mesh, triangle) of each slot.
+    ids: Vec<(u32, u32)>,
 }
+
+/// The build preset, chosen by measurement (see README, "Performance").
+pub const PRESET: fn() -> BvhBuildParams = BvhBuildParams::medium_build;
 
 impl<'a> ObvhsAccel<'a> {
     /// Builds the BVH (the scene's triangles are gathered once for the build, then dropped).
     pub fn new(scene: &'a Scene) -> Result<Self> {
-        let mut offsets = Vec::with_capacity(scene.meshes.len() + 1);
         let mut tris = Vec::with_capacity(scene.triangle_count());
-        for mesh in &scene.meshes {
-            offsets.push(tris.len() as u32);
+        let mut ids = Vec::with_capacity(scene.triangle_count());
+        for (g, mesh) in scene.meshes.iter().enumerate() {
             for i in 0..mesh.indices.len() {
                 let [a, b, c] = mesh.triangle(i);
                 tris.push(Triangle { v0: a.into(), v1: b.into(), v2: c.into() });
+                ids.push((g as u32, i as u32));
             }
         }
-        offsets.push(tris.len() as u32);
         if tris.len() >= u32::MAX as usize {
             return Err(Error::input("scene has too many triangles for 32-bit ids"));
         }
         let mut core = Duration::ZERO;
-        let bvh = build_bvh2_from_tris(&tris, BvhBuildParams::medium_build(), &mut core);
-        Ok(ObvhsAccel { bvh, scene, offsets })
-    }
-
-    #[inline]
-    fn locate(&self, global: u32) -> (u32, u32) {
-        let g = self.offsets.partition_point(|&o| o <= global) - 1;
-        (g as u32, global - self.offsets[g])
+        let bvh = build_bvh2_from_tris(&tris, PRESET(), &mut core);
+        let ordered: Vec<[Vec3; 3]> = bvh
+            .primitive_indices
+            .iter()
+            .map(|&i| {
+                let t = &tris[i as usize];
+                [t.v0.into(), t.v1.into(), t.v2.into()]
+            })
+            .collect();
+        let ids = bvh.primitive_indices.iter().map(|&i| ids[i as usize]).collect();
+        Ok(ObvhsAccel { bvh, scene, tris: ordered, ids })
     }
 
     #[inline]
     fn test(&self, ray: &Ray, slot: usize) -> Option<f32> {
-        let global = self.bvh.primitive_indices[slot];
-        let (g, p) = self.locate(global);
-        let [a, b, c] = self.scene.meshes[g as usize].triangle(p as usize);
+        let [a, b, c] = self.tris[slot];
         intersect_triangle(ray, a, b, c).map(|(t, _, _)| t)
     }
 
@@ -77,7 +82,7 @@ impl Accel for ObvhsAccel<'_> {
         if !found {
             return None;
         }
-        let (g, p) = self.locate(self.bvh.primitive_indices[hit.primitive_id as usize]);
+        let (g, p) = self.ids[hit.primitive_id as usize];
         refine_hit(&self.scene.meshes[g as usize], g, p, ray)
     }
 
@@ -92,6 +97,7 @@ impl Accel for ObvhsAccel<'_> {
     fn memory_bytes(&self) -> usize {
         std::mem::size_of_val(self.bvh.nodes.as_slice())
             + std::mem::size_of_val(self.bvh.primitive_indices.as_slice())
-            + self.offsets.len() * 4
+            + std::mem::size_of_val(self.tris.as_slice())
+            + std::mem::size_of_val(self.ids.as_slice())
     }
 }
