@@ -227,3 +227,32 @@ fn many_dimensions_and_indices_beyond_the_tables_stay_valid() {
         }
     }
 }
+
+/// The 4-dimension cache must give exactly sobol_burley's per-dimension values, in any order of
+/// 1D and 2D requests.
+#[test]
+fn sobol_cache_matches_per_dimension_values() {
+    use embrace::sampling::{PixelSampler, Sampler, SamplerKind};
+    let mut a = PixelSampler::new(SamplerKind::Sobol, 5, 64, true);
+    let mut b = PixelSampler::new(SamplerKind::Sobol, 5, 64, true);
+    for (pixel, index) in [(0u32, 0u32), (17, 3), (1000, 63)] {
+        a.start(pixel, index);
+        b.start(pixel, index);
+        let mut from_pairs = Vec::new();
+        for _ in 0..20 {
+            let v = a.next_2d();
+            from_pairs.extend([v.x, v.y]);
+        }
+        let singles: Vec<f32> = (0..40).map(|_| b.next_1d()).collect();
+        assert_eq!(from_pairs, singles);
+        // Interleaved 1D/2D requests cross dimension-set boundaries at odd positions.
+        a.start(pixel, index);
+        let mut mixed = vec![a.next_1d()];
+        for _ in 0..19 {
+            let v = a.next_2d();
+            mixed.extend([v.x, v.y]);
+        }
+        mixed.push(a.next_1d());
+        assert_eq!(mixed, singles);
+    }
+}

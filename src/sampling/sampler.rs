@@ -232,6 +232,10 @@ pub struct PixelSampler {
     index: u32,
     dim: u32,
     rng: Pcg32,
+    /// Sobol' values of dimension set `sobol_set − 1` (0: none yet); sobol_burley computes four
+    /// dimensions at once for the cost of about one.
+    sobol_set: u32,
+    sobol_cache: [f32; 4],
 }
 
 /// Stands in for the pixel in the key when scrambling is off: not a valid u32 pixel, so no
@@ -256,6 +260,8 @@ impl PixelSampler {
             index: 0,
             dim: 0,
             rng: Pcg32::new(0, 0),
+            sobol_set: 0,
+            sobol_cache: [0.0; 4],
         };
         s.start(0, 0);
         s
@@ -322,10 +328,15 @@ impl PixelSampler {
     }
 
     #[inline]
-    fn sobol(&self, d: u32) -> f32 {
+    fn sobol(&mut self, d: u32) -> f32 {
         if d < sobol_burley::NUM_DIMENSIONS && self.index < (1 << 16) {
-            let seed = (self.key ^ (self.key >> 32)) as u32;
-            sobol_burley::sample(self.index, d, seed).min(ONE_MINUS_EPSILON)
+            // Identical to sobol_burley::sample(index, d, seed), four dimensions at a time.
+            if self.sobol_set != d / 4 + 1 {
+                let seed = (self.key ^ (self.key >> 32)) as u32;
+                self.sobol_cache = sobol_burley::sample_4d(self.index, d / 4, seed);
+                self.sobol_set = d / 4 + 1;
+            }
+            self.sobol_cache[(d % 4) as usize].min(ONE_MINUS_EPSILON)
         } else {
             self.hashed(d, 0x50b0)
         }
@@ -342,6 +353,7 @@ impl Sampler for PixelSampler {
         self.pixel = pixel;
         self.index = sample_index;
         self.dim = 0;
+        self.sobol_set = 0;
         let p = if self.scramble { pixel as u64 } else { UNSCRAMBLED };
         self.key = hash2(self.seed, p);
         if self.kind == SamplerKind::Random {
