@@ -263,6 +263,23 @@ impl Environment {
     pub fn sample(&self, u: Vec2) -> Option<EnvSample> {
         let dist = self.dist.as_ref()?;
         let ((x, y), _, s) = dist.sample_discrete(u);
+        // Fast path (lat-long): a point well inside its texel cannot round into a neighbour, so
+        // the look-up below would only confirm (x, y); its pdf depends on the texel alone. The
+        // margin covers f32 rounding of the direction: the row's cos θ span must dwarf one ulp.
+        if self.mapping == Mapping::LatLong && self.row_edge_cos.len() == self.height + 1 {
+            const MARGIN: f32 = 0.02;
+            let span = self.row_edge_cos[y] - self.row_edge_cos[y + 1];
+            let inside = |t: f32| (MARGIN..=1.0 - MARGIN).contains(&t);
+            if inside(s.x) && inside(s.y) && span >= 1e-4 {
+                let dir = (self.to_world * self.point_in_texel(x, y, s)?).normalize();
+                let pdf = self.pdf_in_map_frame(Vec3::Y, x, y);
+                return (pdf > 0.0 && pdf.is_finite()).then(|| EnvSample {
+                    dir,
+                    radiance: self.texels[y * self.width + x],
+                    pdf,
+                });
+            }
+        }
         // A point within ~1 ulp of a texel edge can land in the neighbouring texel once it is a
         // rounded f32 direction (and rotated). Then pull it towards the texel's centre by 2⁻²⁰,
         // then 2⁻¹⁰ of the texel: a deformation of measure ~10⁻⁷ that keeps the sample, its
@@ -296,8 +313,10 @@ impl Environment {
         Some(match self.mapping {
             Mapping::LatLong => {
                 let phi = 2.0 * PI * (x as f64 + sx) / w;
-                let c0 = (PI * y as f64 / h).cos();
-                let c1 = (PI * (y + 1) as f64 / h).cos();
+                let (c0, c1) = match self.row_edge_cos.get(y..y + 2) {
+                    Some(&[a, b]) => (a, b),
+                    _ => ((PI * y as f64 / h).cos(), (PI * (y + 1) as f64 / h).cos()),
+                };
                 // cos θ uniform over the row: density ∝ sin θ ∝ |dω/d(u,v)| within the texel.
                 let ct = c0 + sy * (c1 - c0);
                 let st = ((1.0 - ct) * (1.0 + ct)).max(0.0).sqrt();
