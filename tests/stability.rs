@@ -130,7 +130,7 @@ fn latlong(w: usize, h: usize, f: impl Fn(Vec3) -> Rgb) -> (Vec<Rgb>, Environmen
 /// map, exactly: the texels of row y (polar angles θ0..θ1, H even so the horizon is a row edge)
 /// each contribute Y·(2π/W)·(sin²θ1 − sin²θ0)/2.
 fn plane_irradiance(w: usize, h: usize, texels: &[Rgb]) -> f64 {
-    assert!(h % 2 == 0);
+    assert!(h.is_multiple_of(2));
     let mut e = 0.0;
     for y in 0..h / 2 {
         let (t0, t1) = (PI * y as f64 / h as f64, PI * (y + 1) as f64 / h as f64);
@@ -750,10 +750,7 @@ fn case5_dynamic_range_1e8() {
             let out = extreme(&scene, acc.as_ref(), &env, strategy, 6);
             let what = format!("range 1e8 {name} {}", strategy.name());
             // bsdf cannot resolve the single bright texel (a = above), env cannot find the sky (b).
-            let checked = match (name, strategy) {
-                ("above", Strategy::Bsdf) | ("below", Strategy::Env) => false,
-                _ => true,
-            };
+            let checked = !matches!((name, strategy), ("above", Strategy::Bsdf) | ("below", Strategy::Env));
             if checked {
                 check_exact(&what, &out, |_, _| Some(Rgb::splat(e)), true, 1e-5);
             } else {
