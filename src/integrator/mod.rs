@@ -307,7 +307,9 @@ impl<'a> Integrator<'a> {
                 };
                 out.coords.push((x, y));
                 out.mean.push(Rgb::new(mean[0] as f32, mean[1] as f32, mean[2] as f32));
-                out.var.push(Rgb::new(var[0] as f32, var[1] as f32, var[2] as f32));
+                // Radiances beyond ~1e19 square past f32's range: saturate rather than store inf.
+                let var = var.map(|v| v.min(f32::MAX as f64) as f32);
+                out.var.push(Rgb::new(var[0], var[1], var[2]));
             }
         }
         out
