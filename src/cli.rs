@@ -67,8 +67,11 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 512)]
     pub height: u32,
     /// Samples per pixel.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = 64, conflicts_with = "time")]
     pub spp: u32,
+    /// Render progressively until this many seconds are spent instead of a fixed --spp.
+    #[arg(long, value_name = "SECONDS")]
+    pub time: Option<f64>,
     /// Environment map (.hdr or .exr); overrides the scene's extras.environment.
     #[arg(long)]
     pub env: Option<PathBuf>,
@@ -214,6 +217,11 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
     if args.spp == 0 {
         return Err(Error::input("--spp 0: need at least one sample per pixel"));
     }
+    if let Some(t) = args.time {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(Error::input(format!("--time {t}: need a positive number of seconds")));
+        }
+    }
     if args.width == 0 || args.height == 0 {
         return Err(Error::input("--width and --height must be at least 1"));
     }
@@ -259,7 +267,9 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
     let settings = Settings {
         width: args.width,
         height: args.height,
-        spp: args.spp,
+        // A time budget fixes no count: spp is then only the stratification size of the samplers
+        // that need one (see Integrator::render_time).
+        spp: if args.time.is_some() { time_mode_strata(sampler) } else { args.spp },
         max_depth: args.max_depth,
         strategy,
         heuristic,
@@ -276,13 +286,28 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
             strategy.name()
         );
     }
-    let bar = progress_bar(args.quiet);
-    let rendered = integrator.render(&|done, total| {
-        if let Some(b) = &bar {
-            b.set_length(total as u64);
-            b.set_position(done as u64);
+    let bar = progress_bar(args.quiet, args.time.is_some());
+    let (rendered, spp) = match args.time {
+        Some(budget) => {
+            let p = integrator.render_time(budget, &|spp, elapsed| {
+                if let Some(b) = &bar {
+                    b.set_length((budget * 1000.0) as u64);
+                    b.set_position(((elapsed * 1000.0) as u64).min((budget * 1000.0) as u64));
+                    b.set_message(format!("{spp} spp"));
+                }
+            })?;
+            (p.rendered, p.spp)
         }
-    })?;
+        None => (
+            integrator.render(&|done, total| {
+                if let Some(b) = &bar {
+                    b.set_length(total as u64);
+                    b.set_position(done as u64);
+                }
+            })?,
+            args.spp,
+        ),
+    };
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -300,7 +325,8 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
         "embree_version": accel.version(),
         "width": args.width,
         "height": args.height,
-        "spp": args.spp,
+        "spp": spp,
+        "time_budget": args.time,
         "strategy": strategy.name(),
         "strategy_used": if rendered.fell_back { "bsdf" } else { strategy.name() },
         "mis": args.mis,
@@ -330,10 +356,11 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
     }
     if !args.quiet {
         eprintln!(
-            "embrace: {}×{} at {} spp in {:.2} s ({:.2} Mrays/s, {}, {} thread(s)) → {}",
+            "embrace: {}×{} at {} spp{} in {:.2} s ({:.2} Mrays/s, {}, {} thread(s)) → {}",
             args.width,
             args.height,
-            args.spp,
+            spp,
+            args.time.map(|t| format!(" (reached within --time {t})")).unwrap_or_default(),
             rendered.seconds,
             rays as f64 / rendered.seconds.max(1e-9) / 1e6,
             accel.name(),
@@ -349,14 +376,25 @@ fn default_output(scene: &Path) -> PathBuf {
     PathBuf::from(format!("{stem}.exr"))
 }
 
-fn progress_bar(quiet: bool) -> Option<indicatif::ProgressBar> {
+/// The stratification size a `--time` render gives `sampler` (1 where the sampler has none).
+pub fn time_mode_strata(sampler: SamplerKind) -> u32 {
+    match sampler {
+        SamplerKind::Stratified | SamplerKind::NRooks => crate::integrator::PROGRESSIVE_STRATA,
+        _ => 1,
+    }
+}
+
+fn progress_bar(quiet: bool, timed: bool) -> Option<indicatif::ProgressBar> {
     if quiet || !std::io::stderr().is_terminal() {
         return None;
     }
     let bar = indicatif::ProgressBar::new(1);
-    if let Ok(style) = indicatif::ProgressStyle::with_template(
-        "{spinner} rendering [{bar:40}] {pos}/{len} tiles, {elapsed} elapsed, ETA {eta}",
-    ) {
+    let template = if timed {
+        "{spinner} rendering [{bar:40}] {msg}, {elapsed} of the time budget"
+    } else {
+        "{spinner} rendering [{bar:40}] {pos}/{len} tiles, {elapsed} elapsed, ETA {eta}"
+    };
+    if let Ok(style) = indicatif::ProgressStyle::with_template(template) {
         bar.set_style(style.progress_chars("=> "));
     }
     Some(bar)

@@ -407,3 +407,147 @@ struct TileResult {
     rays: RayCounts,
     invalid: u64,
 }
+
+/// Stratification size of `stratified` and `nrooks` in a progressive (`--time`) render: their
+/// strata depend on the total sample count, which a time budget cannot know upfront, so every
+/// pass of theirs is a whole number of complete 16-sample stratified sets.
+pub const PROGRESSIVE_STRATA: u32 = 16;
+
+/// The result of [`Integrator::render_time`]: the image and the samples per pixel it reached.
+#[derive(Clone, Debug)]
+pub struct Progressive {
+    /// The image of `spp` samples per pixel.
+    pub rendered: Rendered,
+    /// Samples per pixel reached within the budget.
+    pub spp: u32,
+}
+
+/// Running per-pixel sums of one tile of a progressive render.
+struct TileSums {
+    tx: u32,
+    ty: u32,
+    sum: Vec<[f64; 3]>,
+    sq: Vec<[f64; 3]>,
+    rays: RayCounts,
+    invalid: u64,
+}
+
+impl<'a> Integrator<'a> {
+    /// Renders progressively until `budget_s` seconds are spent and returns the image of the
+    /// samples reached (at least one pass, so at least one sample per pixel).
+    ///
+    /// Samples are added to per-pixel f64 sums in sample-index order across passes, exactly as
+    /// [`Integrator::render`] adds them, so an image that reached N samples per pixel is
+    /// bit-identical to a one-shot render of `spp = N` for the samplers whose values do not
+    /// depend on the total count (random, halton, sobol). For stratified and nrooks the
+    /// sampler is built for `settings.spp` samples and every pass is a multiple of it (the CLI
+    /// sets it to [`PROGRESSIVE_STRATA`]). A pass that is predicted to end past the budget is
+    /// not started. `progress(spp, elapsed_s)` is called after each pass.
+    pub fn render_time(&self, budget_s: f64, progress: &(dyn Fn(u32, f64) + Sync)) -> Result<Progressive> {
+        let s = &self.settings;
+        let unit = match s.sampler {
+            SamplerKind::Stratified | SamplerKind::NRooks => s.spp.max(1),
+            _ => 1,
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(s.threads)
+            .build()
+            .map_err(|e| Error::internal(format!("cannot start worker threads: {e}")))?;
+        let tiles_x = s.width.div_ceil(TILE);
+        let tiles_y = s.height.div_ceil(TILE);
+        let mut tiles: Vec<TileSums> = (0..tiles_y)
+            .flat_map(|ty| (0..tiles_x).map(move |tx| (tx, ty)))
+            .map(|(tx, ty)| {
+                let n = ((TILE.min(s.width - tx * TILE)) * (TILE.min(s.height - ty * TILE))) as usize;
+                TileSums {
+                    tx,
+                    ty,
+                    sum: vec![[0.0; 3]; n],
+                    sq: vec![[0.0; 3]; n],
+                    rays: RayCounts::default(),
+                    invalid: 0,
+                }
+            })
+            .collect();
+        let start = Instant::now();
+        let mut spp = 0u32;
+        let mut count = unit;
+        loop {
+            let t_pass = Instant::now();
+            pool.install(|| tiles.par_iter_mut().for_each(|t| self.add_samples(t, spp, count)));
+            spp += count;
+            let pass_s = t_pass.elapsed().as_secs_f64();
+            let elapsed = start.elapsed().as_secs_f64();
+            progress(spp, elapsed);
+            // The last pass's rate predicts the next one best (the first also pays for warm-up);
+            // passes at most double the total so that the rate is re-measured often.
+            let per_unit = pass_s / (count / unit) as f64;
+            let affordable = ((budget_s - elapsed) / per_unit.max(1e-12)).floor();
+            let units = affordable.min((spp / unit) as f64 * 2.0).min(((u32::MAX - spp) / unit) as f64);
+            if units < 1.0 {
+                break;
+            }
+            count = units as u32 * unit;
+        }
+        let seconds = start.elapsed().as_secs_f64();
+        Ok(Progressive { rendered: self.film_from_sums(&tiles, spp, seconds), spp })
+    }
+
+    /// Adds samples `first..first + count` of every pixel of a tile to its running sums.
+    fn add_samples(&self, t: &mut TileSums, first: u32, count: u32) {
+        self.accel.prepare_thread();
+        let s = &self.settings;
+        let mut sampler = PixelSampler::new(s.sampler, s.seed, s.spp, s.scramble);
+        let mut k = 0;
+        for y in t.ty * TILE..((t.ty + 1) * TILE).min(s.height) {
+            for x in t.tx * TILE..((t.tx + 1) * TILE).min(s.width) {
+                let (sum, sq) = (&mut t.sum[k], &mut t.sq[k]);
+                for i in first..first + count {
+                    sampler.start(y * s.width + x, i);
+                    let mut l = self.sample_pixel(x, y, &mut sampler, &mut t.rays);
+                    if !l.is_finite() {
+                        t.invalid += 1;
+                        l = Rgb::ZERO;
+                    }
+                    for c in 0..3 {
+                        sum[c] += l[c] as f64;
+                        sq[c] += (l[c] as f64) * (l[c] as f64);
+                    }
+                }
+                k += 1;
+            }
+        }
+    }
+
+    /// The image of running sums of `spp` samples, with the same arithmetic as `render_tile`.
+    fn film_from_sums(&self, tiles: &[TileSums], spp: u32, seconds: f64) -> Rendered {
+        let s = &self.settings;
+        let n = (s.width * s.height) as usize;
+        let mut film = Film { width: s.width, height: s.height, pixels: vec![Rgb::ZERO; n], variance: vec![Rgb::ZERO; n] };
+        let mut rays = RayCounts::default();
+        let mut invalid = 0;
+        let inv_n = 1.0 / spp as f64;
+        for t in tiles {
+            rays.add(&t.rays);
+            invalid += t.invalid;
+            let mut k = 0;
+            for y in t.ty * TILE..((t.ty + 1) * TILE).min(s.height) {
+                for x in t.tx * TILE..((t.tx + 1) * TILE).min(s.width) {
+                    let (sum, sq) = (t.sum[k], t.sq[k]);
+                    let mean = sum.map(|v| v * inv_n);
+                    let var = if spp > 1 {
+                        let n = spp as f64;
+                        [0, 1, 2].map(|c| ((sq[c] - n * mean[c] * mean[c]) / (n - 1.0)).max(0.0) / n)
+                    } else {
+                        [0.0; 3]
+                    };
+                    let i = (y * s.width + x) as usize;
+                    film.pixels[i] = Rgb::new(mean[0] as f32, mean[1] as f32, mean[2] as f32);
+                    film.variance[i] = Rgb::new(var[0] as f32, var[1] as f32, var[2] as f32);
+                    k += 1;
+                }
+            }
+        }
+        Rendered { film, rays, seconds, invalid_samples: invalid, fell_back: self.fell_back() }
+    }
+}
