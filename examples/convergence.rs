@@ -13,7 +13,6 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::PathBuf;
 
-const FONT: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
 const PIXELS: u32 = 64;
 const SEED: u64 = 2024;
 const W: u32 = 1400;
@@ -22,22 +21,6 @@ const H: u32 = 600;
 struct Panel {
     title: &'static str,
     curves: Vec<(SamplerKind, Vec<ConvergencePoint>, f64)>,
-}
-
-fn load_font() -> anyhow::Result<()> {
-    let path = std::env::var("EMBRACE_FONT").unwrap_or_else(|_| FONT.to_string());
-    let bytes = std::fs::read(&path).map_err(|e| {
-        anyhow::anyhow!(
-            "{path}: cannot read the chart font ({e}); install Debian's fonts-dejavu-core \
-             (apt-get install fonts-dejavu-core) or set EMBRACE_FONT to a TTF file"
-        )
-    })?;
-    // plotters keeps the font for the whole run; leaking one file's bytes is the simplest
-    // way to give it the 'static lifetime it needs.
-    let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-    plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
-        .map_err(|_| anyhow::anyhow!("{path}: not a usable TrueType font"))?;
-    Ok(())
 }
 
 fn color(kind: SamplerKind) -> RGBColor {
@@ -113,7 +96,7 @@ where
 }
 
 fn main() -> anyhow::Result<()> {
-    load_font()?;
+    embrace::plot::load_font()?;
     let ns: Vec<u32> = (4..=16).step_by(2).map(|k| 1u32 << k).collect();
     let mut panels = Vec::new();
     type Integrand = fn(&[f32]) -> f64;

@@ -32,6 +32,88 @@ enum Command {
     Info(InfoArgs),
     /// Raw ray rates of each compiled backend, BVH build time and memory per triangle.
     Bench(BenchArgs),
+    /// Speed against accuracy: render methods at several budgets, measure error against a reference.
+    Compare(Box<CompareArgs>),
+}
+
+/// Arguments of `embrace compare`: methods × budgets × seeds measured against a reference.
+#[derive(Args, Debug, Clone)]
+pub struct CompareArgs {
+    /// The scene (.gltf or .glb).
+    pub scene: PathBuf,
+    /// Reference image (OpenEXR of the same size) instead of rendering one.
+    #[arg(long, conflicts_with = "reference_spp")]
+    pub reference: Option<PathBuf>,
+    /// Samples per pixel of the rendered reference (mis/sobol) [default: 4096].
+    #[arg(long)]
+    pub reference_spp: Option<u32>,
+    /// Comma-separated methods strategy/sampler[/backend], e.g. mis/sobol,bsdf/random/obvhs.
+    #[arg(long)]
+    pub methods: Option<String>,
+    /// Comma-separated sample counts per pixel, e.g. 1,4,16,64.
+    #[arg(long, conflicts_with = "times")]
+    pub spp: Option<String>,
+    /// Comma-separated time budgets in seconds (progressive renders), e.g. 0.25,0.5,1,2.
+    #[arg(long)]
+    pub times: Option<String>,
+    /// Seeds per budget in the lower half of the budget range (larger budgets get one).
+    #[arg(long, default_value_t = 4)]
+    pub seeds: u32,
+    /// Output folder for the CSVs, charts, grid and cached reference.
+    #[arg(long, default_value = "compare")]
+    pub out: PathBuf,
+    /// Image width in pixels.
+    #[arg(long, default_value_t = 160)]
+    pub width: u32,
+    /// Image height in pixels.
+    #[arg(long, default_value_t = 120)]
+    pub height: u32,
+    /// Environment map (.hdr or .exr); overrides the scene's extras.environment.
+    #[arg(long)]
+    pub env: Option<PathBuf>,
+    /// How the map covers the sphere.
+    #[arg(long, value_parser = ["latlong", "angular", "cube"])]
+    pub env_mapping: Option<String>,
+    /// Radiance scale of the map.
+    #[arg(long)]
+    pub env_scale: Option<f32>,
+    /// Rotation of the map about +Y, degrees.
+    #[arg(long, allow_hyphen_values = true)]
+    pub env_rotate: Option<f32>,
+    /// Zero non-finite or negative texels instead of refusing the map.
+    #[arg(long)]
+    pub env_sanitize: bool,
+    /// Maximum number of surface interactions per path.
+    #[arg(long, default_value_t = 8)]
+    pub max_depth: u32,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Index of the glTF camera to use (in node order).
+    #[arg(long)]
+    pub camera: Option<usize>,
+    /// Crop of the image grid as X,Y,W,H [default: a centred square of side min(W,H)/2, at most 64].
+    #[arg(long)]
+    pub crop: Option<String>,
+    /// Relative MSE whose time and spp the summary interpolates.
+    #[arg(long, default_value_t = 0.05)]
+    pub target: f64,
+    /// No per-render lines on stderr.
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
+}
+
+impl CompareArgs {
+    /// The environment flags of this comparison.
+    pub fn env_flags(&self) -> EnvFlags {
+        EnvFlags {
+            env: self.env.clone(),
+            mapping: self.env_mapping.clone(),
+            scale: self.env_scale,
+            rotate: self.env_rotate,
+            sanitize: self.env_sanitize,
+        }
+    }
 }
 
 #[derive(Args, Debug)]
@@ -162,6 +244,7 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Render(a) => render(&a).map(|_| ()),
         Command::Info(a) => info(&a.scene, a.json),
+        Command::Compare(a) => crate::compare::run(&a),
         Command::Bench(a) => {
             let path = a.scene.unwrap_or_else(|| PathBuf::from("../shared/assets/models/stanford_bunny_100k.glb"));
             Scene::load(&path).and_then(|s| crate::bench::run(&s, a.side.max(1), a.repeats.max(1), a.json)).map(|_| ())
@@ -176,16 +259,49 @@ pub fn main() -> i32 {
     }
 }
 
+/// The `--env*` flags of `render` and `compare`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EnvFlags {
+    /// `--env FILE`.
+    pub env: Option<PathBuf>,
+    /// `--env-mapping`.
+    pub mapping: Option<String>,
+    /// `--env-scale`.
+    pub scale: Option<f32>,
+    /// `--env-rotate`.
+    pub rotate: Option<f32>,
+    /// `--env-sanitize`.
+    pub sanitize: bool,
+}
+
+impl RenderArgs {
+    /// The environment flags of this render.
+    pub fn env_flags(&self) -> EnvFlags {
+        EnvFlags {
+            env: self.env.clone(),
+            mapping: self.env_mapping.clone(),
+            scale: self.env_scale,
+            rotate: self.env_rotate,
+            sanitize: self.env_sanitize,
+        }
+    }
+}
+
 /// The environment a render uses: the `--env` flags over the scene's `extras.environment`, else
 /// the uniform furnace of radiance 1. Returns the map and how many texels sanitising zeroed.
 pub fn environment(args: &RenderArgs, scene: &Scene) -> Result<(Environment, Option<PathBuf>, usize)> {
+    environment_from(&args.env_flags(), scene)
+}
+
+/// [`environment`] for any set of `--env*` flags.
+pub fn environment_from(args: &EnvFlags, scene: &Scene) -> Result<(Environment, Option<PathBuf>, usize)> {
     let from_scene = scene.environment.as_ref();
     let path = args.env.clone().or_else(|| from_scene.map(|e| e.path.clone()));
     let Some(path) = path else {
         return Ok((Environment::uniform(Rgb::ONE), None, 0));
     };
     let mapping_name = args
-        .env_mapping
+        .mapping
         .clone()
         .or_else(|| if args.env.is_none() { from_scene.and_then(|e| e.mapping.clone()) } else { None })
         .unwrap_or_else(|| "latlong".into());
@@ -193,15 +309,15 @@ pub fn environment(args: &RenderArgs, scene: &Scene) -> Result<(Environment, Opt
     let pick = |flag: Option<f32>, extra: Option<f32>, default: f32| {
         flag.or(if args.env.is_none() { extra } else { None }).unwrap_or(default)
     };
-    let scale = pick(args.env_scale, from_scene.and_then(|e| e.scale), 1.0);
-    let rotate = pick(args.env_rotate, from_scene.and_then(|e| e.rotate_deg), 0.0);
+    let scale = pick(args.scale, from_scene.and_then(|e| e.scale), 1.0);
+    let rotate = pick(args.rotate, from_scene.and_then(|e| e.rotate_deg), 0.0);
     if !scale.is_finite() || scale < 0.0 {
         return Err(Error::input(format!("--env-scale {scale}: must be a finite number ≥ 0")));
     }
     if !rotate.is_finite() {
         return Err(Error::input("--env-rotate must be finite"));
     }
-    let (env, zeroed) = Environment::load(&path, mapping, scale, rotate, args.env_sanitize)?;
+    let (env, zeroed) = Environment::load(&path, mapping, scale, rotate, args.sanitize)?;
     Ok((env, Some(path), zeroed))
 }
 

@@ -7,10 +7,12 @@ pub mod accel;
 pub mod bench;
 pub mod bsdf;
 pub mod cli;
+pub mod compare;
 pub mod env;
 pub mod error;
 pub mod film;
 pub mod integrator;
+pub mod plot;
 pub mod sampling;
 pub mod scene;
 

@@ -115,3 +115,8 @@ pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
         serde_json::to_writer_pretty(BufWriter::new(f), value).map_err(|e| e.to_string())
     })
 }
+
+/// Writes `bytes` to `path` (atomically).
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
+    atomically(path, |tmp| std::fs::write(tmp, bytes).map_err(|e| e.to_string()))
+}

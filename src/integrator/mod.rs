@@ -523,7 +523,8 @@ impl<'a> Integrator<'a> {
     fn film_from_sums(&self, tiles: &[TileSums], spp: u32, seconds: f64) -> Rendered {
         let s = &self.settings;
         let n = (s.width * s.height) as usize;
-        let mut film = Film { width: s.width, height: s.height, pixels: vec![Rgb::ZERO; n], variance: vec![Rgb::ZERO; n] };
+        let mut film =
+            Film { width: s.width, height: s.height, pixels: vec![Rgb::ZERO; n], variance: vec![Rgb::ZERO; n] };
         let mut rays = RayCounts::default();
         let mut invalid = 0;
         let inv_n = 1.0 / spp as f64;

@@ -1,0 +1,296 @@
+//! The figures of `embrace compare`: error against time and against spp (log-log, SVG and PNG)
+//! and the labelled image grid (PNG).
+
+use std::path::Path;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::{Budgets, Outcome};
+use crate::error::{Error, Result};
+use crate::film::{self, Film};
+use crate::plot::{draw_err, FAMILY};
+use crate::Rgb;
+
+const CHART_W: u32 = 1200;
+const CHART_H: u32 = 480;
+
+/// Line colours, one per method in order (cycled).
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(0xd6, 0x27, 0x28),
+    RGBColor(0x1f, 0x77, 0xb4),
+    RGBColor(0x2c, 0xa0, 0x2c),
+    RGBColor(0xff, 0x7f, 0x0e),
+    RGBColor(0x94, 0x67, 0xbd),
+    RGBColor(0x8c, 0x56, 0x4b),
+    RGBColor(0xe3, 0x77, 0xc2),
+    RGBColor(0x17, 0xbe, 0xcf),
+];
+
+#[derive(Clone, Copy)]
+enum Axis {
+    Seconds,
+    Spp,
+}
+
+/// Writes `error_vs_time` and `error_vs_spp`, each as SVG and PNG, into `dir`.
+pub fn write_charts(o: &Outcome, dir: &Path) -> Result<()> {
+    for (axis, name) in [(Axis::Seconds, "error_vs_time"), (Axis::Spp, "error_vs_spp")] {
+        let mut svg = String::new();
+        draw_chart(&SVGBackend::with_string(&mut svg, (CHART_W, CHART_H)).into_drawing_area(), o, axis)?;
+        film::write_bytes(&dir.join(format!("{name}.svg")), svg.as_bytes())?;
+        let mut buf = vec![0u8; (CHART_W * CHART_H * 3) as usize];
+        draw_chart(&BitMapBackend::with_buffer(&mut buf, (CHART_W, CHART_H)).into_drawing_area(), o, axis)?;
+        write_png(&dir.join(format!("{name}.png")), CHART_W, CHART_H, buf)?;
+    }
+    Ok(())
+}
+
+/// Encodes RGB8 pixels as a PNG with the best compression (the figures are committed).
+fn write_png(path: &Path, w: u32, h: u32, rgb: Vec<u8>) -> Result<()> {
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    use image::ImageEncoder;
+    let mut bytes = Vec::new();
+    PngEncoder::new_with_quality(&mut bytes, CompressionType::Best, FilterType::Adaptive)
+        .write_image(&rgb, w, h, image::ExtendedColorType::Rgb8)
+        .map_err(|e| Error::internal(format!("encoding {}: {e}", path.display())))?;
+    film::write_bytes(path, &bytes)
+}
+
+fn draw_chart<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, o: &Outcome, axis: Axis) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(draw_err)?;
+    let (xname, budget_note) = match (axis, &o.budgets) {
+        (Axis::Seconds, Budgets::Times(_)) => ("render seconds", "equal-time budgets"),
+        (Axis::Seconds, Budgets::Spp(_)) => ("render seconds (mean over seeds)", "fixed-spp budgets"),
+        (Axis::Spp, Budgets::Spp(_)) => ("samples per pixel", "fixed-spp budgets"),
+        (Axis::Spp, Budgets::Times(_)) => ("samples per pixel reached (mean over seeds)", "equal-time budgets"),
+    };
+    let title = format!("{}: error against {} ({budget_note}; {})", o.title, xname_short(axis), o.reference_label);
+    let root = root.titled(&title, (FAMILY, 18)).map_err(draw_err)?;
+    let panels = root.split_evenly((1, 2));
+    let x_of = |r: &super::Row| match axis {
+        Axis::Seconds => r.seconds,
+        Axis::Spp => r.spp as f64,
+    };
+    for (pi, area) in panels.iter().enumerate() {
+        let y_of = |e: &super::Errors| if pi == 0 { e.rmse } else { e.rel_mse };
+        let (slope, slope_name, yname) =
+            if pi == 0 { (-0.5, "ideal N^-1/2", "RMSE") } else { (-1.0, "ideal N^-1 (MSE)", "relative MSE") };
+        let xs: Vec<f64> = o.rows.iter().map(x_of).filter(|v| *v > 0.0).collect();
+        let ys: Vec<f64> = o.rows.iter().map(|r| y_of(&r.errors)).filter(|v| *v > 0.0).collect();
+        let (x0, x1) = padded_range(&xs);
+        let (y0, y1) = padded_range(&ys);
+        let mut chart = ChartBuilder::on(area)
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(64)
+            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+            .map_err(draw_err)?;
+        chart
+            .configure_mesh()
+            .x_desc(xname)
+            .y_desc(yname)
+            .x_label_formatter(&|x| short_number(*x))
+            .y_label_formatter(&|y| format!("{y:.0e}"))
+            .label_style((FAMILY, 13))
+            .axis_desc_style((FAMILY, 14))
+            .draw()
+            .map_err(draw_err)?;
+        // The ideal slope through the first method's cheapest mean point: how an unbiased
+        // estimator with a constant cost per sample converges.
+        if let Some(&(_, spp, secs, e)) = o.means(0).first() {
+            let xa = match axis {
+                Axis::Seconds => secs,
+                Axis::Spp => spp,
+            };
+            let ya = y_of(&e);
+            if xa > 0.0 && ya > 0.0 {
+                chart
+                    .draw_series(LineSeries::new(
+                        [x0, x1].map(|x| (x, ya * (x / xa).powf(slope))),
+                        BLACK.mix(0.6).stroke_width(1),
+                    ))
+                    .map_err(draw_err)?
+                    .label(slope_name)
+                    .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.mix(0.6)));
+            }
+        }
+        for (mi, m) in o.methods.iter().enumerate() {
+            let c = PALETTE[mi % PALETTE.len()];
+            let seeds: Vec<(f64, f64)> = o
+                .rows
+                .iter()
+                .filter(|r| r.method == mi)
+                .map(|r| (x_of(r), y_of(&r.errors)))
+                .filter(|p| p.0 > 0.0 && p.1 > 0.0)
+                .collect();
+            chart.draw_series(seeds.into_iter().map(|p| Circle::new(p, 2, c.mix(0.45).filled()))).map_err(draw_err)?;
+            let line: Vec<(f64, f64)> = o
+                .means(mi)
+                .iter()
+                .map(|&(_, spp, secs, e)| {
+                    (
+                        match axis {
+                            Axis::Seconds => secs,
+                            Axis::Spp => spp,
+                        },
+                        y_of(&e),
+                    )
+                })
+                .filter(|p| p.0 > 0.0 && p.1 > 0.0)
+                .collect();
+            chart
+                .draw_series(LineSeries::new(line.clone(), c.stroke_width(2)))
+                .map_err(draw_err)?
+                .label(m.label.clone())
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c.stroke_width(2)));
+            chart.draw_series(line.into_iter().map(|p| Circle::new(p, 3, c.filled()))).map_err(draw_err)?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font((FAMILY, 13))
+            .draw()
+            .map_err(draw_err)?;
+    }
+    root.present().map_err(draw_err)?;
+    Ok(())
+}
+
+fn xname_short(axis: Axis) -> &'static str {
+    match axis {
+        Axis::Seconds => "time",
+        Axis::Spp => "spp",
+    }
+}
+
+/// A log-scale range around the values with some room (1, 10 when there are none).
+fn padded_range(v: &[f64]) -> (f64, f64) {
+    let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = v.iter().copied().fold(0.0, f64::max);
+    if !(lo.is_finite() && hi > 0.0) {
+        return (1.0, 10.0);
+    }
+    let (lo, hi) = if hi / lo < 1.5 { (lo / 1.5, hi * 1.5) } else { (lo, hi) };
+    (lo / 1.4, hi * 1.4)
+}
+
+fn short_number(x: f64) -> String {
+    if x >= 10.0 {
+        format!("{x:.0}")
+    } else if x >= 1.0 {
+        format!("{x:.1}")
+    } else if x >= 0.01 {
+        format!("{x:.2}")
+    } else {
+        format!("{x:.0e}")
+    }
+}
+
+/// At most this many budget rows in the grid (evenly spaced, always including the largest).
+const GRID_ROWS: usize = 4;
+/// Cells are upscaled by an integer factor to at least this size (nearest neighbour).
+const CELL_MIN: u32 = 112;
+const LABEL_W: u32 = 70;
+const HEADER_H: u32 = 22;
+const CAPTION_H: u32 = 18;
+const GAP: u32 = 6;
+
+/// Writes the image grid: one column per method (plus the reference), one row per budget (all
+/// methods at the same budget: equal time with `--times`, equal spp with `--spp`), each cell
+/// the same crop, tonemapped with one exposure taken from the reference, captioned with its
+/// spp or seconds and relative MSE.
+pub fn write_grid(o: &Outcome, path: &Path) -> Result<()> {
+    let values = o.budgets.values();
+    let rows: Vec<usize> = if values.len() <= GRID_ROWS {
+        (0..values.len()).collect()
+    } else {
+        let n = values.len() - 1;
+        let mut r: Vec<usize> = (0..GRID_ROWS).map(|i| i * n / (GRID_ROWS - 1)).collect();
+        r.dedup();
+        r
+    };
+    let c = o.crop;
+    let scale = CELL_MIN.div_ceil(c.w.max(c.h)).max(1);
+    let (cw, ch) = (c.w * scale, c.h * scale);
+    let cols = o.methods.len() as u32 + 1;
+    let width = LABEL_W + cols * (cw + GAP);
+    let height = HEADER_H + rows.len() as u32 * (ch + CAPTION_H + GAP);
+    let mut buf = vec![255u8; (width * height * 3) as usize];
+    let exposure = exposure(&o.reference, c);
+    let mut blit = |film: &Film, col: u32, row: u32| {
+        let (ox, oy) = (LABEL_W + col * (cw + GAP), HEADER_H + row * (ch + CAPTION_H + GAP));
+        for y in 0..ch {
+            for x in 0..cw {
+                let p = film.at(c.x + x / scale, c.y + y / scale);
+                let i = (((oy + y) * width + ox + x) * 3) as usize;
+                buf[i..i + 3].copy_from_slice(&tonemap(p * exposure));
+            }
+        }
+    };
+    for (r, &bi) in rows.iter().enumerate() {
+        blit(&o.reference, 0, r as u32);
+        for mi in 0..o.methods.len() {
+            if let Some(f) = o.images.get(&(mi, bi)) {
+                blit(f, mi as u32 + 1, r as u32);
+            }
+        }
+    }
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
+        let font = (FAMILY, 13).into_font().color(&BLACK);
+        let small = (FAMILY, 11).into_font().color(&BLACK);
+        let col_x = |col: u32| (LABEL_W + col * (cw + GAP)) as i32;
+        root.draw(&Text::new("reference", (col_x(0), 4), font.clone())).map_err(draw_err)?;
+        for (mi, m) in o.methods.iter().enumerate() {
+            root.draw(&Text::new(m.label.clone(), (col_x(mi as u32 + 1), 4), font.clone())).map_err(draw_err)?;
+        }
+        for (r, &bi) in rows.iter().enumerate() {
+            let y = (HEADER_H + r as u32 * (ch + CAPTION_H + GAP)) as i32;
+            root.draw(&Text::new(o.budgets.label(values[bi]), (4, y + ch as i32 / 2 - 6), font.clone()))
+                .map_err(draw_err)?;
+            let ref_caption = o.reference_label.trim_start_matches("reference ").to_string();
+            root.draw(&Text::new(ref_caption, (col_x(0), y + ch as i32 + 3), small.clone())).map_err(draw_err)?;
+            for mi in 0..o.methods.len() {
+                let Some(row) = o.rows.iter().find(|x| x.method == mi && x.budget == values[bi] && x.seed == 0) else {
+                    continue;
+                };
+                let caption = match o.budgets {
+                    Budgets::Times(_) => format!("{} spp, relMSE {:.3}", row.spp, row.errors.rel_mse),
+                    Budgets::Spp(_) => format!("{:.2} s, relMSE {:.3}", row.seconds, row.errors.rel_mse),
+                };
+                root.draw(&Text::new(caption, (col_x(mi as u32 + 1), y + ch as i32 + 3), small.clone()))
+                    .map_err(draw_err)?;
+            }
+        }
+        root.present().map_err(draw_err)?;
+    }
+    write_png(path, width, height, buf)
+}
+
+/// Exposure that maps the log-average luminance of the reference crop to middle grey (0.18).
+fn exposure(reference: &Film, c: super::Crop) -> f32 {
+    let mut sum = 0f64;
+    for y in c.y..c.y + c.h {
+        for x in c.x..c.x + c.w {
+            sum += (crate::luminance(reference.at(x, y)).max(0.0) as f64 + 1e-4).ln();
+        }
+    }
+    let avg = (sum / (c.w * c.h) as f64).exp();
+    (0.18 / avg).clamp(1e-4, 1e4) as f32
+}
+
+/// Narkowicz's fit of the ACES filmic curve per channel, then sRGB encoding: highlights such as
+/// the sun's reflections roll off instead of clipping.
+fn tonemap(c: Rgb) -> [u8; 3] {
+    let f = |x: f32| {
+        let x = x.max(0.0);
+        film::srgb8((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14))
+    };
+    [f(c.x), f(c.y), f(c.z)]
+}
