@@ -326,12 +326,12 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     let mut accels: BTreeMap<String, Box<dyn Accel + '_>> = BTreeMap::new();
     for m in &methods {
         let key = m.backend.clone().unwrap_or_default();
-        if !accels.contains_key(&key) {
+        if let std::collections::btree_map::Entry::Vacant(slot) = accels.entry(key) {
             let a = accel::build(&scene, m.backend.as_deref())?;
             // A throw-away 1-spp render, so that the first measured render does not pay for
             // cold caches and thread start-up.
             ctx.render(a.as_ref(), m, 1, 0)?;
-            accels.insert(key, a);
+            slot.insert(a);
         }
     }
 
@@ -540,8 +540,11 @@ pub fn results_csv(o: &Outcome) -> String {
     s
 }
 
-/// Per method: seconds and spp to reach `target` relative MSE (see [`cost_to_reach`]).
-fn targets(o: &Outcome, target: f64) -> Vec<(Option<(f64, bool)>, Option<(f64, bool)>)> {
+/// A cost to reach a target and whether it was extrapolated (see [`cost_to_reach`]).
+type Reach = Option<(f64, bool)>;
+
+/// Per method: seconds and spp to reach `target` relative MSE.
+fn targets(o: &Outcome, target: f64) -> Vec<(Reach, Reach)> {
     (0..o.methods.len())
         .map(|mi| {
             let means = o.means(mi);
@@ -557,7 +560,7 @@ fn targets(o: &Outcome, target: f64) -> Vec<(Option<(f64, bool)>, Option<(f64, b
 pub fn summary_csv(o: &Outcome, target: f64) -> String {
     let mut s = String::from("method,target_rel_mse,seconds_to_target,spp_to_target,extrapolated\n");
     for (m, (t, n)) in o.methods.iter().zip(targets(o, target)) {
-        let f = |v: Option<(f64, bool)>| v.map(|(x, _)| format!("{x:.6}")).unwrap_or_default();
+        let f = |v: Reach| v.map(|(x, _)| format!("{x:.6}")).unwrap_or_default();
         let ex = t.is_some_and(|v| v.1) || n.is_some_and(|v| v.1);
         let _ = writeln!(s, "{},{target},{},{},{}", m.label, f(t), f(n), ex as u8);
     }
@@ -567,7 +570,7 @@ pub fn summary_csv(o: &Outcome, target: f64) -> String {
 fn summary_table(o: &Outcome, target: f64) -> String {
     let mut s = format!("compare: time and spp to reach relative MSE {target} (~ = extrapolated)\n");
     for (m, (t, n)) in o.methods.iter().zip(targets(o, target)) {
-        let f = |v: Option<(f64, bool)>, unit: &str| match v {
+        let f = |v: Reach, unit: &str| match v {
             Some((x, ex)) => format!("{}{x:.3} {unit}", if ex { "~" } else { "" }),
             None => "-".into(),
         };
