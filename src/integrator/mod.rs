@@ -218,77 +218,79 @@ impl<'a> Integrator<'a> {
     /// Renders the image; `progress(done, total)` is called after each tile.
     pub fn render(&self, progress: &(dyn Fn(usize, usize) + Sync)) -> Result<Rendered> {
         let s = &self.settings;
-        let tiles_x = s.width.div_ceil(TILE);
-        let tiles_y = s.height.div_ceil(TILE);
-        let tiles: Vec<(u32, u32)> = (0..tiles_y).flat_map(|ty| (0..tiles_x).map(move |tx| (tx, ty))).collect();
+        let pool = self.pool()?;
+        let mut tiles = self.tiles();
         let total = tiles.len();
         let done = AtomicUsize::new(0);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(s.threads)
-            .build()
-            .map_err(|e| Error::internal(format!("cannot start worker threads: {e}")))?;
         let start = Instant::now();
-        let results: Vec<TileResult> = pool.install(|| {
-            tiles
-                .par_iter()
-                .map(|&(tx, ty)| {
-                    let r = self.render_tile(tx, ty);
-                    progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
-                    r
-                })
-                .collect()
+        pool.install(|| {
+            tiles.par_iter_mut().for_each(|t| {
+                self.add_samples(t, 0, s.spp);
+                progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+            })
         });
-        let seconds = start.elapsed().as_secs_f64();
-
-        let n = (s.width * s.height) as usize;
-        let mut film =
-            Film { width: s.width, height: s.height, pixels: vec![Rgb::ZERO; n], variance: vec![Rgb::ZERO; n] };
-        let mut rays = RayCounts::default();
-        let mut invalid = 0;
-        for t in results {
-            rays.add(&t.rays);
-            invalid += t.invalid;
-            for (i, &(x, y)) in t.coords.iter().enumerate() {
-                let k = (y * s.width + x) as usize;
-                film.pixels[k] = t.mean[i];
-                film.variance[k] = t.var[i];
-            }
-        }
-        Ok(Rendered { film, rays, seconds, invalid_samples: invalid, fell_back: self.fell_back() })
+        Ok(self.film_from_sums(&tiles, s.spp, start.elapsed().as_secs_f64()))
     }
 
-    fn render_tile(&self, tx: u32, ty: u32) -> TileResult {
+    fn pool(&self) -> Result<rayon::ThreadPool> {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(self.settings.threads)
+            .build()
+            .map_err(|e| Error::internal(format!("cannot start worker threads: {e}")))
+    }
+
+    /// Empty running sums for every tile, in the fixed order the image is assembled in.
+    fn tiles(&self) -> Vec<TileSums> {
+        let s = &self.settings;
+        let (tiles_x, tiles_y) = (s.width.div_ceil(TILE), s.height.div_ceil(TILE));
+        (0..tiles_y)
+            .flat_map(|ty| (0..tiles_x).map(move |tx| (tx, ty)))
+            .map(|(tx, ty)| {
+                let n = ((TILE.min(s.width - tx * TILE)) * (TILE.min(s.height - ty * TILE))) as usize;
+                TileSums {
+                    tx,
+                    ty,
+                    sum: vec![[0.0; 3]; n],
+                    sq: vec![[0.0; 3]; n],
+                    rays: RayCounts::default(),
+                    invalid: 0,
+                }
+            })
+            .collect()
+    }
+
+    /// Adds samples `first..first + count` of every pixel of a tile to its running sums, in
+    /// sample-index order, so that any split of a pixel's samples into passes gives the same bits.
+    fn add_samples(&self, t: &mut TileSums, first: u32, count: u32) {
         self.accel.prepare_thread();
         let s = &self.settings;
         let mut sampler = PixelSampler::new(s.sampler, s.seed, s.spp, s.scramble);
-        let mut out = TileResult::default();
-        let inv_n = 1.0 / s.spp as f64;
         let mut cam = [Ray::new(Vec3::ZERO, Vec3::Z); PACKET];
         let mut cam_hits = [None; PACKET];
-        for y in ty * TILE..((ty + 1) * TILE).min(s.height) {
-            for x in tx * TILE..((tx + 1) * TILE).min(s.width) {
-                let mut sum = [0f64; 3];
-                let mut sq = [0f64; 3];
+        let mut k = 0;
+        for y in t.ty * TILE..((t.ty + 1) * TILE).min(s.height) {
+            for x in t.tx * TILE..((t.tx + 1) * TILE).min(s.width) {
+                let (sum, sq) = (&mut t.sum[k], &mut t.sq[k]);
                 let pixel = y * s.width + x;
-                let mut first = 0;
-                while first < s.spp {
+                let mut i = first;
+                while i < first + count {
                     // Up to PACKET samples of one pixel: their camera rays are coherent, so a
                     // packet-capable backend traces them together (same hits as one by one).
-                    let n = (s.spp - first).min(PACKET as u32) as usize;
+                    let n = (first + count - i).min(PACKET as u32) as usize;
                     if self.packets {
-                        for (k, r) in cam[..n].iter_mut().enumerate() {
-                            sampler.start(pixel, first + k as u32);
+                        for (j, r) in cam[..n].iter_mut().enumerate() {
+                            sampler.start(pixel, i + j as u32);
                             *r = self.camera_ray(x, y, &mut sampler);
                         }
                         self.accel.intersect_packet(&cam[..n], &mut cam_hits[..n]);
                     }
-                    for (k, &packet_hit) in cam_hits[..n].iter().enumerate() {
-                        sampler.start(pixel, first + k as u32);
+                    for (j, &packet_hit) in cam_hits[..n].iter().enumerate() {
+                        sampler.start(pixel, i + j as u32);
                         let ray = self.camera_ray(x, y, &mut sampler);
                         let hit = self.packets.then_some(packet_hit);
-                        let mut l = self.trace(ray, hit, &mut sampler, &mut out.rays);
+                        let mut l = self.trace(ray, hit, &mut sampler, &mut t.rays);
                         if !l.is_finite() {
-                            out.invalid += 1;
+                            t.invalid += 1;
                             l = Rgb::ZERO;
                         }
                         for c in 0..3 {
@@ -296,23 +298,46 @@ impl<'a> Integrator<'a> {
                             sq[c] += (l[c] as f64) * (l[c] as f64);
                         }
                     }
-                    first += n as u32;
+                    i += n as u32;
                 }
-                let mean = sum.map(|v| v * inv_n);
-                let var = if s.spp > 1 {
-                    let n = s.spp as f64;
-                    [0, 1, 2].map(|c| ((sq[c] - n * mean[c] * mean[c]) / (n - 1.0)).max(0.0) / n)
-                } else {
-                    [0.0; 3]
-                };
-                out.coords.push((x, y));
-                out.mean.push(Rgb::new(mean[0] as f32, mean[1] as f32, mean[2] as f32));
-                // Radiances beyond ~1e19 square past f32's range: saturate rather than store inf.
-                let var = var.map(|v| v.min(f32::MAX as f64) as f32);
-                out.var.push(Rgb::new(var[0], var[1], var[2]));
+                k += 1;
             }
         }
-        out
+    }
+
+    /// The image of running sums of `spp` samples: means, and variances of the means s²/n.
+    fn film_from_sums(&self, tiles: &[TileSums], spp: u32, seconds: f64) -> Rendered {
+        let s = &self.settings;
+        let n = (s.width * s.height) as usize;
+        let mut film =
+            Film { width: s.width, height: s.height, pixels: vec![Rgb::ZERO; n], variance: vec![Rgb::ZERO; n] };
+        let mut rays = RayCounts::default();
+        let mut invalid = 0;
+        let inv_n = 1.0 / spp as f64;
+        for t in tiles {
+            rays.add(&t.rays);
+            invalid += t.invalid;
+            let mut k = 0;
+            for y in t.ty * TILE..((t.ty + 1) * TILE).min(s.height) {
+                for x in t.tx * TILE..((t.tx + 1) * TILE).min(s.width) {
+                    let (sum, sq) = (t.sum[k], t.sq[k]);
+                    let mean = sum.map(|v| v * inv_n);
+                    let var = if spp > 1 {
+                        let n = spp as f64;
+                        [0, 1, 2].map(|c| ((sq[c] - n * mean[c] * mean[c]) / (n - 1.0)).max(0.0) / n)
+                    } else {
+                        [0.0; 3]
+                    };
+                    // Radiances beyond ~1e19 square past f32's range: saturate rather than store inf.
+                    let var = var.map(|v| v.min(f32::MAX as f64) as f32);
+                    let i = (y * s.width + x) as usize;
+                    film.pixels[i] = Rgb::new(mean[0] as f32, mean[1] as f32, mean[2] as f32);
+                    film.variance[i] = Rgb::new(var[0], var[1], var[2]);
+                    k += 1;
+                }
+            }
+        }
+        Rendered { film, rays, seconds, invalid_samples: invalid, fell_back: self.fell_back() }
     }
 
     /// One path through pixel (x, y): an estimate of the pixel's mean radiance.
@@ -462,15 +487,6 @@ impl<'a> Integrator<'a> {
     }
 }
 
-#[derive(Default)]
-struct TileResult {
-    coords: Vec<(u32, u32)>,
-    mean: Vec<Rgb>,
-    var: Vec<Rgb>,
-    rays: RayCounts,
-    invalid: u64,
-}
-
 /// Stratification size of `stratified` and `nrooks` in a progressive (`--time`) render: their
 /// strata depend on the total sample count, which a time budget cannot know upfront, so every
 /// pass of theirs is a whole number of complete 16-sample stratified sets.
@@ -512,26 +528,8 @@ impl<'a> Integrator<'a> {
             SamplerKind::Stratified | SamplerKind::NRooks => s.spp.max(1),
             _ => 1,
         };
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(s.threads)
-            .build()
-            .map_err(|e| Error::internal(format!("cannot start worker threads: {e}")))?;
-        let tiles_x = s.width.div_ceil(TILE);
-        let tiles_y = s.height.div_ceil(TILE);
-        let mut tiles: Vec<TileSums> = (0..tiles_y)
-            .flat_map(|ty| (0..tiles_x).map(move |tx| (tx, ty)))
-            .map(|(tx, ty)| {
-                let n = ((TILE.min(s.width - tx * TILE)) * (TILE.min(s.height - ty * TILE))) as usize;
-                TileSums {
-                    tx,
-                    ty,
-                    sum: vec![[0.0; 3]; n],
-                    sq: vec![[0.0; 3]; n],
-                    rays: RayCounts::default(),
-                    invalid: 0,
-                }
-            })
-            .collect();
+        let pool = self.pool()?;
+        let mut tiles = self.tiles();
         let start = Instant::now();
         let mut spp = 0u32;
         let mut count = unit;
@@ -554,64 +552,5 @@ impl<'a> Integrator<'a> {
         }
         let seconds = start.elapsed().as_secs_f64();
         Ok(Progressive { rendered: self.film_from_sums(&tiles, spp, seconds), spp })
-    }
-
-    /// Adds samples `first..first + count` of every pixel of a tile to its running sums.
-    fn add_samples(&self, t: &mut TileSums, first: u32, count: u32) {
-        self.accel.prepare_thread();
-        let s = &self.settings;
-        let mut sampler = PixelSampler::new(s.sampler, s.seed, s.spp, s.scramble);
-        let mut k = 0;
-        for y in t.ty * TILE..((t.ty + 1) * TILE).min(s.height) {
-            for x in t.tx * TILE..((t.tx + 1) * TILE).min(s.width) {
-                let (sum, sq) = (&mut t.sum[k], &mut t.sq[k]);
-                for i in first..first + count {
-                    sampler.start(y * s.width + x, i);
-                    let mut l = self.sample_pixel(x, y, &mut sampler, &mut t.rays);
-                    if !l.is_finite() {
-                        t.invalid += 1;
-                        l = Rgb::ZERO;
-                    }
-                    for c in 0..3 {
-                        sum[c] += l[c] as f64;
-                        sq[c] += (l[c] as f64) * (l[c] as f64);
-                    }
-                }
-                k += 1;
-            }
-        }
-    }
-
-    /// The image of running sums of `spp` samples, with the same arithmetic as `render_tile`.
-    fn film_from_sums(&self, tiles: &[TileSums], spp: u32, seconds: f64) -> Rendered {
-        let s = &self.settings;
-        let n = (s.width * s.height) as usize;
-        let mut film =
-            Film { width: s.width, height: s.height, pixels: vec![Rgb::ZERO; n], variance: vec![Rgb::ZERO; n] };
-        let mut rays = RayCounts::default();
-        let mut invalid = 0;
-        let inv_n = 1.0 / spp as f64;
-        for t in tiles {
-            rays.add(&t.rays);
-            invalid += t.invalid;
-            let mut k = 0;
-            for y in t.ty * TILE..((t.ty + 1) * TILE).min(s.height) {
-                for x in t.tx * TILE..((t.tx + 1) * TILE).min(s.width) {
-                    let (sum, sq) = (t.sum[k], t.sq[k]);
-                    let mean = sum.map(|v| v * inv_n);
-                    let var = if spp > 1 {
-                        let n = spp as f64;
-                        [0, 1, 2].map(|c| ((sq[c] - n * mean[c] * mean[c]) / (n - 1.0)).max(0.0) / n)
-                    } else {
-                        [0.0; 3]
-                    };
-                    let i = (y * s.width + x) as usize;
-                    film.pixels[i] = Rgb::new(mean[0] as f32, mean[1] as f32, mean[2] as f32);
-                    film.variance[i] = Rgb::new(var[0] as f32, var[1] as f32, var[2] as f32);
-                    k += 1;
-                }
-            }
-        }
-        Rendered { film, rays, seconds, invalid_samples: invalid, fell_back: self.fell_back() }
     }
 }
