@@ -92,7 +92,7 @@ pub struct CompareArgs {
     /// Index of the glTF camera to use (in node order).
     #[arg(long)]
     pub camera: Option<usize>,
-    /// Crop of the image grid as X,Y,W,H [default: a centred square of side min(W,H)/2, at most 64].
+    /// Crop of the image grid as X,Y,W,H [default: a centred square of side min(W,H)/2, at most 48].
     #[arg(long)]
     pub crop: Option<String>,
     /// Relative MSE whose time and spp the summary interpolates.

@@ -70,7 +70,10 @@ where
     };
     let title = format!("{}: error against {} ({budget_note}; {})", o.title, xname_short(axis), o.reference_label);
     let root = root.titled(&title, (FAMILY, 18)).map_err(draw_err)?;
-    let panels = root.split_evenly((1, 2));
+    // The legend gets its own column so that it never hides a curve.
+    let (plots, legend) = root.split_horizontally(root.dim_in_pixel().0.saturating_sub(LEGEND_W));
+    draw_legend(&legend, o)?;
+    let panels = plots.split_evenly((1, 2));
     let x_of = |r: &super::Row| match axis {
         Axis::Seconds => r.seconds,
         Axis::Spp => r.spp as f64,
@@ -95,6 +98,9 @@ where
             .y_desc(yname)
             .x_label_formatter(&|x| short_number(*x))
             .y_label_formatter(&|y| format!("{y:.0e}"))
+            .x_labels(8)
+            .y_labels(8)
+            .light_line_style(RGBColor(0xee, 0xee, 0xee))
             .label_style((FAMILY, 13))
             .axis_desc_style((FAMILY, 14))
             .draw()
@@ -113,12 +119,17 @@ where
                         [x0, x1].map(|x| (x, ya * (x / xa).powf(slope))),
                         BLACK.mix(0.6).stroke_width(1),
                     ))
-                    .map_err(draw_err)?
-                    .label(slope_name)
-                    .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.mix(0.6)));
+                    .map_err(draw_err)?;
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        slope_name,
+                        (x0 * 1.1, ya * (x0 * 1.1 / xa).powf(slope) * 1.15),
+                        (FAMILY, 12).into_font().color(&BLACK.mix(0.7)),
+                    )))
+                    .map_err(draw_err)?;
             }
         }
-        for (mi, m) in o.methods.iter().enumerate() {
+        for mi in 0..o.methods.len() {
             let c = PALETTE[mi % PALETTE.len()];
             let seeds: Vec<(f64, f64)> = o
                 .rows
@@ -142,23 +153,35 @@ where
                 })
                 .filter(|p| p.0 > 0.0 && p.1 > 0.0)
                 .collect();
-            chart
-                .draw_series(LineSeries::new(line.clone(), c.stroke_width(2)))
-                .map_err(draw_err)?
-                .label(m.label.clone())
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c.stroke_width(2)));
+            chart.draw_series(LineSeries::new(line.clone(), c.stroke_width(2))).map_err(draw_err)?;
             chart.draw_series(line.into_iter().map(|p| Circle::new(p, 3, c.filled()))).map_err(draw_err)?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FAMILY, 13))
-            .draw()
-            .map_err(draw_err)?;
     }
     root.present().map_err(draw_err)?;
+    Ok(())
+}
+
+/// Width of the legend column at the right of a chart.
+const LEGEND_W: u32 = 190;
+
+fn draw_legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, o: &Outcome) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let font = (FAMILY, 13).into_font().color(&BLACK);
+    let mut y = 60;
+    for (mi, m) in o.methods.iter().enumerate() {
+        let c = PALETTE[mi % PALETTE.len()];
+        area.draw(&PathElement::new([(8, y), (32, y)], c.stroke_width(3))).map_err(draw_err)?;
+        area.draw(&Circle::new((20, y), 3, c.filled())).map_err(draw_err)?;
+        area.draw(&Text::new(m.label.clone(), (40, y - 7), font.clone())).map_err(draw_err)?;
+        y += 22;
+    }
+    let note = (FAMILY, 11).into_font().color(&BLACK.mix(0.7));
+    for line in ["lines: mean over seeds", "dots: single seeds", "grey: ideal slope"] {
+        y += 16;
+        area.draw(&Text::new(line, (8, y), note.clone())).map_err(draw_err)?;
+    }
     Ok(())
 }
 
@@ -195,7 +218,7 @@ fn short_number(x: f64) -> String {
 /// At most this many budget rows in the grid (evenly spaced, always including the largest).
 const GRID_ROWS: usize = 4;
 /// Cells are upscaled by an integer factor to at least this size (nearest neighbour).
-const CELL_MIN: u32 = 112;
+const CELL_MIN: u32 = 120;
 const LABEL_W: u32 = 70;
 const HEADER_H: u32 = 22;
 const CAPTION_H: u32 = 18;
@@ -261,8 +284,8 @@ pub fn write_grid(o: &Outcome, path: &Path) -> Result<()> {
                     continue;
                 };
                 let caption = match o.budgets {
-                    Budgets::Times(_) => format!("{} spp, relMSE {:.3}", row.spp, row.errors.rel_mse),
-                    Budgets::Spp(_) => format!("{:.2} s, relMSE {:.3}", row.seconds, row.errors.rel_mse),
+                    Budgets::Times(_) => format!("{} spp, relMSE {}", row.spp, three_digits(row.errors.rel_mse)),
+                    Budgets::Spp(_) => format!("{:.2} s, relMSE {}", row.seconds, three_digits(row.errors.rel_mse)),
                 };
                 root.draw(&Text::new(caption, (col_x(mi as u32 + 1), y + ch as i32 + 3), small.clone()))
                     .map_err(draw_err)?;
@@ -271,6 +294,15 @@ pub fn write_grid(o: &Outcome, path: &Path) -> Result<()> {
         root.present().map_err(draw_err)?;
     }
     write_png(path, width, height, buf)
+}
+
+/// Three significant digits, in scientific notation below 0.01.
+fn three_digits(x: f64) -> String {
+    if x >= 0.01 {
+        format!("{x:.3}")
+    } else {
+        format!("{x:.2e}")
+    }
 }
 
 /// Exposure that maps the log-average luminance of the reference crop to middle grey (0.18).

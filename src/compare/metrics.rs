@@ -44,11 +44,39 @@ pub fn errors(img: &[Rgb], reference: &[Rgb]) -> Errors {
     }
 }
 
-/// Where a decreasing curve of (cost, error) points reaches `target`: interpolated linearly in
-/// log-log between the two points that bracket it; outside the measured range, extrapolated
-/// from the nearest end with slope −1 (the rate of an unbiased estimator's MSE), and then
-/// flagged. Returns (cost, extrapolated), or None without usable points.
-pub fn cost_to_reach(points: &[(f64, f64)], target: f64) -> Option<(f64, bool)> {
+/// How a cost to reach a target error was found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Reach {
+    /// Interpolated in log-log between the two measured points that bracket the target.
+    Interpolated(f64),
+    /// The cheapest measured point is already at or below the target: its cost is an upper bound.
+    AtMost(f64),
+    /// Beyond the dearest measured point: extrapolated from it with slope −1 (an unbiased
+    /// estimator's MSE against its cost).
+    Extrapolated(f64),
+}
+
+impl Reach {
+    /// The cost.
+    pub fn cost(self) -> f64 {
+        match self {
+            Reach::Interpolated(c) | Reach::AtMost(c) | Reach::Extrapolated(c) => c,
+        }
+    }
+
+    /// `interpolated`, `at_most` or `extrapolated` (the summary CSV's `status`).
+    pub fn status(self) -> &'static str {
+        match self {
+            Reach::Interpolated(_) => "interpolated",
+            Reach::AtMost(_) => "at_most",
+            Reach::Extrapolated(_) => "extrapolated",
+        }
+    }
+}
+
+/// Where a decreasing curve of (cost, error) points first reaches `target` (see [`Reach`]);
+/// None without usable points.
+pub fn cost_to_reach(points: &[(f64, f64)], target: f64) -> Option<Reach> {
     let mut pts: Vec<(f64, f64)> = points.iter().copied().filter(|(c, e)| *c > 0.0 && *e > 0.0).collect();
     if pts.is_empty() || target <= 0.0 {
         return None;
@@ -56,17 +84,17 @@ pub fn cost_to_reach(points: &[(f64, f64)], target: f64) -> Option<(f64, bool)> 
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     let (c0, e0) = pts[0];
     if e0 <= target {
-        return Some((c0 * e0 / target, true));
+        return Some(Reach::AtMost(c0));
     }
     for w in pts.windows(2) {
         let ((ca, ea), (cb, eb)) = (w[0], w[1]);
         if eb <= target && ea > target {
             let f = (target.ln() - ea.ln()) / (eb.ln() - ea.ln());
-            return Some(((ca.ln() + f * (cb.ln() - ca.ln())).exp(), false));
+            return Some(Reach::Interpolated((ca.ln() + f * (cb.ln() - ca.ln())).exp()));
         }
     }
     let (cl, el) = pts[pts.len() - 1];
-    Some((cl * el / target, true))
+    Some(Reach::Extrapolated(cl * el / target))
 }
 
 #[cfg(test)]
@@ -88,10 +116,11 @@ mod tests {
     fn interpolation_in_log_log() {
         // error = 1/cost: reaches 0.05 at cost 20, inside the range.
         let pts = [(1.0, 1.0), (10.0, 0.1), (100.0, 0.01)];
-        let (c, ex) = cost_to_reach(&pts, 0.05).expect("points");
-        assert!((c - 20.0).abs() < 1e-9 && !ex);
-        let (c, ex) = cost_to_reach(&pts, 0.001).expect("points");
-        assert!((c - 1000.0).abs() < 1e-9 && ex);
+        let r = cost_to_reach(&pts, 0.05).expect("points");
+        assert!(matches!(r, Reach::Interpolated(_)) && (r.cost() - 20.0).abs() < 1e-9);
+        let r = cost_to_reach(&pts, 0.001).expect("points");
+        assert!(matches!(r, Reach::Extrapolated(_)) && (r.cost() - 1000.0).abs() < 1e-9);
+        assert_eq!(cost_to_reach(&pts, 2.0), Some(Reach::AtMost(1.0)));
         assert!(cost_to_reach(&[], 0.1).is_none());
     }
 }

@@ -19,7 +19,7 @@ use crate::sampling::SamplerKind;
 use crate::scene::{Camera, Scene};
 use crate::Rgb;
 
-pub use metrics::{cost_to_reach, errors, Errors, REL_EPS};
+pub use metrics::{cost_to_reach, errors, Errors, Reach, REL_EPS};
 
 /// Samples per pixel of a rendered reference when `--reference-spp` is not given.
 pub const DEFAULT_REFERENCE_SPP: u32 = 4096;
@@ -197,7 +197,7 @@ pub struct Crop {
 /// Parses `--crop X,Y,W,H` (inside a W×H image), or the default centred square.
 pub fn parse_crop(text: Option<&str>, width: u32, height: u32) -> Result<Crop> {
     let Some(text) = text else {
-        let side = (width.min(height) / 2).clamp(1, 64);
+        let side = (width.min(height) / 2).clamp(1, 48);
         return Ok(Crop { x: (width - side) / 2, y: (height - side) / 2, w: side, h: side });
     };
     let v: Vec<u32> = split_list("--crop", text)?.into_iter().filter_map(|x| x.parse().ok()).collect();
@@ -540,11 +540,8 @@ pub fn results_csv(o: &Outcome) -> String {
     s
 }
 
-/// A cost to reach a target and whether it was extrapolated (see [`cost_to_reach`]).
-type Reach = Option<(f64, bool)>;
-
 /// Per method: seconds and spp to reach `target` relative MSE.
-fn targets(o: &Outcome, target: f64) -> Vec<(Reach, Reach)> {
+fn targets(o: &Outcome, target: f64) -> Vec<(Option<Reach>, Option<Reach>)> {
     (0..o.methods.len())
         .map(|mi| {
             let means = o.means(mi);
@@ -555,23 +552,30 @@ fn targets(o: &Outcome, target: f64) -> Vec<(Reach, Reach)> {
         .collect()
 }
 
-/// `summary.csv`: per method, the seconds and spp to reach the target relative MSE, interpolated
-/// in log-log between budgets (`extrapolated` = 1 when outside the measured range).
+/// `summary.csv`: per method, the seconds and spp at which the mean relative MSE reaches
+/// `target`, with how each was found ([`Reach::status`]).
 pub fn summary_csv(o: &Outcome, target: f64) -> String {
-    let mut s = String::from("method,target_rel_mse,seconds_to_target,spp_to_target,extrapolated\n");
+    let mut s = String::from("method,target_rel_mse,seconds_to_target,seconds_status,spp_to_target,spp_status\n");
     for (m, (t, n)) in o.methods.iter().zip(targets(o, target)) {
-        let f = |v: Reach| v.map(|(x, _)| format!("{x:.6}")).unwrap_or_default();
-        let ex = t.is_some_and(|v| v.1) || n.is_some_and(|v| v.1);
-        let _ = writeln!(s, "{},{target},{},{},{}", m.label, f(t), f(n), ex as u8);
+        let f = |v: Option<Reach>| v.map(|r| format!("{:.6},{}", r.cost(), r.status())).unwrap_or_else(|| ",".into());
+        let _ = writeln!(s, "{},{target},{},{}", m.label, f(t), f(n));
     }
     s
 }
 
 fn summary_table(o: &Outcome, target: f64) -> String {
-    let mut s = format!("compare: time and spp to reach relative MSE {target} (~ = extrapolated)\n");
+    let mut s =
+        format!("compare: time and spp to reach relative MSE {target} (≤ at the first budget, ~ extrapolated)\n");
     for (m, (t, n)) in o.methods.iter().zip(targets(o, target)) {
-        let f = |v: Reach, unit: &str| match v {
-            Some((x, ex)) => format!("{}{x:.3} {unit}", if ex { "~" } else { "" }),
+        let f = |v: Option<Reach>, unit: &str| match v {
+            Some(r) => {
+                let mark = match r {
+                    Reach::Interpolated(_) => "",
+                    Reach::AtMost(_) => "≤",
+                    Reach::Extrapolated(_) => "~",
+                };
+                format!("{mark}{:.3} {unit}", r.cost())
+            }
             None => "-".into(),
         };
         let _ = writeln!(s, "  {:<24} {:>14} {:>14}", m.label, f(t, "s"), f(n, "spp"));

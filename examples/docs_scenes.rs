@@ -1,0 +1,81 @@
+//! Writes the scenes of the speed-versus-accuracy figures in `docs/` (see `scripts/make-docs.sh`):
+//! `cargo run --release --example docs_scenes -- OUT_DIR`.
+//!
+//! - `diffuse_sun.glb`: three diffuse spheres on a diffuse ground (for a small intense sun);
+//! - `glossy.glb`: one glossy Phong sphere, n = 2000 (for a smooth map);
+//! - `sphere_ground.glb`: a glossy and a matte sphere on a ground (for a real HDRI);
+//! - `sun.hdr`: a generated sky with a 0.5°-radius sun, used when the shared quarry map is absent;
+//! - `smooth.hdr`: a generated smooth sky, used when the shared blouberg map is absent.
+//!
+//! The scenes name no environment: the script passes the maps with `--env`.
+
+use std::path::PathBuf;
+
+use embrace::scene::procedural::{ground, uv_sphere, write_glb, write_latlong_hdr, MaterialData, SceneSpec};
+use glam::Vec3;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let out = PathBuf::from(std::env::args().nth(1).ok_or("usage: docs_scenes OUT_DIR")?);
+    std::fs::create_dir_all(&out)?;
+    let camera = Some((Vec3::new(0.0, 1.3, 3.6), Vec3::new(0.0, 0.35, 0.0), 40.0));
+
+    let diffuse = SceneSpec {
+        meshes: vec![
+            uv_sphere(Vec3::new(-0.7, 0.45, 0.0), 0.45, 32, 64, true, 0),
+            uv_sphere(Vec3::new(0.35, 0.3, 0.45), 0.3, 32, 64, true, 1),
+            uv_sphere(Vec3::new(0.6, 0.5, -0.6), 0.5, 32, 64, true, 0),
+            ground(Vec3::ZERO, 30.0, 2),
+        ],
+        materials: vec![
+            MaterialData::phong("white diffuse", [0.75; 3], [0.0; 3], 0.0),
+            MaterialData::phong("red diffuse", [0.7, 0.2, 0.15], [0.0; 3], 0.0),
+            MaterialData::phong("ground", [0.5; 3], [0.0; 3], 0.0),
+        ],
+        camera,
+        environment: None,
+    };
+    write_glb(&diffuse, &out.join("diffuse_sun.glb"))?;
+
+    let glossy = SceneSpec {
+        meshes: vec![uv_sphere(Vec3::ZERO, 1.0, 64, 128, true, 0)],
+        materials: vec![MaterialData::phong("glossy", [0.05, 0.04, 0.03], [0.9, 0.85, 0.8], 2000.0)],
+        camera: Some((Vec3::new(0.0, 0.3, 3.4), Vec3::ZERO, 40.0)),
+        environment: None,
+    };
+    write_glb(&glossy, &out.join("glossy.glb"))?;
+
+    let sphere_ground = SceneSpec {
+        meshes: vec![
+            uv_sphere(Vec3::new(-0.5, 0.5, 0.0), 0.5, 48, 96, true, 0),
+            uv_sphere(Vec3::new(0.6, 0.35, 0.3), 0.35, 48, 96, true, 1),
+            ground(Vec3::ZERO, 30.0, 2),
+        ],
+        materials: vec![
+            MaterialData::phong("glossy copper", [0.3, 0.15, 0.07], [0.5, 0.4, 0.3], 200.0),
+            MaterialData::phong("matte blue", [0.15, 0.3, 0.7], [0.0; 3], 0.0),
+            MaterialData::phong("ground", [0.6; 3], [0.0; 3], 0.0),
+        ],
+        camera,
+        environment: None,
+    };
+    write_glb(&sphere_ground, &out.join("sphere_ground.glb"))?;
+
+    // A dim blue sky and a sun of 0.5° radius carrying most of the power, like quarry_01's.
+    let sun = Vec3::new(0.4, 0.6, 0.7).normalize();
+    write_latlong_hdr(&out.join("sun.hdr"), 2048, 1024, |d| {
+        if d.dot(sun) > (0.5f32).to_radians().cos() {
+            Vec3::new(30000.0, 28000.0, 25000.0)
+        } else if d.y < 0.0 {
+            Vec3::new(0.1, 0.09, 0.08)
+        } else {
+            Vec3::new(0.3, 0.45, 0.8) * (0.5 + 0.5 * d.y)
+        }
+    })?;
+    // A smooth sky with no sun, the stand-in for blouberg_sunrise_2 when it is absent.
+    write_latlong_hdr(&out.join("smooth.hdr"), 256, 128, |d| {
+        let t = d.y.clamp(-1.0, 1.0) * 0.5 + 0.5;
+        Vec3::new(1.2, 0.8, 0.5).lerp(Vec3::new(0.3, 0.5, 1.0), t) * (0.5 + d.x.abs())
+    })?;
+    println!("wrote diffuse_sun.glb, glossy.glb, sphere_ground.glb, sun.hdr and smooth.hdr in {}", out.display());
+    Ok(())
+}
