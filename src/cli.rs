@@ -68,21 +68,9 @@ pub struct CompareArgs {
     /// Image height in pixels.
     #[arg(long, default_value_t = 120)]
     pub height: u32,
-    /// Environment map (.hdr or .exr); overrides the scene's extras.environment.
-    #[arg(long)]
-    pub env: Option<PathBuf>,
-    /// How the map covers the sphere.
-    #[arg(long, value_parser = ["latlong", "angular", "cube"])]
-    pub env_mapping: Option<String>,
-    /// Radiance scale of the map.
-    #[arg(long)]
-    pub env_scale: Option<f32>,
-    /// Rotation of the map about +Y, degrees.
-    #[arg(long, allow_hyphen_values = true)]
-    pub env_rotate: Option<f32>,
-    /// Zero non-finite or negative texels instead of refusing the map.
-    #[arg(long)]
-    pub env_sanitize: bool,
+    /// The `--env*` flags.
+    #[command(flatten)]
+    pub environment: EnvFlags,
     /// Maximum number of surface interactions per path.
     #[arg(long, default_value_t = 8)]
     pub max_depth: u32,
@@ -101,19 +89,6 @@ pub struct CompareArgs {
     /// No per-render lines on stderr.
     #[arg(long, short = 'q')]
     pub quiet: bool,
-}
-
-impl CompareArgs {
-    /// The environment flags of this comparison.
-    pub fn env_flags(&self) -> EnvFlags {
-        EnvFlags {
-            env: self.env.clone(),
-            mapping: self.env_mapping.clone(),
-            scale: self.env_scale,
-            rotate: self.env_rotate,
-            sanitize: self.env_sanitize,
-        }
-    }
 }
 
 #[derive(Args, Debug)]
@@ -167,21 +142,9 @@ pub struct RenderArgs {
     /// Render progressively until this many seconds are spent instead of a fixed --spp.
     #[arg(long, value_name = "SECONDS")]
     pub time: Option<f64>,
-    /// Environment map (.hdr or .exr); overrides the scene's extras.environment.
-    #[arg(long)]
-    pub env: Option<PathBuf>,
-    /// How the map covers the sphere.
-    #[arg(long, value_parser = ["latlong", "angular", "cube"])]
-    pub env_mapping: Option<String>,
-    /// Radiance scale of the map.
-    #[arg(long)]
-    pub env_scale: Option<f32>,
-    /// Rotation of the map about +Y, degrees.
-    #[arg(long, allow_hyphen_values = true)]
-    pub env_rotate: Option<f32>,
-    /// Zero non-finite or negative texels instead of refusing the map.
-    #[arg(long)]
-    pub env_sanitize: bool,
+    /// The `--env*` flags.
+    #[command(flatten)]
+    pub environment: EnvFlags,
     /// Light-gathering strategy.
     #[arg(long, default_value = "mis", value_parser = ["bsdf", "env", "mis"])]
     pub strategy: String,
@@ -302,37 +265,29 @@ fn bench(a: BenchArgs) -> Result<()> {
 }
 
 /// The `--env*` flags of `render` and `compare`.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Args, Clone, Debug, Default, PartialEq)]
 pub struct EnvFlags {
-    /// `--env FILE`.
+    /// Environment map (.hdr or .exr); overrides the scene's extras.environment.
+    #[arg(long = "env", value_name = "FILE")]
     pub env: Option<PathBuf>,
-    /// `--env-mapping`.
+    /// How the map covers the sphere.
+    #[arg(long = "env-mapping", value_name = "MAPPING", value_parser = ["latlong", "angular", "cube"])]
     pub mapping: Option<String>,
-    /// `--env-scale`.
+    /// Radiance scale of the map.
+    #[arg(long = "env-scale", value_name = "S")]
     pub scale: Option<f32>,
-    /// `--env-rotate`.
+    /// Rotation of the map about +Y, degrees.
+    #[arg(long = "env-rotate", value_name = "DEG", allow_hyphen_values = true)]
     pub rotate: Option<f32>,
-    /// `--env-sanitize`.
+    /// Zero non-finite or negative texels instead of refusing the map.
+    #[arg(long = "env-sanitize")]
     pub sanitize: bool,
-}
-
-impl RenderArgs {
-    /// The environment flags of this render.
-    pub fn env_flags(&self) -> EnvFlags {
-        EnvFlags {
-            env: self.env.clone(),
-            mapping: self.env_mapping.clone(),
-            scale: self.env_scale,
-            rotate: self.env_rotate,
-            sanitize: self.env_sanitize,
-        }
-    }
 }
 
 /// The environment a render uses: the `--env` flags over the scene's `extras.environment`, else
 /// the uniform furnace of radiance 1. Returns the map and how many texels sanitising zeroed.
 pub fn environment(args: &RenderArgs, scene: &Scene) -> Result<(Environment, Option<PathBuf>, usize)> {
-    environment_from(&args.env_flags(), scene)
+    environment_from(&args.environment, scene)
 }
 
 /// [`environment`] for any set of `--env*` flags.

@@ -308,7 +308,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     crate::film::check_writable(&args.out.join("results.csv"))?;
 
     let scene = Scene::load(&args.scene)?;
-    let flags = args.env_flags();
+    let flags = args.environment.clone();
     let (env, env_path, _) = environment_from(&flags, &scene)?;
     let camera = scene.camera(args.camera, args.width as f32 / args.height as f32)?;
     let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
