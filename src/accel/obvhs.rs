@@ -28,8 +28,10 @@ pub struct ObvhsAccel<'a> {
     ids: Vec<(u32, u32)>,
 }
 
-/// The build preset, chosen by measurement (see README, "Performance").
-pub const PRESET: fn() -> BvhBuildParams = BvhBuildParams::medium_build;
+/// The build preset, chosen by measurement: on the 1M-triangle bench mesh the fast, medium, slow
+/// and very-slow presets traced bounce rays within 5 % of each other (0.80–0.86 Mrays/s, three
+/// alternating rounds), so the fastest build (0.39 s, vs 0.47–0.56, 0.95–1.00 and 2.8 s) wins.
+pub const PRESET: fn() -> BvhBuildParams = BvhBuildParams::fast_build;
 
 impl<'a> ObvhsAccel<'a> {
     /// Builds the BVH (the scene's triangles are gathered once for the build, then dropped).
