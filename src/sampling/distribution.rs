@@ -18,6 +18,21 @@ pub(crate) fn clamp_unit(u: f32) -> f32 {
     }
 }
 
+/// (i + t)/n as an f32 that lies in cell i by the rule ⌊x·n⌋ = i that the pdfs use: f32
+/// rounding of (i + t)/n can land on a neighbouring cell's edge, which would make pdf(sample)
+/// disagree with the pdf that sample returned.
+pub(crate) fn point_in_cell(i: usize, t: f32, n: usize) -> f32 {
+    let cell = |x: f32| ((x as f64 * n as f64) as usize).min(n - 1);
+    let mut x = (((i as f64 + t as f64) / n as f64) as f32).min(ONE_MINUS_EPSILON);
+    while cell(x) > i && x > 0.0 {
+        x = f32::from_bits(x.to_bits() - 1);
+    }
+    while cell(x) < i && x < ONE_MINUS_EPSILON {
+        x = f32::from_bits(x.to_bits() + 1);
+    }
+    x
+}
+
 /// Checks weights and returns their sum in f64: each must be finite and ≥ 0, the sum > 0
 /// (unless `allow_zero_sum`).
 pub(crate) fn check_weights<T: Copy + Into<f64>>(
@@ -208,7 +223,7 @@ impl PiecewiseConstant1D {
     pub fn sample(&self, u: f32) -> (f32, f32, usize) {
         let (i, p, ur) = self.dist.sample(u);
         let n = self.len();
-        let x = (((i as f64 + ur as f64) / n as f64) as f32).min(ONE_MINUS_EPSILON);
+        let x = point_in_cell(i, ur, n);
         (x, (p as f64 * n as f64) as f32, i)
     }
 
@@ -417,6 +432,14 @@ mod tests {
             assert!(p > 0.0);
         }
         assert_eq!(d.pdf(1.0), 0.0);
+        // Where (i + u')/n rounds onto the next cell's edge in f32.
+        let n = 1_000_000;
+        for i in [0, 1, 333_333, 500_000, 999_998, 999_999] {
+            for t in [0.0, 0.5, ONE_MINUS_EPSILON] {
+                let x = point_in_cell(i, t, n);
+                assert_eq!(((x as f64 * n as f64) as usize).min(n - 1), i, "{i} {t}");
+            }
+        }
         assert_eq!(d.pdf(-0.1), 0.0);
     }
 }

@@ -2,7 +2,9 @@
 //! column x, row-major), as the lecture's two options: marginal-then-conditional
 //! ([`Distribution2D`], option 2) and the flattened 1D pmf ([`FlatDistribution2D`], option 1).
 
-use super::distribution::{check_weights, clamp_unit, Distribution1D, ONE_MINUS_EPSILON};
+use super::distribution::{
+    check_weights, clamp_unit, point_in_cell, Distribution1D, ONE_MINUS_EPSILON,
+};
 use crate::error::{Error, Result};
 use glam::Vec2;
 
@@ -119,13 +121,12 @@ impl Distribution2D {
     /// p(uv) = W·H·P(x, y) with respect to area in uv.
     pub fn sample(&self, u: Vec2) -> (Vec2, f32) {
         let ((x, y), _, ur) = self.sample_discrete(u);
-        let (w, h) = (self.width as f64, self.height as f64);
         let uv = Vec2::new(
-            ((x as f64 + ur.x as f64) / w) as f32,
-            ((y as f64 + ur.y as f64) / h) as f32,
-        )
-        .min(Vec2::splat(ONE_MINUS_EPSILON));
-        (uv, (self.pmf_f64(x, y) * w * h) as f32)
+            point_in_cell(x, ur.x, self.width),
+            point_in_cell(y, ur.y, self.height),
+        );
+        let area = (self.width * self.height) as f64;
+        (uv, (self.pmf_f64(x, y) * area) as f32)
     }
 
     /// Density of [`Distribution2D::sample`]: W·H·P(⌊u W⌋, ⌊v H⌋) in [0,1)², 0 outside.
@@ -193,13 +194,11 @@ impl FlatDistribution2D {
     /// Continuous version on [0,1)², density W·H·P(x, y), as [`Distribution2D::sample`].
     pub fn sample(&self, u: Vec2) -> (Vec2, f32) {
         let ((x, y), p, ur) = self.sample_discrete(u);
-        let (w, h) = (self.width as f64, self.height as f64);
         let uv = Vec2::new(
-            ((x as f64 + ur.x as f64) / w) as f32,
-            ((y as f64 + ur.y as f64) / h) as f32,
-        )
-        .min(Vec2::splat(ONE_MINUS_EPSILON));
-        (uv, (p as f64 * w * h) as f32)
+            point_in_cell(x, ur.x, self.width),
+            point_in_cell(y, ur.y, self.height),
+        );
+        (uv, (p as f64 * (self.width * self.height) as f64) as f32)
     }
 
     /// Density W·H·P(⌊u W⌋, ⌊v H⌋) in [0,1)², 0 outside.
