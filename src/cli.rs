@@ -284,6 +284,20 @@ pub struct EnvFlags {
     pub sanitize: bool,
 }
 
+/// Refuses a zero image size, depth or thread count (shared by `render` and `compare`).
+pub(crate) fn check_image_args(width: u32, height: u32, max_depth: u32, threads: Option<usize>) -> Result<()> {
+    if width == 0 || height == 0 {
+        return Err(Error::input("--width and --height must be at least 1"));
+    }
+    if max_depth == 0 {
+        return Err(Error::input("--max-depth 0: need at least one bounce"));
+    }
+    if threads == Some(0) {
+        return Err(Error::input("--threads 0: need at least one thread"));
+    }
+    Ok(())
+}
+
 /// The environment a render uses: the `--env` flags over the scene's `extras.environment`, else
 /// the uniform furnace of radiance 1. Returns the map and how many texels sanitising zeroed.
 pub fn environment(args: &RenderArgs, scene: &Scene) -> Result<(Environment, Option<PathBuf>, usize)> {
@@ -335,15 +349,7 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
             return Err(Error::input(format!("--time {t}: need a positive number of seconds")));
         }
     }
-    if args.width == 0 || args.height == 0 {
-        return Err(Error::input("--width and --height must be at least 1"));
-    }
-    if args.max_depth == 0 {
-        return Err(Error::input("--max-depth 0: need at least one bounce"));
-    }
-    if args.threads == Some(0) {
-        return Err(Error::input("--threads 0: need at least one thread"));
-    }
+    check_image_args(args.width, args.height, args.max_depth, args.threads)?;
     let strategy: Strategy = args.strategy.parse().map_err(Error::input)?;
     let heuristic: Heuristic = args.mis.parse().map_err(Error::input)?;
     let sampler: SamplerKind = args.sampler.parse()?;

@@ -287,15 +287,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     if args.seeds == 0 {
         return Err(Error::input("--seeds 0: need at least one seed"));
     }
-    if args.width == 0 || args.height == 0 {
-        return Err(Error::input("--width and --height must be at least 1"));
-    }
-    if args.max_depth == 0 {
-        return Err(Error::input("--max-depth 0: need at least one bounce"));
-    }
-    if args.threads == Some(0) {
-        return Err(Error::input("--threads 0: need at least one thread"));
-    }
+    crate::cli::check_image_args(args.width, args.height, args.max_depth, args.threads)?;
     if args.reference_spp == Some(0) {
         return Err(Error::input("--reference-spp 0: need at least one sample per pixel"));
     }

@@ -126,20 +126,8 @@ pub fn control_variate_optimal(
     n: usize,
     rng: &mut impl RngCore,
 ) -> (Estimate, f64) {
-    let pairs: Vec<(f64, f64)> = (0..n)
-        .map(|_| {
-            let u = uniform_f64(rng);
-            (f(u), g(u))
-        })
-        .collect();
-    let nf = n.max(1) as f64;
-    let mf = pairs.iter().map(|p| p.0).sum::<f64>() / nf;
-    let mg = pairs.iter().map(|p| p.1).sum::<f64>() / nf;
-    let (mut cov, mut var_g) = (0.0, 0.0);
-    for &(a, b) in &pairs {
-        cov += (a - mf) * (b - mg);
-        var_g += (b - mg) * (b - mg);
-    }
+    let pairs = paired_samples(&f, &g, n, rng);
+    let (cov, _, var_g) = co_moments(&pairs);
     let beta = if var_g > 0.0 { cov / var_g } else { 0.0 };
     let mut e = Estimate::from_samples(pairs.iter().map(|&(a, b)| a - beta * (b - g_integral)));
     // One degree of freedom went into β.
@@ -168,26 +156,37 @@ pub fn stratified(f: impl Fn(f64) -> f64, strata: usize, per_stratum: usize, rng
 
 /// Sample correlation ρ of f and g at n common uniform points.
 pub fn correlation(f: impl Fn(f64) -> f64, g: impl Fn(f64) -> f64, n: usize, rng: &mut impl RngCore) -> f64 {
-    let pairs: Vec<(f64, f64)> = (0..n)
-        .map(|_| {
-            let u = uniform_f64(rng);
-            (f(u), g(u))
-        })
-        .collect();
-    let nf = n.max(1) as f64;
-    let mf = pairs.iter().map(|p| p.0).sum::<f64>() / nf;
-    let mg = pairs.iter().map(|p| p.1).sum::<f64>() / nf;
-    let (mut c, mut vf, mut vg) = (0.0, 0.0, 0.0);
-    for &(a, b) in &pairs {
-        c += (a - mf) * (b - mg);
-        vf += (a - mf) * (a - mf);
-        vg += (b - mg) * (b - mg);
-    }
+    let (c, vf, vg) = co_moments(&paired_samples(&f, &g, n, rng));
     if vf > 0.0 && vg > 0.0 {
         c / (vf * vg).sqrt()
     } else {
         0.0
     }
+}
+
+/// (f(u), g(u)) at n common uniform points.
+fn paired_samples(
+    f: &impl Fn(f64) -> f64,
+    g: &impl Fn(f64) -> f64,
+    n: usize,
+    rng: &mut impl RngCore,
+) -> Vec<(f64, f64)> {
+    (0..n)
+        .map(|_| {
+            let u = uniform_f64(rng);
+            (f(u), g(u))
+        })
+        .collect()
+}
+
+/// Unnormalised (Σ(f−f̄)(g−ḡ), Σ(f−f̄)², Σ(g−ḡ)²) of paired samples.
+fn co_moments(pairs: &[(f64, f64)]) -> (f64, f64, f64) {
+    let nf = pairs.len().max(1) as f64;
+    let mf = pairs.iter().map(|p| p.0).sum::<f64>() / nf;
+    let mg = pairs.iter().map(|p| p.1).sum::<f64>() / nf;
+    pairs.iter().fold((0.0, 0.0, 0.0), |(c, vf, vg), &(a, b)| {
+        (c + (a - mf) * (b - mg), vf + (a - mf) * (a - mf), vg + (b - mg) * (b - mg))
+    })
 }
 
 #[cfg(test)]
