@@ -87,37 +87,43 @@ fn pool(threads: usize) -> Result<rayon::ThreadPool> {
         .map_err(|e| Error::internal(format!("thread pool: {e}")))
 }
 
-/// Rays per second over `repeats` passes of `rays`, split into chunks over `threads` workers.
+/// Rays per second of the fastest of `repeats` timed passes over `rays` (after one untimed
+/// warm-up pass), split into chunks over `threads` workers: the fastest pass is the one least
+/// disturbed by other work on a shared machine.
 fn rate(accel: &dyn Accel, rays: &[Ray], threads: usize, kind: Kind, repeats: usize) -> Result<f64> {
     let chunk = 4096;
     let pool = pool(threads)?;
-    let t = Instant::now();
-    let hits: usize = pool.install(|| {
+    let pass = || {
+        rays.par_chunks(chunk)
+            .map(|c| {
+                accel.prepare_thread();
+                match kind {
+                    Kind::Closest => c.iter().filter(|r| accel.intersect(r).is_some()).count(),
+                    Kind::Occlusion => c.iter().filter(|r| accel.occluded(r)).count(),
+                    Kind::Packet => {
+                        let mut out = [None::<Hit>; PACKET];
+                        c.chunks(PACKET)
+                            .map(|p| {
+                                accel.intersect_packet(p, &mut out[..p.len()]);
+                                out[..p.len()].iter().filter(|h| h.is_some()).count()
+                            })
+                            .sum()
+                    }
+                }
+            })
+            .sum::<usize>()
+    };
+    let best = pool.install(|| {
+        std::hint::black_box(pass());
         (0..repeats)
             .map(|_| {
-                rays.par_chunks(chunk)
-                    .map(|c| {
-                        accel.prepare_thread();
-                        match kind {
-                            Kind::Closest => c.iter().filter(|r| accel.intersect(r).is_some()).count(),
-                            Kind::Occlusion => c.iter().filter(|r| accel.occluded(r)).count(),
-                            Kind::Packet => {
-                                let mut out = [None::<Hit>; PACKET];
-                                c.chunks(PACKET)
-                                    .map(|p| {
-                                        accel.intersect_packet(p, &mut out[..p.len()]);
-                                        out[..p.len()].iter().filter(|h| h.is_some()).count()
-                                    })
-                                    .sum()
-                            }
-                        }
-                    })
-                    .sum::<usize>()
+                let t = Instant::now();
+                std::hint::black_box(pass());
+                t.elapsed().as_secs_f64()
             })
-            .sum()
+            .fold(f64::INFINITY, f64::min)
     });
-    std::hint::black_box(hits);
-    Ok((rays.len() * repeats) as f64 / t.elapsed().as_secs_f64())
+    Ok(rays.len() as f64 / best)
 }
 
 /// Peak resident memory of this process in bytes (Linux `VmHWM`), if known.
@@ -128,18 +134,41 @@ pub fn peak_rss() -> Option<u64> {
     Some(kb * 1024)
 }
 
-/// A procedural mesh of about `triangles` triangles: overlapping spheres, for depth complexity.
+/// A procedural mesh of about `triangles` triangles: overlapping spheres, for depth complexity,
+/// seen by a camera close enough that the cloud fills the frame (nearly every camera ray hits, so
+/// the benchmark measures traversal and shading rather than sky lookups).
 pub fn procedural_scene(dir: &Path, triangles: usize) -> Result<PathBuf> {
     let per_sphere = 9_800; // 50 rings × 100 segments × 2 − 2·100 pole triangles
     let count = triangles.div_ceil(per_sphere).max(1) as u32;
     let spec = SceneSpec {
         meshes: vec![sphere_cloud(count, 50, 100, 0)],
         materials: vec![MaterialData::phong("grey", [0.6; 3], [0.2; 3], 50.0)],
+        camera: Some((Vec3::new(0.0, 0.0, 2.2), Vec3::ZERO, 40.0)),
         ..Default::default()
     };
     let path = dir.join(format!("embrace-bench-{count}spheres.glb"));
     write_glb(&spec, &path)?;
     Ok(path)
+}
+
+/// The default scenes: the procedural mesh (written to `dir`), plus
+/// `../shared/assets/models/lucy_100k.glb` when present (a note on stderr says when it is absent).
+pub fn default_scenes(dir: &Path, triangles: usize) -> Result<Vec<PathBuf>> {
+    let mut scenes = vec![procedural_scene(dir, triangles)?];
+    let lucy = PathBuf::from("../shared/assets/models/lucy_100k.glb");
+    if lucy.exists() {
+        scenes.push(lucy);
+    } else {
+        eprintln!("embrace: note: {} is absent; measuring the procedural mesh only", lucy.display());
+    }
+    Ok(scenes)
+}
+
+/// The default map of the integrator runs, `../shared/assets/hdri/quarry_01_1k.hdr`, when present
+/// (else None: a uniform sky).
+pub fn default_env() -> Option<PathBuf> {
+    let p = PathBuf::from("../shared/assets/hdri/quarry_01_1k.hdr");
+    p.exists().then_some(p)
 }
 
 /// What `embrace bench` measures.
@@ -199,7 +228,14 @@ pub fn run(cfg: &BenchConfig) -> Result<Value> {
                     camera: scene.camera(None, 1.0)?,
                 };
                 let integrator = Integrator::new(&scene, accel.as_ref(), &env, settings)?;
-                let out = integrator.render(&|_, _| {})?;
+                // The fastest of a few identical renders (same rays, same image), as for the raw rates.
+                let mut out = integrator.render(&|_, _| {})?;
+                for _ in 1..cfg.repeats.min(3) {
+                    let again = integrator.render(&|_, _| {})?;
+                    if again.seconds < out.seconds {
+                        out = again;
+                    }
+                }
                 let r = out.rays;
                 // The time the same rays would take at the raw rates, over the time they took.
                 let raw_s = r.camera as f64 / packet.max(camera) + r.bounce as f64 / bounce + r.shadow as f64 / shadow;

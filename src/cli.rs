@@ -233,21 +233,11 @@ pub fn main() -> i32 {
 }
 
 fn bench(a: BenchArgs) -> Result<()> {
-    let tmp = std::env::temp_dir();
-    let mut scenes = a.scenes.clone();
-    if scenes.is_empty() {
-        scenes.push(crate::bench::procedural_scene(&tmp, a.triangles)?);
-        let lucy = PathBuf::from("../shared/assets/models/lucy_100k.glb");
-        if lucy.exists() {
-            scenes.push(lucy);
-        } else {
-            eprintln!("embrace: note: {} is absent; measuring the procedural mesh only", lucy.display());
-        }
-    }
-    let env = a.env.clone().or_else(|| {
-        let p = PathBuf::from("../shared/assets/hdri/quarry_01_1k.hdr");
-        p.exists().then_some(p)
-    });
+    let scenes = match a.scenes.is_empty() {
+        true => crate::bench::default_scenes(&std::env::temp_dir(), a.triangles)?,
+        false => a.scenes.clone(),
+    };
+    let env = a.env.clone().or_else(crate::bench::default_env);
     let cfg = crate::bench::BenchConfig {
         scenes,
         env,

@@ -47,6 +47,17 @@ pub struct EnvSample {
     pub pdf: f32,
 }
 
+/// One texel: its radiance and, for latlong maps (whose pdf is constant over a texel), its
+/// solid-angle pdf, side by side so that a lookup of both costs one cache miss.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(16))]
+struct Texel {
+    /// Radiance with `scale` applied.
+    radiance: Rgb,
+    /// latlong: `pdf_in_map_frame` of this texel (0 when unsampled); other mappings: unused (0).
+    pdf: f32,
+}
+
 /// An environment map with its mapping, scale, rotation and (when lit) sampling distribution.
 #[derive(Clone, Debug)]
 pub struct Environment {
@@ -54,7 +65,7 @@ pub struct Environment {
     height: usize,
     mapping: Mapping,
     /// Row-major texels with `scale` already applied.
-    texels: Vec<Rgb>,
+    texels: Vec<Texel>,
     /// World → map frame: R_y(rotate_deg).
     to_map: Mat3,
     /// Map → world frame: R_y(−rotate_deg).
@@ -81,7 +92,7 @@ impl Environment {
             width: 1,
             height: 1,
             mapping: Mapping::LatLong,
-            texels: vec![texel],
+            texels: vec![Texel { radiance: texel, pdf: 0.0 }],
             to_map: Mat3::IDENTITY,
             to_world: Mat3::IDENTITY,
             dist: None,
@@ -94,6 +105,7 @@ impl Environment {
             // A single positive weight cannot be rejected; if it were, the map is merely unsampled.
             env.dist = Distribution2D::new(&[w as f32], 1, 1).ok();
             env.luminance_integral = w;
+            env.texels[0].pdf = env.pdf_in_map_frame(Vec3::Y, 0, 0);
         }
         env
     }
@@ -168,7 +180,7 @@ impl Environment {
             width,
             height,
             mapping,
-            texels,
+            texels: texels.iter().map(|&radiance| Texel { radiance, pdf: 0.0 }).collect(),
             to_map,
             to_world: to_map.transpose(),
             dist: None,
@@ -186,7 +198,7 @@ impl Environment {
         for y in 0..height {
             for x in 0..width {
                 let i = y * width + x;
-                let lum = luminance(env.texels[i]) as f64;
+                let lum = luminance(texels[i]) as f64;
                 if lum <= 0.0 {
                     continue;
                 }
@@ -201,6 +213,13 @@ impl Environment {
                     .map_err(|e| Error::internal(format!("environment sampling distribution: {e}")))?,
             );
             env.luminance_integral = total;
+            if mapping == Mapping::LatLong {
+                for y in 0..height {
+                    for x in 0..width {
+                        env.texels[y * width + x].pdf = env.pdf_in_map_frame(Vec3::Y, x, y);
+                    }
+                }
+            }
         }
         Ok(env)
     }
@@ -255,7 +274,7 @@ impl Environment {
     pub fn radiance(&self, dir: Vec3) -> Rgb {
         let d = self.to_map * dir;
         let (x, y) = self.mapping.texel(d, self.width, self.height);
-        self.texels[y * self.width + x]
+        self.texels[y * self.width + x].radiance
     }
 
     /// Draws a direction with density [`Environment::pdf`] from two uniforms in [0,1)²;
@@ -272,11 +291,11 @@ impl Environment {
             let inside = |t: f32| (MARGIN..=1.0 - MARGIN).contains(&t);
             if inside(s.x) && inside(s.y) && span >= 1e-4 {
                 let dir = (self.to_world * self.point_in_texel(x, y, s)?).normalize();
-                let pdf = self.pdf_in_map_frame(Vec3::Y, x, y);
-                return (pdf > 0.0 && pdf.is_finite()).then(|| EnvSample {
+                let t = self.texels[y * self.width + x];
+                return (t.pdf > 0.0 && t.pdf.is_finite()).then_some(EnvSample {
                     dir,
-                    radiance: self.texels[y * self.width + x],
-                    pdf,
+                    radiance: t.radiance,
+                    pdf: t.pdf,
                 });
             }
         }
@@ -302,7 +321,7 @@ impl Environment {
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
         }
-        Some(EnvSample { dir, radiance: self.texels[ty * self.width + tx], pdf })
+        Some(EnvSample { dir, radiance: self.texels[ty * self.width + tx].radiance, pdf })
     }
 
     /// The map-frame direction at in-texel coordinates `s` ∈ [0,1]² of texel (x, y), placed with
@@ -351,9 +370,23 @@ impl Environment {
         if self.dist.is_none() {
             return 0.0;
         }
+        self.radiance_pdf(dir).1
+    }
+
+    /// (`radiance(dir)`, `pdf(dir)`) from one texel lookup: what an escaping BRDF-sampled ray
+    /// needs for its MIS weight.
+    #[inline]
+    pub fn radiance_pdf(&self, dir: Vec3) -> (Rgb, f32) {
         let d = self.to_map * dir;
         let (x, y) = self.mapping.texel(d, self.width, self.height);
-        self.pdf_in_map_frame(d, x, y)
+        let t = self.texels[y * self.width + x];
+        if self.dist.is_none() {
+            (t.radiance, 0.0)
+        } else if self.mapping == Mapping::LatLong {
+            (t.radiance, t.pdf)
+        } else {
+            (t.radiance, self.pdf_in_map_frame(d, x, y))
+        }
     }
 
     /// The pdf at map-frame direction `d`, which lies in texel (x, y).
@@ -423,9 +456,9 @@ impl Environment {
         self.luminance_integral
     }
 
-    /// Bytes held: texels (12 each) plus the distribution's f64 CDFs ((W+1)·H + H + 1 entries).
+    /// Bytes held: texels (16 each: radiance and pdf) plus the distribution's f64 CDFs ((W+1)·H + H + 1 entries).
     pub fn memory_bytes(&self) -> usize {
-        let texels = self.texels.len() * std::mem::size_of::<Rgb>();
+        let texels = self.texels.len() * std::mem::size_of::<Texel>();
         let rows = (self.row_solid_angle.len() + self.row_edge_cos.len()) * 8;
         let dist = if self.dist.is_some() {
             ((self.width + 1) * self.height + self.height + 1) * 8 + self.height * 4 * std::mem::size_of::<usize>()

@@ -340,7 +340,7 @@ fn rotation_turns_the_map_about_y() {
     for m in ALL {
         let (w, h) = size(m, 12);
         let base = random(m, (w, h), 33);
-        let texels = base.texels.clone();
+        let texels = base.texels.iter().map(|t| t.radiance).collect();
         let rot = Environment::from_texels(w, h, texels, m, 1.0, deg).unwrap_or_else(|e| panic!("{e}"));
         let mut checked = 0;
         for y in 0..h {
@@ -431,4 +431,26 @@ fn cube_and_angular_outside_texels_have_no_weight() {
     let dist = e.dist.as_ref().unwrap_or_else(|| panic!("no distribution"));
     assert_eq!(dist.pmf(0, 0), 0.0);
     assert!(dist.pmf(0, 3) > 0.0 && dist.pmf(3, 3) > dist.pmf(0, 3));
+}
+
+#[test]
+fn one_lookup_gives_the_radiance_and_pdf_of_separate_lookups() {
+    // The latlong pdf stored beside each texel must be the one computed from the distribution.
+    for m in ALL {
+        let (w, h) = size(m, 10);
+        let e = random(m, (w, h), 7);
+        let mut checked = 0;
+        for y in 0..h {
+            for x in 0..w {
+                let uv = Vec2::new((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
+                let Some(d) = m.uv_to_dir(uv) else { continue };
+                let (tx, ty) = m.texel(d, w, h);
+                let (l, pdf) = e.radiance_pdf(d);
+                assert_eq!(l, e.radiance(d));
+                assert_eq!(pdf.to_bits(), e.pdf_in_map_frame(d, tx, ty).to_bits(), "{m} ({x}, {y})");
+                checked += (pdf > 0.0) as usize;
+            }
+        }
+        assert!(checked > w * h / 3, "{m}: {checked}");
+    }
 }

@@ -172,6 +172,10 @@ pub struct Integrator<'a> {
     strategy: Strategy,
     /// Trace each pixel's camera rays in packets (when the backend has them).
     packets: bool,
+    /// Each material's BRDF where no texture modulates it (built once, not at every hit).
+    phongs: Vec<Phong>,
+    /// The camera's tan(yfov/2), computed once rather than per ray.
+    half_tan: f32,
 }
 
 struct Shading {
@@ -192,6 +196,7 @@ impl<'a> Integrator<'a> {
         }
         let strategy = if env.has_distribution() { settings.strategy } else { Strategy::Bsdf };
         let packets = accel.has_packets();
+        let half_tan = settings.camera.half_tan();
         Ok(Integrator {
             scene,
             accel,
@@ -200,6 +205,8 @@ impl<'a> Integrator<'a> {
             strategy,
             settings,
             packets,
+            phongs: scene.materials.iter().map(|m| m.phong_at(None)).collect(),
+            half_tan,
         })
     }
 
@@ -261,46 +268,56 @@ impl<'a> Integrator<'a> {
 
     /// Adds samples `first..first + count` of every pixel of a tile to its running sums, in
     /// sample-index order, so that any split of a pixel's samples into passes gives the same bits.
+    ///
+    /// The tile's work is the sequence of (pixel, sample) pairs, pixels in row order and each
+    /// pixel's samples in index order; runs of [`PACKET`] consecutive pairs (one pixel's samples,
+    /// or neighbouring pixels' at low spp) have coherent camera rays, which a packet-capable
+    /// backend traces together with the same hits as one by one.
     fn add_samples(&self, t: &mut TileSums, first: u32, count: u32) {
         self.accel.prepare_thread();
         let s = &self.settings;
+        let tile_w = TILE.min(s.width - t.tx * TILE);
+        let pixel_of = |k: usize| (t.tx * TILE + k as u32 % tile_w, t.ty * TILE + k as u32 / tile_w);
         let mut sampler = PixelSampler::new(s.sampler, s.seed, s.spp, s.scramble);
+        // Each packet ray's sampler, saved after its camera dimensions were drawn, so that its
+        // path continues from the same state as when traced alone (no value is drawn twice).
+        let mut samplers: [PixelSampler; PACKET] = std::array::from_fn(|_| sampler.clone());
         let mut cam = [Ray::new(Vec3::ZERO, Vec3::Z); PACKET];
         let mut cam_hits = [None; PACKET];
-        let mut k = 0;
-        for y in t.ty * TILE..((t.ty + 1) * TILE).min(s.height) {
-            for x in t.tx * TILE..((t.tx + 1) * TILE).min(s.width) {
-                let (sum, sq) = (&mut t.sum[k], &mut t.sq[k]);
-                let pixel = y * s.width + x;
-                let mut i = first;
-                while i < first + count {
-                    // Up to PACKET samples of one pixel: their camera rays are coherent, so a
-                    // packet-capable backend traces them together (same hits as one by one).
-                    let n = (first + count - i).min(PACKET as u32) as usize;
-                    if self.packets {
-                        for (j, r) in cam[..n].iter_mut().enumerate() {
-                            sampler.start(pixel, i + j as u32);
-                            *r = self.camera_ray(x, y, &mut sampler);
-                        }
-                        self.accel.intersect_packet(&cam[..n], &mut cam_hits[..n]);
-                    }
-                    for (j, &packet_hit) in cam_hits[..n].iter().enumerate() {
-                        sampler.start(pixel, i + j as u32);
-                        let ray = self.camera_ray(x, y, &mut sampler);
-                        let hit = self.packets.then_some(packet_hit);
-                        let mut l = self.trace(ray, hit, &mut sampler, &mut t.rays);
-                        if !l.is_finite() {
-                            t.invalid += 1;
-                            l = Rgb::ZERO;
-                        }
-                        for c in 0..3 {
-                            sum[c] += l[c] as f64;
-                            sq[c] += (l[c] as f64) * (l[c] as f64);
-                        }
-                    }
-                    i += n as u32;
+        let items = t.sum.len() * count as usize;
+        let step = if self.packets { PACKET } else { 1 };
+        for start in (0..items).step_by(step) {
+            let n = step.min(items - start);
+            let item = |j: usize| ((start + j) / count as usize, first + ((start + j) % count as usize) as u32);
+            if self.packets {
+                for (j, (r, sp)) in cam[..n].iter_mut().zip(samplers.iter_mut()).enumerate() {
+                    let (k, i) = item(j);
+                    let (x, y) = pixel_of(k);
+                    sampler.start(y * s.width + x, i);
+                    *r = self.camera_ray(x, y, &mut sampler);
+                    sp.clone_from(&sampler);
                 }
-                k += 1;
+                self.accel.intersect_packet(&cam[..n], &mut cam_hits[..n]);
+            }
+            for j in 0..n {
+                let (k, i) = item(j);
+                let mut l = if self.packets {
+                    self.trace(cam[j], Some(cam_hits[j]), &mut samplers[j], &mut t.rays)
+                } else {
+                    let (x, y) = pixel_of(k);
+                    sampler.start(y * s.width + x, i);
+                    let ray = self.camera_ray(x, y, &mut sampler);
+                    self.trace(ray, None, &mut sampler, &mut t.rays)
+                };
+                if !l.is_finite() {
+                    t.invalid += 1;
+                    l = Rgb::ZERO;
+                }
+                let (sum, sq) = (&mut t.sum[k], &mut t.sq[k]);
+                for c in 0..3 {
+                    sum[c] += l[c] as f64;
+                    sq[c] += (l[c] as f64) * (l[c] as f64);
+                }
             }
         }
     }
@@ -351,7 +368,7 @@ impl<'a> Integrator<'a> {
     fn camera_ray(&self, x: u32, y: u32, sampler: &mut impl Sampler) -> Ray {
         let s = &self.settings;
         let jitter = sampler.next_2d();
-        let dir = s.camera.direction(x as f32 + jitter.x, y as f32 + jitter.y, s.width, s.height);
+        let dir = s.camera.direction_with(self.half_tan, x as f32 + jitter.x, y as f32 + jitter.y, s.width, s.height);
         Ray::new(s.camera.position, dir)
     }
 
@@ -377,14 +394,13 @@ impl<'a> Integrator<'a> {
                 None => self.accel.intersect(&ray),
             };
             let Some(hit) = found else {
-                let le = self.env.radiance(ray.dir);
-                let w = if depth == 0 {
-                    1.0
-                } else {
-                    match self.strategy {
-                        Strategy::Bsdf => 1.0,
-                        Strategy::Env => 0.0,
-                        Strategy::Mis => s.heuristic.weight(bsdf_pdf, self.env.pdf(ray.dir)),
+                let (le, w) = match self.strategy {
+                    _ if depth == 0 => (self.env.radiance(ray.dir), 1.0),
+                    Strategy::Bsdf => (self.env.radiance(ray.dir), 1.0),
+                    Strategy::Env => break,
+                    Strategy::Mis => {
+                        let (le, env_pdf) = self.env.radiance_pdf(ray.dir);
+                        (le, s.heuristic.weight(bsdf_pdf, env_pdf))
                     }
                 };
                 radiance += beta * le * w;
@@ -434,7 +450,7 @@ impl<'a> Integrator<'a> {
             return Rgb::ZERO;
         }
         let wi = sh.frame.to_local(es.dir);
-        let f = sh.phong.eval(wo, wi);
+        let (f, bsdf_pdf) = sh.phong.eval_pdf(wo, wi);
         if f == Rgb::ZERO || es.radiance == Rgb::ZERO {
             return Rgb::ZERO;
         }
@@ -443,7 +459,7 @@ impl<'a> Integrator<'a> {
             return Rgb::ZERO;
         }
         let w = match self.strategy {
-            Strategy::Mis => self.settings.heuristic.weight(es.pdf, sh.phong.pdf(wo, wi)),
+            Strategy::Mis => self.settings.heuristic.weight(es.pdf, bsdf_pdf),
             _ => 1.0,
         };
         f * wi.z * es.radiance * (w / es.pdf)
@@ -483,7 +499,11 @@ impl<'a> Integrator<'a> {
             }
             _ => None,
         };
-        Some(Shading { p, ng, frame: Frame::from_z(ns), phong: material.phong_at(texel) })
+        let phong = match texel {
+            Some(_) => material.phong_at(texel),
+            None => self.phongs[mesh.material as usize],
+        };
+        Some(Shading { p, ng, frame: Frame::from_z(ns), phong })
     }
 }
 

@@ -64,9 +64,15 @@ pub(crate) fn check_weights<T: Copy + Into<f64>>(weights: &[T], allow_zero_sum: 
 /// Discrete distribution over 0..n with P(i) ∝ wᵢ, sampled by bisection on the CDF
 /// `cdf[0] = 0`, `cdf[i] = Σ_{k<i} w_k / Σ w`, `cdf[n] = 1` (stored in f64: weights spanning 10⁸ over
 /// 10⁶ entries keep their relative precision).
+///
+/// A guide table (Chen and Asau's cutpoint method) narrows each bisection to the few entries
+/// between `guide[⌊u·n⌋]` and `guide[⌊u·n⌋ + 1]`: the answer is the same index, found with one or
+/// two cache misses instead of log₂ n (the rows of a 2k map's table do not fit in cache).
 #[derive(Clone, Debug)]
 pub struct Distribution1D {
     cdf: Vec<f64>,
+    /// guide[k] = the largest i in 0..n with cdf[i] ≤ k/n, for k in 0..=n.
+    guide: Vec<u32>,
     total: f64,
 }
 
@@ -100,7 +106,16 @@ impl Distribution1D {
             cdf.extend((1..=n).map(|i| i as f64 / n as f64));
         }
         cdf[n] = 1.0;
-        Distribution1D { cdf, total }
+        let mut guide = Vec::with_capacity(n + 1);
+        let mut i = 0;
+        for k in 0..=n {
+            let x = k as f64 / n as f64;
+            while i + 1 < n && cdf[i + 1] <= x {
+                i += 1;
+            }
+            guide.push(i as u32);
+        }
+        Distribution1D { cdf, guide, total }
     }
 
     /// Number of entries n.
@@ -153,9 +168,18 @@ impl Distribution1D {
     pub fn sample_f64(&self, u: f64) -> (usize, f64, f64) {
         let n = self.len();
         let u = if u >= 0.0 { u.min(1.0) } else { 0.0 };
-        // Largest i in 0..n with cdf[i] <= u: bisection over cdf[1..n]. Because cdf[n] = 1 > u,
+        // Largest i in 0..n with cdf[i] <= u: bisection over cdf[lo..hi]. Because cdf[n] = 1 > u,
         // equal neighbours (zero-weight bins) are always skipped to the last of the run.
-        let (mut lo, mut hi) = (0usize, n);
+        // The guide table brackets the answer; u·n may round into the next cell, so the bracket
+        // is widened until cdf[lo] <= u < cdf[hi] provably holds (at most a step or two).
+        let g = ((u * n as f64) as usize).min(n - 1);
+        let (mut lo, mut hi) = (self.guide[g] as usize, self.guide[g + 1] as usize + 1);
+        while lo > 0 && self.cdf[lo] > u {
+            lo -= 1;
+        }
+        while hi < n && self.cdf[hi] <= u {
+            hi += 1;
+        }
         while hi - lo > 1 {
             let mid = lo + (hi - lo) / 2;
             if self.cdf[mid] <= u {
@@ -402,5 +426,52 @@ mod tests {
             }
         }
         assert_eq!(d.pdf(-0.1), 0.0);
+    }
+
+    /// Plain bisection over the whole CDF: the answer the guide table must reproduce.
+    fn full_bisection(d: &Distribution1D, u: f64) -> usize {
+        let (mut lo, mut hi) = (0usize, d.len());
+        while hi - lo > 1 {
+            let mid = lo + (hi - lo) / 2;
+            if d.cdf()[mid] <= u {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    }
+
+    #[test]
+    fn guide_table_finds_the_same_index_as_full_bisection() {
+        // Runs of zero bins, one dominant bin spanning many guide cells, and tiny weights, so
+        // that guide brackets are empty, wide and exact; u at every k/n, one ulp either side, and
+        // at every CDF value itself.
+        let mut w: Vec<f32> = (0..997).map(|i| if i % 7 < 3 { 0.0 } else { ((i * 37) % 101) as f32 }).collect();
+        w[400] = 5e4;
+        w[10] = 1e-9;
+        for d in [Distribution1D::new(&w).unwrap(), Distribution1D::new(&[0.0, 2.0, 0.0]).unwrap()] {
+            let n = d.len();
+            let mut us: Vec<f64> = Vec::new();
+            for k in 0..=n {
+                let x = k as f64 / n as f64;
+                us.extend([x, f64::from_bits(x.to_bits().saturating_sub(1)), f64::from_bits(x.to_bits() + 1)]);
+            }
+            for &c in d.cdf() {
+                us.extend([c, f64::from_bits(c.to_bits().saturating_sub(1)), f64::from_bits(c.to_bits() + 1)]);
+            }
+            us.extend((0..10_000).map(|k| k as f64 / 10_000.0));
+            let mut checked = 0;
+            for u in us.into_iter().filter(|u| (0.0..1.0).contains(u)) {
+                let want = full_bisection(&d, u);
+                let (i, p, _) = d.sample_f64(u);
+                if d.pmf_f64(want) > 0.0 {
+                    assert_eq!(i, want, "u={u}");
+                    checked += 1;
+                }
+                assert!(p > 0.0 && p == d.pmf_f64(i), "u={u}");
+            }
+            assert!(checked > 2 * n, "{checked}");
+        }
     }
 }

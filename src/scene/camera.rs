@@ -42,7 +42,17 @@ impl Camera {
     /// Unit direction through image point (x, y) in pixels, (0, 0) the top-left corner.
     #[inline]
     pub fn direction(&self, x: f32, y: f32, width: u32, height: u32) -> Vec3 {
-        let t = (self.yfov * 0.5).tan();
+        self.direction_with(self.half_tan(), x, y, width, height)
+    }
+
+    /// tan(yfov/2), the image plane's half-height at distance 1.
+    pub fn half_tan(&self) -> f32 {
+        (self.yfov * 0.5).tan()
+    }
+
+    /// [`Camera::direction`] with `t` = [`Camera::half_tan`] computed once by the caller.
+    #[inline]
+    pub fn direction_with(&self, t: f32, x: f32, y: f32, width: u32, height: u32) -> Vec3 {
         let aspect = width as f32 / height as f32;
         let sx = (2.0 * x / width as f32 - 1.0) * t * aspect;
         let sy = (1.0 - 2.0 * y / height as f32) * t;
