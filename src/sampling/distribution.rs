@@ -61,17 +61,21 @@ pub(crate) fn check_weights<T: Copy + Into<f64>>(weights: &[T], allow_zero_sum: 
     Ok(sum)
 }
 
+/// CDF entries per guide-table cell (a cell's bracket spans about two 64-byte lines of f64).
+const GUIDE_SPAN: usize = 16;
+
 /// Discrete distribution over 0..n with P(i) ∝ wᵢ, sampled by bisection on the CDF
 /// `cdf[0] = 0`, `cdf[i] = Σ_{k<i} w_k / Σ w`, `cdf[n] = 1` (stored in f64: weights spanning 10⁸ over
 /// 10⁶ entries keep their relative precision).
 ///
-/// A guide table (Chen and Asau's cutpoint method) narrows each bisection to the few entries
-/// between `guide[⌊u·n⌋]` and `guide[⌊u·n⌋ + 1]`: the answer is the same index, found with one or
-/// two cache misses instead of log₂ n (the rows of a 2k map's table do not fit in cache).
+/// A guide table (Chen and Asau's cutpoint method) of G = ⌈n/16⌉ cells narrows each bisection to
+/// the entries between `guide[⌊u·G⌋]` and `guide[⌊u·G⌋ + 1]` (about 16, two cache lines): the
+/// answer is the same index, with fewer cache misses than log₂ n steps over the whole CDF (the
+/// rows of an environment map's table do not fit in cache; its guide tables do).
 #[derive(Clone, Debug)]
 pub struct Distribution1D {
     cdf: Vec<f64>,
-    /// guide[k] = the largest i in 0..n with cdf[i] ≤ k/n, for k in 0..=n.
+    /// guide[k] = the largest i in 0..n with cdf[i] ≤ k/G, for k in 0..=G.
     guide: Vec<u32>,
     total: f64,
 }
@@ -106,10 +110,11 @@ impl Distribution1D {
             cdf.extend((1..=n).map(|i| i as f64 / n as f64));
         }
         cdf[n] = 1.0;
-        let mut guide = Vec::with_capacity(n + 1);
+        let cells = n.div_ceil(GUIDE_SPAN);
+        let mut guide = Vec::with_capacity(cells + 1);
         let mut i = 0;
-        for k in 0..=n {
-            let x = k as f64 / n as f64;
+        for k in 0..=cells {
+            let x = k as f64 / cells as f64;
             while i + 1 < n && cdf[i + 1] <= x {
                 i += 1;
             }
@@ -170,9 +175,10 @@ impl Distribution1D {
         let u = if u >= 0.0 { u.min(1.0) } else { 0.0 };
         // Largest i in 0..n with cdf[i] <= u: bisection over cdf[lo..hi]. Because cdf[n] = 1 > u,
         // equal neighbours (zero-weight bins) are always skipped to the last of the run.
-        // The guide table brackets the answer; u·n may round into the next cell, so the bracket
+        // The guide table brackets the answer; u·G may round into the next cell, so the bracket
         // is widened until cdf[lo] <= u < cdf[hi] provably holds (at most a step or two).
-        let g = ((u * n as f64) as usize).min(n - 1);
+        let cells = self.guide.len() - 1;
+        let g = ((u * cells as f64) as usize).min(cells - 1);
         let (mut lo, mut hi) = (self.guide[g] as usize, self.guide[g + 1] as usize + 1);
         while lo > 0 && self.cdf[lo] > u {
             lo -= 1;
@@ -445,16 +451,17 @@ mod tests {
     #[test]
     fn guide_table_finds_the_same_index_as_full_bisection() {
         // Runs of zero bins, one dominant bin spanning many guide cells, and tiny weights, so
-        // that guide brackets are empty, wide and exact; u at every k/n, one ulp either side, and
+        // that guide brackets are empty, wide and exact; u at every k/G, one ulp either side, and
         // at every CDF value itself.
         let mut w: Vec<f32> = (0..997).map(|i| if i % 7 < 3 { 0.0 } else { ((i * 37) % 101) as f32 }).collect();
         w[400] = 5e4;
         w[10] = 1e-9;
         for d in [Distribution1D::new(&w).unwrap(), Distribution1D::new(&[0.0, 2.0, 0.0]).unwrap()] {
             let n = d.len();
+            let cells = d.guide.len() - 1;
             let mut us: Vec<f64> = Vec::new();
-            for k in 0..=n {
-                let x = k as f64 / n as f64;
+            for k in 0..=cells {
+                let x = k as f64 / cells as f64;
                 us.extend([x, f64::from_bits(x.to_bits().saturating_sub(1)), f64::from_bits(x.to_bits() + 1)]);
             }
             for &c in d.cdf() {
