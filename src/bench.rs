@@ -312,9 +312,57 @@ pub fn table(report: &Value) -> String {
                 );
             }
         }
+        out += &ratios(s);
     }
     if let Some(p) = report["peak_rss_bytes"].as_f64() {
         out += &format!("peak resident memory {:.0} MiB\n", p / (1024.0 * 1024.0));
+    }
+    out
+}
+
+/// The ratios the performance targets are stated in, for one scene of the report: 2 threads over
+/// 1 per backend and ray kind, and every other backend over the first (obvhs over embree).
+fn ratios(scene: &Value) -> String {
+    const KINDS: [(&str, &str); 4] = [
+        ("camera_mrays", "camera"),
+        ("bounce_mrays", "bounce"),
+        ("shadow_mrays", "shadow"),
+        ("integrator_mrays", "integrator"),
+    ];
+    let rate = |b: &Value, threads: u64, key: &str| {
+        b["runs"].as_array().into_iter().flatten().find(|r| r["threads"] == threads).and_then(|r| r[key].as_f64())
+    };
+    let fmt = |pairs: Vec<(&str, Option<f64>)>| {
+        pairs
+            .into_iter()
+            .map(|(k, v)| format!("{k} {}", v.map_or("-".into(), |v| format!("{v:.2}"))))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let backends: Vec<&Value> = scene["backends"].as_array().into_iter().flatten().collect();
+    let mut out = String::new();
+    for b in &backends {
+        let pairs =
+            KINDS.iter().map(|&(key, name)| (name, rate(b, 2, key).zip(rate(b, 1, key)).map(|(a, c)| a / c))).collect();
+        out += &format!("  {} 2 threads / 1: {}\n", b["backend"].as_str().unwrap_or("?"), fmt(pairs));
+    }
+    if let Some((first, rest)) = backends.split_first() {
+        for b in rest {
+            for threads in [1, 2] {
+                let pairs = KINDS[..3]
+                    .iter()
+                    .map(|&(key, name)| {
+                        (name, rate(b, threads, key).zip(rate(first, threads, key)).map(|(a, c)| a / c))
+                    })
+                    .collect();
+                out += &format!(
+                    "  {} / {} at {threads} thread(s): {}\n",
+                    b["backend"].as_str().unwrap_or("?"),
+                    first["backend"].as_str().unwrap_or("?"),
+                    fmt(pairs)
+                );
+            }
+        }
     }
     out
 }

@@ -279,3 +279,37 @@ fn bad_environment_maps_exit_2_naming_the_file() {
     assert!(err.contains("zeroed 3 texel"), "{err}");
     assert!(d.join("furnace.exr").is_file());
 }
+
+#[test]
+fn bench_reports_every_backend_rate_and_ratio() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/studio.glb");
+    let args =
+        ["bench", scene.to_str().expect("utf-8"), "--side", "16", "--repeats", "1", "--image", "8", "--spp", "1"];
+    let out = run(&[&args[..], &["--json"]].concat(), dir.path());
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("bench --json is JSON");
+    let s = &report["scenes"][0];
+    assert!(s["scene_bytes_per_triangle"].as_f64().is_some_and(|b| b > 12.0 && b <= 48.0), "{s}");
+    let backends = s["backends"].as_array().expect("backends");
+    assert_eq!(backends.len(), embrace::accel::COMPILED.len());
+    for b in backends {
+        let runs = b["runs"].as_array().expect("runs");
+        assert_eq!(runs.iter().map(|r| r["threads"].as_u64()).collect::<Vec<_>>(), [Some(1), Some(2)]);
+        for r in runs {
+            for key in ["camera_mrays", "camera_packet_mrays", "bounce_mrays", "shadow_mrays", "integrator_mrays"] {
+                assert!(r[key].as_f64().is_some_and(|v| v > 0.0 && v.is_finite()), "{key}: {r}");
+            }
+            let f = r["integrator_fraction_of_raw"].as_f64().expect("fraction");
+            assert!(f > 0.0 && f.is_finite(), "{r}");
+        }
+    }
+    assert!(report["peak_rss_bytes"].as_f64().is_some_and(|b| b > 0.0));
+    // The table states the thread and backend ratios the performance targets are written in.
+    let out = run(&args, dir.path());
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("2 threads / 1: camera"), "{table}");
+    if embrace::accel::COMPILED.len() > 1 {
+        assert!(table.contains("obvhs / embree at 1 thread(s): camera"), "{table}");
+    }
+}
