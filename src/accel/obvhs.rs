@@ -1,37 +1,88 @@
-//! The pure-Rust backend: an `obvhs` binary BVH with the same hit semantics as Embree (closest
-//! hit and any hit over `[tnear, tfar]`, back faces included).
+//! The pure-Rust backend: a BVH built by the `obvhs` crate, traversed here as a 4-wide BVH with
+//! 4-wide triangle leaves, with the same hit semantics as Embree (closest hit and any hit over
+//! `[tnear, tfar]`, back faces included).
 //!
-//! BVH2 rather than obvhs's CWBVH: the CWBVH node test clamps box entry at t = 1e-4 in absolute
-//! units, which loses hits near ray origins in small scenes; BVH2 honours the ray as given.
+//! Why our own traversal rather than obvhs's: its BVH2 traversal tests one box at a time and one
+//! triangle per call, which left it at 0.30–0.43× Embree's ray rate on the 1M-triangle bench mesh;
+//! its CWBVH traversal is no faster here (0.28–0.36×) and clamps box entry at t = 1e-4 in absolute
+//! units, which loses hits near ray origins unless every ray is shifted. Collapsing obvhs's BVH2
+//! into 4-wide nodes and packing each leaf's triangles four to a SIMD group lifted it to 0.54–0.59×
+//! (single thread, best of 5 interleaved passes, same rays, same process; see [`PRESET`]).
+//!
+//! Exactness: the box test is conservative (it never rejects a box that the ray meets inside the
+//! interval, see [`Ray4::boxes`]), and the triangle test is lane for lane the very arithmetic of
+//! [`intersect_triangle`], so the primitive found is the one a one-by-one search would find, and
+//! [`refine_hit`] then recomputes the hit from the scene's own data.
 
 use std::time::Duration;
 
-use glam::{Vec3, Vec3A};
+use glam::{Vec3, Vec4};
 use obvhs::bvh2::builder::build_bvh2_from_tris;
 use obvhs::bvh2::Bvh2;
-use obvhs::ray::{Ray as BvhRay, RayHit};
 use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
 
-use super::{intersect_triangle, refine_hit, Accel, Hit, Ray};
+#[cfg(doc)]
+use super::intersect_triangle;
+use super::{refine_hit, Accel, Hit, Ray};
 use crate::error::{Error, Result};
 use crate::scene::Scene;
 
-/// A BVH2 over every triangle of the scene. The triangles are copied once into BVH leaf order
-/// so that a leaf test reads one contiguous record instead of chasing vertex indices.
-pub struct ObvhsAccel<'a> {
-    bvh: Bvh2,
-    scene: &'a Scene,
-    /// Corners of the triangle in each BVH primitive slot.
-    tris: Vec<[Vec3; 3]>,
-    /// (mesh, triangle) of each slot.
-    ids: Vec<(u32, u32)>,
+/// The build preset, chosen by measurement on the 1M-triangle bench mesh (single thread, ray rate
+/// as a fraction of Embree's on the same rays): the fast, medium, slow and very-slow presets traced
+/// within 5 % of each other with the BVH2 traversal and within 4 % with the 4-wide one (fast
+/// 0.58/0.57/0.58× camera/bounce/shadow, medium 0.58/0.55/0.55×; leaf sizes 4 or 8 and collapse
+/// costs 2–5 also within 4 %), so the fastest build that keeps leaves small wins (0.4–0.6 s, vs
+/// 0.47–0.8, 1.0 and 2.9 s for the others).
+pub const PRESET: fn() -> BvhBuildParams = BvhBuildParams::fast_build;
+
+/// A child reference with this bit set is a leaf: bits 27..31 hold the group count − 1 and the low
+/// 27 bits the first group; otherwise it is a node index.
+const LEAF: u32 = 1 << 31;
+const COUNT_SHIFT: u32 = 27;
+const FIRST_MASK: u32 = (1 << COUNT_SHIFT) - 1;
+/// Groups one leaf may hold (the presets cap leaves at 8 triangles, i.e. 2 groups).
+const MAX_GROUPS: u32 = 16;
+/// Stack entries kept on the machine stack; deeper trees use a heap stack of the exact bound.
+const STACK: usize = 64;
+/// Relative widening of each box's exit distance: more than the few ulps of rounding in the slab
+/// arithmetic, so that a ray grazing a box (entry = exit) is never rejected by rounding.
+const WIDEN: f32 = 4.8e-7;
+
+/// Four child boxes, stored per axis so that one SIMD operation tests all four.
+#[derive(Clone, Copy)]
+#[repr(C, align(64))]
+struct Node4 {
+    /// `b[0]` the minimum and `b[1]` the maximum planes, per axis, one lane per child.
+    b: [[Vec4; 3]; 2],
+    /// Child references (see [`LEAF`]); unused lanes have an empty box and are never entered.
+    child: [u32; 4],
 }
 
-/// The build preset, chosen by measurement: on the 1M-triangle bench mesh the fast, medium, slow
-/// and very-slow presets traced bounce rays within 5 % of each other (0.80–0.86 Mrays/s, three
-/// alternating rounds), so the fastest build (0.39 s, vs 0.47–0.56, 0.95–1.00 and 2.8 s) wins.
-pub const PRESET: fn() -> BvhBuildParams = BvhBuildParams::fast_build;
+/// An empty box (min +∞, max −∞) gives +∞ entry and −∞ exit for every ray, without NaNs.
+const EMPTY: Node4 = Node4 { b: [[Vec4::INFINITY; 3], [Vec4::NEG_INFINITY; 3]], child: [0; 4] };
+
+/// Four triangles as vertex 0 and the two edges from it, per axis, one lane per triangle; unused
+/// lanes are all zero, whose determinant 0 is always rejected.
+#[derive(Clone, Copy, Default)]
+struct Tri4 {
+    p0: [Vec4; 3],
+    e1: [Vec4; 3],
+    e2: [Vec4; 3],
+}
+
+/// A 4-wide BVH over every triangle of the scene, built by obvhs.
+pub struct ObvhsAccel<'a> {
+    scene: &'a Scene,
+    /// Node 0 is the root; empty when the scene has no triangles.
+    nodes: Vec<Node4>,
+    /// Leaf triangles in BVH order.
+    groups: Vec<Tri4>,
+    /// (mesh, triangle) of lane `i % 4` of group `i / 4`.
+    ids: Vec<(u32, u32)>,
+    /// Levels of nodes, which bounds the traversal stack at 3 entries per level.
+    depth: usize,
+}
 
 impl<'a> ObvhsAccel<'a> {
     /// Builds the BVH (the scene's triangles are gathered once for the build, then dropped).
@@ -45,51 +96,326 @@ impl<'a> ObvhsAccel<'a> {
                 ids.push((g as u32, i as u32));
             }
         }
-        if tris.len() >= u32::MAX as usize {
-            return Err(Error::input("scene has too many triangles for 32-bit ids"));
+        // Every group holds at least one triangle, so this also bounds the group index.
+        if tris.len() > FIRST_MASK as usize {
+            return Err(Error::input(format!("scene has more than {FIRST_MASK} triangles, the obvhs backend's limit")));
         }
         let mut core = Duration::ZERO;
         let bvh = build_bvh2_from_tris(&tris, PRESET(), &mut core);
-        let ordered: Vec<[Vec3; 3]> = bvh
-            .primitive_indices
-            .iter()
-            .map(|&i| {
-                let t = &tris[i as usize];
-                [t.v0.into(), t.v1.into(), t.v2.into()]
-            })
-            .collect();
-        let ids = bvh.primitive_indices.iter().map(|&i| ids[i as usize]).collect();
-        Ok(ObvhsAccel { bvh, scene, tris: ordered, ids })
+        let mut accel = ObvhsAccel { scene, nodes: Vec::new(), groups: Vec::new(), ids: Vec::new(), depth: 0 };
+        accel.collapse(&bvh, &tris, &ids)?;
+        Ok(accel)
     }
 
-    #[inline]
-    fn test(&self, ray: &Ray, slot: usize) -> Option<f32> {
-        let [a, b, c] = self.tris[slot];
-        intersect_triangle(ray, a, b, c).map(|(t, _, _)| t)
+    /// Turns the binary BVH into 4-wide nodes, each opening the children with the largest surface
+    /// area until it has four, and packs every leaf's triangles into groups of four.
+    fn collapse(&mut self, bvh: &Bvh2, tris: &[Triangle], ids: &[(u32, u32)]) -> Result<()> {
+        let src = &bvh.nodes;
+        if src.is_empty() {
+            return Ok(());
+        }
+        self.nodes.push(EMPTY);
+        // (our node, its BVH2 node, its level)
+        let mut work = vec![(0usize, 0usize, 1usize)];
+        while let Some((dst, at, level)) = work.pop() {
+            self.depth = self.depth.max(level);
+            let mut kids = [at, 0, 0, 0];
+            let mut k = 1;
+            if !src[at].is_leaf() {
+                kids[0] = src[at].first_index as usize;
+                kids[1] = kids[0] + 1;
+                k = 2;
+            }
+            while k < 4 {
+                let area = |i: usize| src[kids[i]].aabb().half_area();
+                let inner = (0..k).filter(|&i| !src[kids[i]].is_leaf());
+                let Some(i) = inner.max_by(|&i, &j| area(i).total_cmp(&area(j))) else { break };
+                let first = src[kids[i]].first_index as usize;
+                kids[i] = first;
+                kids[k] = first + 1;
+                k += 1;
+            }
+            let mut node = EMPTY;
+            for (lane, &kid) in kids[..k].iter().enumerate() {
+                let n = &src[kid];
+                for axis in 0..3 {
+                    node.b[0][axis][lane] = n.aabb().min[axis];
+                    node.b[1][axis][lane] = n.aabb().max[axis];
+                }
+                node.child[lane] = if n.is_leaf() {
+                    let slots = n.first_index as usize..(n.first_index + n.prim_count) as usize;
+                    self.leaf(&bvh.primitive_indices[slots], tris, ids)?
+                } else {
+                    self.nodes.push(EMPTY);
+                    work.push((self.nodes.len() - 1, kid, level + 1));
+                    (self.nodes.len() - 1) as u32
+                };
+            }
+            self.nodes[dst] = node;
+        }
+        Ok(())
     }
 
-    fn bvh_ray(ray: &Ray) -> BvhRay {
-        BvhRay::new(Vec3A::from(ray.org), Vec3A::from(ray.dir), ray.tnear, ray.tfar)
+    /// Appends the groups of one leaf; returns its child reference.
+    fn leaf(&mut self, prims: &[u32], tris: &[Triangle], ids: &[(u32, u32)]) -> Result<u32> {
+        let first = self.groups.len() as u32;
+        for chunk in prims.chunks(4) {
+            let mut g = Tri4::default();
+            for (lane, &p) in chunk.iter().enumerate() {
+                let t = &tris[p as usize];
+                let (v0, v1, v2) = (Vec3::from(t.v0), Vec3::from(t.v1), Vec3::from(t.v2));
+                // The same subtractions intersect_triangle does, done once.
+                let (e1, e2) = (v1 - v0, v2 - v0);
+                for axis in 0..3 {
+                    g.p0[axis][lane] = v0[axis];
+                    g.e1[axis][lane] = e1[axis];
+                    g.e2[axis][lane] = e2[axis];
+                }
+                self.ids.push(ids[p as usize]);
+            }
+            self.ids.resize(self.ids.len().next_multiple_of(4), (0, 0));
+            self.groups.push(g);
+        }
+        let count = self.groups.len() as u32 - first;
+        if count == 0 || count > MAX_GROUPS {
+            return Err(Error::internal(format!("obvhs leaf of {} triangles", prims.len())));
+        }
+        Ok(LEAF | (count - 1) << COUNT_SHIFT | first)
+    }
+
+    /// The group indices of a leaf reference.
+    #[inline(always)]
+    fn leaf_groups(r: u32) -> std::ops::Range<usize> {
+        let first = (r & FIRST_MASK) as usize;
+        let count = ((r >> COUNT_SHIFT) & (MAX_GROUPS - 1)) as usize + 1;
+        first..first + count
+    }
+
+    /// Index (group · 4 + lane) of the closest triangle over the ray's interval.
+    fn closest(&self, ray: &Ray, stack: &mut [(u32, f32)]) -> Option<usize> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let r = Ray4::new(ray);
+        let mut best = None;
+        let mut tfar = ray.tfar;
+        let mut sp = 0;
+        let mut cur = 0u32;
+        loop {
+            if cur & LEAF != 0 {
+                for g in Self::leaf_groups(cur) {
+                    let (mut m, t) = r.triangles(&self.groups[g], tfar);
+                    let t = t.to_array();
+                    // Lane order, strictly nearer only: the same choice as testing one by one.
+                    while m != 0 {
+                        let lane = (m.trailing_zeros() & 3) as usize;
+                        if t[lane] < tfar {
+                            tfar = t[lane];
+                            best = Some(g * 4 + lane);
+                        }
+                        m &= m - 1;
+                    }
+                }
+            } else {
+                let n = &self.nodes[cur as usize];
+                let (mut m, near) = r.boxes(n, tfar);
+                if m != 0 {
+                    // Go on with the nearest child and push the others, farthest first.
+                    let tn = near.to_array();
+                    let a = (m.trailing_zeros() & 3) as usize;
+                    m &= m - 1;
+                    if m == 0 {
+                        cur = n.child[a];
+                        continue;
+                    }
+                    let b = (m.trailing_zeros() & 3) as usize;
+                    m &= m - 1;
+                    if m == 0 {
+                        let (near, far) = if tn[a] <= tn[b] { (a, b) } else { (b, a) };
+                        stack[sp] = (n.child[far], tn[far]);
+                        sp += 1;
+                        cur = n.child[near];
+                        continue;
+                    }
+                    let mut order = [a, b, 0, 0];
+                    let mut k = 2;
+                    while m != 0 {
+                        order[k & 3] = (m.trailing_zeros() & 3) as usize;
+                        k += 1;
+                        m &= m - 1;
+                    }
+                    for i in 1..k {
+                        let mut j = i;
+                        while j > 0 && tn[order[j - 1]] < tn[order[j]] {
+                            order.swap(j - 1, j);
+                            j -= 1;
+                        }
+                    }
+                    for &c in &order[..k - 1] {
+                        stack[sp] = (n.child[c], tn[c]);
+                        sp += 1;
+                    }
+                    cur = n.child[order[k - 1]];
+                    continue;
+                }
+            }
+            // Pop the next entry that is not beyond the closest hit so far (with the same widening
+            // as the box test, so nothing the box test kept is dropped here).
+            loop {
+                if sp == 0 {
+                    return best;
+                }
+                sp -= 1;
+                let (c, t) = stack[sp];
+                if t <= tfar + tfar.abs() * WIDEN {
+                    cur = c;
+                    break;
+                }
+            }
+        }
+    }
+
+    /// Whether any triangle meets the ray over its interval.
+    fn any(&self, ray: &Ray, stack: &mut [u32]) -> bool {
+        if self.nodes.is_empty() {
+            return false;
+        }
+        let r = Ray4::new(ray);
+        let mut sp = 0;
+        let mut cur = 0u32;
+        loop {
+            if cur & LEAF != 0 {
+                if Self::leaf_groups(cur).any(|g| r.triangles(&self.groups[g], ray.tfar).0 != 0) {
+                    return true;
+                }
+            } else {
+                let n = &self.nodes[cur as usize];
+                let (mut m, _) = r.boxes(n, ray.tfar);
+                if m != 0 {
+                    // Any hit ends the search, so children are taken in lane order.
+                    cur = n.child[(m.trailing_zeros() & 3) as usize];
+                    m &= m - 1;
+                    while m != 0 {
+                        stack[sp] = n.child[(m.trailing_zeros() & 3) as usize];
+                        sp += 1;
+                        m &= m - 1;
+                    }
+                    continue;
+                }
+            }
+            if sp == 0 {
+                return false;
+            }
+            sp -= 1;
+            cur = stack[sp];
+        }
+    }
+
+    /// Stack entries a traversal may need: at most 3 pushed per level.
+    fn stack_bound(&self) -> usize {
+        3 * self.depth + 1
+    }
+}
+
+/// A ray prepared for 4-wide tests: every component splatted over the lanes.
+struct Ray4 {
+    org: [Vec4; 3],
+    dir: [Vec4; 3],
+    inv: [Vec4; 3],
+    /// 1 where the direction's sign bit is set: the maximum plane is then the entry plane.
+    neg: [usize; 3],
+    tnear: Vec4,
+}
+
+impl Ray4 {
+    #[inline(always)]
+    fn new(ray: &Ray) -> Self {
+        // A zero component gives ±∞ (never a capped finite value, which could reject boxes far
+        // along the ray); the NaN of 0·∞ for an origin on a slab plane is dropped in `boxes`.
+        let inv = Vec3::ONE / ray.dir;
+        let (o, d) = (ray.org, ray.dir);
+        Ray4 {
+            org: [Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z)],
+            dir: [Vec4::splat(d.x), Vec4::splat(d.y), Vec4::splat(d.z)],
+            inv: [Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z)],
+            neg: [d.x.is_sign_negative() as usize, d.y.is_sign_negative() as usize, d.z.is_sign_negative() as usize],
+            tnear: Vec4::splat(ray.tnear),
+        }
+    }
+
+    /// Which of the four boxes the ray meets within `[tnear, tfar]` (bit per lane), and the entry
+    /// distances.
+    #[inline(always)]
+    fn boxes(&self, n: &Node4, tfar: f32) -> (u32, Vec4) {
+        let [sx, sy, sz] = self.neg;
+        // (plane − origin) · inv rather than plane · inv − origin · inv: no cancellation far from
+        // the origin of coordinates.
+        let slab = |side: usize, axis: usize| (n.b[side & 1][axis] - self.org[axis]) * self.inv[axis];
+        // `a.max(acc)` and `a.min(acc)` return `acc` when `a` is NaN (SSE semantics, and f32's
+        // scalar ones), so a NaN slab is ignored rather than rejecting the box.
+        let near = slab(sx, 0).max(slab(sy, 1).max(slab(sz, 2).max(self.tnear)));
+        let far = slab(sx ^ 1, 0).min(slab(sy ^ 1, 1).min(slab(sz ^ 1, 2).min(Vec4::splat(tfar))));
+        let far = far + far.abs() * Vec4::splat(WIDEN);
+        (near.cmple(far).bitmask(), near)
+    }
+
+    /// Which of the four triangles the ray hits within `[tnear, tfar]`, and their distances: per
+    /// lane exactly the operations, in the same order, and the same accept conditions as
+    /// `intersect_triangle`, so that a lane accepts precisely when it would and with the same t.
+    #[inline(always)]
+    fn triangles(&self, g: &Tri4, tfar: f32) -> (u32, Vec4) {
+        let [ox, oy, oz] = self.org;
+        let [dx, dy, dz] = self.dir;
+        let [e1x, e1y, e1z] = g.e1;
+        let [e2x, e2y, e2z] = g.e2;
+        // pv = dir × e2, det = e1 · pv
+        let pvx = dy * e2z - e2y * dz;
+        let pvy = dz * e2x - e2z * dx;
+        let pvz = dx * e2y - e2x * dy;
+        let det = e1x * pvx + e1y * pvy + e1z * pvz;
+        let inv = Vec4::ONE / det;
+        // tv = org − p0, u = (tv · pv) / det, qv = tv × e1, v = (dir · qv) / det, t = (e2 · qv) / det
+        let tvx = ox - g.p0[0];
+        let tvy = oy - g.p0[1];
+        let tvz = oz - g.p0[2];
+        let u = (tvx * pvx + tvy * pvy + tvz * pvz) * inv;
+        let qvx = tvy * e1z - e1y * tvz;
+        let qvy = tvz * e1x - e1z * tvx;
+        let qvz = tvx * e1y - e1x * tvy;
+        let v = (dx * qvx + dy * qvy + dz * qvz) * inv;
+        let t = (e2x * qvx + e2y * qvy + e2z * qvz) * inv;
+        // The scalar test's rejections, negated; `!(v < 0)` and `!(u + v > 1)` keep its NaN cases.
+        let ok = det.cmpne(Vec4::ZERO)
+            & det.abs().cmplt(Vec4::INFINITY)
+            & u.cmpge(Vec4::ZERO)
+            & u.cmple(Vec4::ONE)
+            & !v.cmplt(Vec4::ZERO)
+            & !(u + v).cmpgt(Vec4::ONE)
+            & t.cmpge(self.tnear)
+            & t.cmple(Vec4::splat(tfar));
+        (ok.bitmask(), t)
     }
 }
 
 impl Accel for ObvhsAccel<'_> {
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        let mut hit = RayHit::none();
-        let mut seg = *ray;
-        let found = self.bvh.ray_traverse(Self::bvh_ray(ray), &mut hit, |r, slot| {
-            seg.tfar = r.tmax;
-            self.test(&seg, slot).unwrap_or(f32::INFINITY)
-        });
-        if !found {
-            return None;
-        }
-        let (g, p) = self.ids[hit.primitive_id as usize];
+        let bound = self.stack_bound();
+        let found = if bound <= STACK {
+            self.closest(ray, &mut [(0, 0.0); STACK])
+        } else {
+            self.closest(ray, &mut vec![(0, 0.0); bound])
+        }?;
+        let (g, p) = self.ids[found];
         refine_hit(&self.scene.meshes[g as usize], g, p, ray)
     }
 
     fn occluded(&self, ray: &Ray) -> bool {
-        !self.bvh.ray_traverse_miss(Self::bvh_ray(ray), |_, slot| self.test(ray, slot).unwrap_or(f32::INFINITY))
+        let bound = self.stack_bound();
+        if bound <= STACK {
+            self.any(ray, &mut [0; STACK])
+        } else {
+            self.any(ray, &mut vec![0; bound])
+        }
     }
 
     fn name(&self) -> &'static str {
@@ -97,9 +423,8 @@ impl Accel for ObvhsAccel<'_> {
     }
 
     fn memory_bytes(&self) -> usize {
-        std::mem::size_of_val(self.bvh.nodes.as_slice())
-            + std::mem::size_of_val(self.bvh.primitive_indices.as_slice())
-            + std::mem::size_of_val(self.tris.as_slice())
+        std::mem::size_of_val(self.nodes.as_slice())
+            + std::mem::size_of_val(self.groups.as_slice())
             + std::mem::size_of_val(self.ids.as_slice())
     }
 }
