@@ -428,3 +428,97 @@ impl Accel for ObvhsAccel<'_> {
             + std::mem::size_of_val(self.ids.as_slice())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::accel::intersect_triangle;
+    use crate::scene::Mesh;
+
+    /// A soup of random triangles in a box of side `scale`, so that distances of 1e-4 and below
+    /// matter at the small scale.
+    fn soup(n: usize, scale: f32, rnd: &mut impl FnMut() -> f32) -> Scene {
+        let mut positions = Vec::new();
+        let mut indices = Vec::new();
+        for i in 0..n as u32 {
+            let c = Vec3::new(rnd(), rnd(), rnd()) * scale;
+            for _ in 0..3 {
+                positions.push(c + (Vec3::new(rnd(), rnd(), rnd()) - 0.5) * 0.1 * scale);
+            }
+            indices.push([3 * i, 3 * i + 1, 3 * i + 2]);
+        }
+        Scene {
+            path: "soup".into(),
+            meshes: vec![Mesh::new(positions, indices, None, 0)],
+            materials: Vec::new(),
+            textures: Vec::new(),
+            cameras: Vec::new(),
+            bounds: (Vec3::ZERO, Vec3::splat(scale)),
+            environment: None,
+            warnings: Vec::new(),
+        }
+    }
+
+    /// The nearest t over all triangles, by brute force with the shared test.
+    fn nearest(scene: &Scene, ray: &Ray) -> Option<f32> {
+        let m = &scene.meshes[0];
+        (0..m.indices.len())
+            .filter_map(|i| {
+                let [a, b, c] = m.triangle(i);
+                intersect_triangle(ray, a, b, c).map(|h| h.0)
+            })
+            .min_by(f32::total_cmp)
+    }
+
+    #[test]
+    fn hits_are_the_true_nearest_and_occlusion_agrees() {
+        let mut h = 0x2545_F491_4F6C_DD1Du64;
+        let mut rnd = move || {
+            h ^= h << 13;
+            h ^= h >> 7;
+            h ^= h << 17;
+            (h >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for scale in [1e-3f32, 1.0, 1e3] {
+            let scene = soup(3000, scale, &mut rnd);
+            let accel = ObvhsAccel::new(&scene).expect("build");
+            let mesh = &scene.meshes[0];
+            let mut hits = 0;
+            for k in 0..3000 {
+                // Origins on a triangle (self-hits at t ≈ 0), or anywhere in the box; directions
+                // random with random lengths, or along an axis (zero components); some segments.
+                let [a, b, c] = mesh.triangle(k % mesh.indices.len());
+                let (u, v) = (rnd() * 0.5, rnd() * 0.5);
+                let org =
+                    if k % 2 == 0 { a + (b - a) * u + (c - a) * v } else { Vec3::new(rnd(), rnd(), rnd()) * scale };
+                let mut dir = (Vec3::new(rnd(), rnd(), rnd()) - 0.5) * (0.01 + 10.0 * rnd());
+                if k % 5 == 0 {
+                    dir = Vec3::ZERO;
+                    dir[k % 3] = if rnd() < 0.5 { -1.0 } else { 1.0 };
+                }
+                let mut ray = Ray::new(org, dir);
+                if k % 3 == 0 {
+                    ray.tfar = rnd() * scale;
+                }
+                if k % 7 == 0 {
+                    ray.tnear = rnd() * 1e-3 * scale;
+                }
+                let want = nearest(&scene, &ray);
+                let got = accel.intersect(&ray).map(|hit| hit.t);
+                assert_eq!(got.map(f32::to_bits), want.map(f32::to_bits), "scale {scale}, ray {k}: {ray:?}");
+                assert_eq!(accel.occluded(&ray), want.is_some(), "scale {scale}, ray {k}: {ray:?}");
+                hits += want.is_some() as usize;
+            }
+            assert!(hits > 500, "too few hits to mean anything: {hits}");
+        }
+    }
+
+    #[test]
+    fn an_empty_scene_is_never_hit() {
+        let scene = soup(0, 1.0, &mut || 0.5);
+        let accel = ObvhsAccel::new(&scene).expect("build");
+        let ray = Ray::new(Vec3::ZERO, Vec3::X);
+        assert!(accel.intersect(&ray).is_none());
+        assert!(!accel.occluded(&ray));
+    }
+}
