@@ -3,14 +3,21 @@
 //! `[tnear, tfar]`, back faces included).
 //!
 //! Why our own traversal rather than obvhs's: its BVH2 traversal tests one box at a time and one
-//! triangle per call, which left it at 0.30–0.43× Embree's ray rate on the 1M-triangle bench mesh;
-//! its CWBVH traversal is no faster here (0.28–0.36×) and clamps box entry at t = 1e-4 in absolute
-//! units, which loses hits near ray origins unless every ray is shifted. Collapsing obvhs's BVH2
-//! into 4-wide nodes and packing each leaf's triangles four to a SIMD group lifted it to 0.54–0.59×
-//! (single thread, best of 5 interleaved passes, same rays, same process; see [`PRESET`]).
+//! triangle per call, which left it at 0.23–0.54× Embree's ray rate on the 1M-triangle bench mesh
+//! (`embrace bench`, 1 and 2 threads, camera/bounce/shadow rays, three runs); its CWBVH traversal
+//! is no faster here (0.28–0.36× single-thread) and clamps box entry at t = 1e-4 in absolute units,
+//! which loses hits near ray origins unless every ray is shifted back. Collapsing obvhs's BVH2 into
+//! 4-wide nodes and packing each leaf's triangles four to a SIMD group lifted it to 0.45–0.77× on
+//! the same runs (bounce 0.46–0.57×, shadow 0.45–0.75×).
+//!
+//! Measured and not adopted (single thread, same rays, best of 5 interleaved passes): obvhs's
+//! `small_bvh2_node` feature (no change with its BVH2 traversal, and the BVH2 is now only a build
+//! intermediate); `-C target-cpu=x86-64-v3` (camera +10 %, bounce +3 %, shadow 0 %, the integrator
+//! unchanged, at the cost of a binary that needs AVX2); nearest-first order for occlusion rays
+//! (0.43× against 0.53× for lane order).
 //!
 //! Exactness: the box test is conservative (it never rejects a box that the ray meets inside the
-//! interval, see [`Ray4::boxes`]), and the triangle test is lane for lane the very arithmetic of
+//! interval, see `Ray4::boxes`), and the triangle test is lane for lane the very arithmetic of
 //! [`intersect_triangle`], so the primitive found is the one a one-by-one search would find, and
 //! [`refine_hit`] then recomputes the hit from the scene's own data.
 
