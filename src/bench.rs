@@ -87,14 +87,19 @@ fn pool(threads: usize) -> Result<rayon::ThreadPool> {
         .map_err(|e| Error::internal(format!("thread pool: {e}")))
 }
 
-/// Rays per second of the fastest of `repeats` timed passes over `rays` (after one untimed
-/// warm-up pass), split into chunks over `threads` workers: the fastest pass is the one least
-/// disturbed by other work on a shared machine.
+/// Rays per second of the fastest of `repeats` timed passes (after one untimed warm-up pass),
+/// each pass tracing `rays` over and over until at least [`PASS_RAYS`] rays, in chunks spread over
+/// `threads` workers: the fastest pass is the one least disturbed by other work on a shared
+/// machine, and a pass long enough to dwarf thread wake-up keeps the 2-thread figure honest.
 fn rate(accel: &dyn Accel, rays: &[Ray], threads: usize, kind: Kind, repeats: usize) -> Result<f64> {
-    let chunk = 4096;
+    let chunk = 1024;
+    let laps = PASS_RAYS.div_ceil(rays.len().max(1));
     let pool = pool(threads)?;
+    let chunks: Vec<&[Ray]> = rays.chunks(chunk).collect();
     let pass = || {
-        rays.par_chunks(chunk)
+        (0..laps * chunks.len())
+            .into_par_iter()
+            .map(|k| chunks[k % chunks.len()])
             .map(|c| {
                 accel.prepare_thread();
                 match kind {
@@ -123,8 +128,11 @@ fn rate(accel: &dyn Accel, rays: &[Ray], threads: usize, kind: Kind, repeats: us
             })
             .fold(f64::INFINITY, f64::min)
     });
-    Ok(rays.len() as f64 / best)
+    Ok((laps * rays.len()) as f64 / best)
 }
+
+/// The fewest rays one timed pass of [`rate`] traces.
+const PASS_RAYS: usize = 1 << 19;
 
 /// Peak resident memory of this process in bytes (Linux `VmHWM`), if known.
 pub fn peak_rss() -> Option<u64> {

@@ -290,8 +290,9 @@ impl Environment {
             let span = self.row_edge_cos[y] - self.row_edge_cos[y + 1];
             let inside = |t: f32| (MARGIN..=1.0 - MARGIN).contains(&t);
             if inside(s.x) && inside(s.y) && span >= 1e-4 {
-                let dir = (self.to_world * self.point_in_texel(x, y, s)?).normalize();
+                // The texel first: its cache miss then overlaps with the direction's trigonometry.
                 let t = self.texels[y * self.width + x];
+                let dir = (self.to_world * self.point_in_texel(x, y, s)?).normalize();
                 return (t.pdf > 0.0 && t.pdf.is_finite()).then_some(EnvSample {
                     dir,
                     radiance: t.radiance,

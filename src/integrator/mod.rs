@@ -7,12 +7,12 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use glam::{Vec2, Vec3};
+use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::accel::{Accel, Hit, Ray, PACKET};
 use crate::bsdf::Phong;
-use crate::env::Environment;
+use crate::env::{EnvSample, Environment};
 use crate::error::{Error, Result};
 use crate::film::Film;
 use crate::sampling::{Frame, PixelSampler, Sampler, SamplerKind};
@@ -414,11 +414,14 @@ impl<'a> Integrator<'a> {
             let u_comp = sampler.next_1d();
             let u_bsdf = sampler.next_2d();
             let u_rr = sampler.next_1d();
+            // The light sample needs only u_light: drawn before the hit's shading data is read,
+            // its environment-table cache misses overlap with those of the vertex fetches.
+            let light = if self.strategy != Strategy::Bsdf { self.env.sample(u_light) } else { None };
             let Some(sh) = self.shading(&hit, ray.dir) else { break };
             let wo = sh.frame.to_local(-ray.dir);
 
-            if self.strategy != Strategy::Bsdf {
-                radiance += beta * self.direct(&sh, wo, u_light, rays);
+            if let Some(es) = light {
+                radiance += beta * self.direct(&sh, wo, es, rays);
             }
 
             let Some(bs) = sh.phong.sample(wo, u_comp, u_bsdf) else { break };
@@ -443,9 +446,8 @@ impl<'a> Integrator<'a> {
         radiance
     }
 
-    /// Environment sample + shadow ray, weighted for the strategy.
-    fn direct(&self, sh: &Shading, wo: Vec3, u: Vec2, rays: &mut RayCounts) -> Rgb {
-        let Some(es) = self.env.sample(u) else { return Rgb::ZERO };
+    /// The environment sample's contribution through a shadow ray, weighted for the strategy.
+    fn direct(&self, sh: &Shading, wo: Vec3, es: EnvSample, rays: &mut RayCounts) -> Rgb {
         if es.pdf <= 0.0 || es.dir.dot(sh.ng) <= 0.0 {
             return Rgb::ZERO;
         }
