@@ -6,7 +6,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         scenes: embrace::bench::default_scenes(&std::env::temp_dir(), 1_000_000)?,
         env: embrace::bench::default_env(),
         side: 512,
-        repeats: 3,
+        repeats: 5,
         image: 256,
         spp: 4,
     };

@@ -14,7 +14,7 @@ use serde_json::{json, Value};
 use crate::accel::{self, Accel, Hit, Ray, PACKET};
 use crate::env::{Environment, Mapping};
 use crate::error::{Error, Result};
-use crate::integrator::{Heuristic, Integrator, Settings, Strategy};
+use crate::integrator::{Heuristic, Integrator, Rendered, Settings, Strategy};
 use crate::sampling::SamplerKind;
 use crate::scene::procedural::{sphere_cloud, write_glb, MaterialData, SceneSpec};
 use crate::scene::Scene;
@@ -87,14 +87,17 @@ fn pool(threads: usize) -> Result<rayon::ThreadPool> {
         .map_err(|e| Error::internal(format!("thread pool: {e}")))
 }
 
-/// Rays per second of the fastest of `repeats` timed passes (after one untimed warm-up pass),
-/// each pass tracing `rays` over and over until at least [`PASS_RAYS`] rays, in chunks spread over
-/// `threads` workers: the fastest pass is the one least disturbed by other work on a shared
-/// machine, and a pass long enough to dwarf thread wake-up keeps the 2-thread figure honest.
-fn rate(accel: &dyn Accel, rays: &[Ray], threads: usize, kind: Kind, repeats: usize) -> Result<f64> {
+/// The thread counts measured.
+const THREADS: [usize; 2] = [1, 2];
+
+/// Rays per second for each of [`THREADS`]: the fastest of `repeats` timed passes (after one
+/// untimed warm-up pass each), the thread counts taking turns pass by pass so that a slow spell
+/// of a shared machine hits both alike. Each pass traces `rays` over and over until at least
+/// [`PASS_RAYS`] rays, in chunks spread over the workers: long enough to dwarf thread wake-up.
+fn rates(accel: &dyn Accel, rays: &[Ray], kind: Kind, repeats: usize) -> Result<[f64; 2]> {
     let chunk = 1024;
     let laps = PASS_RAYS.div_ceil(rays.len().max(1));
-    let pool = pool(threads)?;
+    let pools = [pool(THREADS[0])?, pool(THREADS[1])?];
     let chunks: Vec<&[Ray]> = rays.chunks(chunk).collect();
     let pass = || {
         (0..laps * chunks.len())
@@ -118,20 +121,21 @@ fn rate(accel: &dyn Accel, rays: &[Ray], threads: usize, kind: Kind, repeats: us
             })
             .sum::<usize>()
     };
-    let best = pool.install(|| {
-        std::hint::black_box(pass());
-        (0..repeats)
-            .map(|_| {
-                let t = Instant::now();
-                std::hint::black_box(pass());
-                t.elapsed().as_secs_f64()
-            })
-            .fold(f64::INFINITY, f64::min)
-    });
-    Ok((laps * rays.len()) as f64 / best)
+    for p in &pools {
+        std::hint::black_box(p.install(pass));
+    }
+    let mut best = [f64::INFINITY; 2];
+    for _ in 0..repeats {
+        for (b, p) in best.iter_mut().zip(&pools) {
+            let t = Instant::now();
+            std::hint::black_box(p.install(pass));
+            *b = b.min(t.elapsed().as_secs_f64());
+        }
+    }
+    Ok(best.map(|b| (laps * rays.len()) as f64 / b))
 }
 
-/// The fewest rays one timed pass of [`rate`] traces.
+/// The fewest rays one timed pass of [`rates`] traces.
 const PASS_RAYS: usize = 1 << 19;
 
 /// Peak resident memory of this process in bytes (Linux `VmHWM`), if known.
@@ -209,51 +213,70 @@ pub fn run(cfg: &BenchConfig) -> Result<Value> {
         let mut sets = None;
         let mut backends = Vec::new();
         for &name in accel::COMPILED {
-            let t = Instant::now();
-            let accel = accel::build(&scene, Some(name))?;
-            let build_s = t.elapsed().as_secs_f64();
+            // The fastest of a few builds, as for the ray rates (each earlier BVH is dropped first).
+            let mut build_s = f64::INFINITY;
+            let mut accel = None;
+            for _ in 0..cfg.repeats.min(3) {
+                drop(accel.take());
+                let t = Instant::now();
+                accel = Some(accel::build(&scene, Some(name))?);
+                build_s = build_s.min(t.elapsed().as_secs_f64());
+            }
+            let accel = accel.ok_or_else(|| Error::internal("no build"))?;
             if sets.is_none() {
                 sets = Some(ray_sets(&scene, accel.as_ref(), cfg.side)?);
             }
             let s = sets.as_ref().ok_or_else(|| Error::internal("ray sets"))?;
             let mut per_threads = Vec::new();
-            for threads in [1usize, 2] {
-                let camera = rate(accel.as_ref(), &s.camera, threads, Kind::Closest, cfg.repeats)?;
-                let packet = rate(accel.as_ref(), &s.camera, threads, Kind::Packet, cfg.repeats)?;
-                let bounce = rate(accel.as_ref(), &s.bounce, threads, Kind::Closest, cfg.repeats)?;
-                let shadow = rate(accel.as_ref(), &s.shadow, threads, Kind::Occlusion, cfg.repeats)?;
-                let settings = Settings {
-                    width: cfg.image,
-                    height: cfg.image,
-                    spp: cfg.spp,
-                    max_depth: 8,
-                    strategy: Strategy::Mis,
-                    heuristic: Heuristic::Power,
-                    sampler: SamplerKind::Sobol,
-                    scramble: true,
-                    seed: 0,
-                    threads,
-                    camera: scene.camera(None, 1.0)?,
-                };
-                let integrator = Integrator::new(&scene, accel.as_ref(), &env, settings)?;
-                // The fastest of a few identical renders (same rays, same image), as for the raw rates.
-                let mut out = integrator.render(&|_, _| {})?;
-                for _ in 1..cfg.repeats.min(3) {
-                    let again = integrator.render(&|_, _| {})?;
-                    if again.seconds < out.seconds {
-                        out = again;
+            let acc = accel.as_ref();
+            let camera = rates(acc, &s.camera, Kind::Closest, cfg.repeats)?;
+            let packet = rates(acc, &s.camera, Kind::Packet, cfg.repeats)?;
+            let bounce = rates(acc, &s.bounce, Kind::Closest, cfg.repeats)?;
+            let shadow = rates(acc, &s.shadow, Kind::Occlusion, cfg.repeats)?;
+            let integrators = THREADS
+                .iter()
+                .map(|&threads| {
+                    let settings = Settings {
+                        width: cfg.image,
+                        height: cfg.image,
+                        spp: cfg.spp,
+                        max_depth: 8,
+                        strategy: Strategy::Mis,
+                        heuristic: Heuristic::Power,
+                        sampler: SamplerKind::Sobol,
+                        scramble: true,
+                        seed: 0,
+                        threads,
+                        camera: scene.camera(None, 1.0)?,
+                    };
+                    Integrator::new(&scene, acc, &env, settings)
+                })
+                .collect::<Result<Vec<_>>>()?;
+            // The fastest of a few identical renders (same rays, same image) per thread count,
+            // the thread counts taking turns, as for the raw rates.
+            let mut best: Vec<Option<Rendered>> = vec![None; THREADS.len()];
+            for _ in 0..cfg.repeats.min(3) {
+                for (b, integrator) in best.iter_mut().zip(&integrators) {
+                    let out = integrator.render(&|_, _| {})?;
+                    if b.as_ref().is_none_or(|b| out.seconds < b.seconds) {
+                        *b = Some(out);
                     }
                 }
+            }
+            for (i, out) in best.into_iter().enumerate() {
+                let out = out.ok_or_else(|| Error::internal("no render"))?;
                 let r = out.rays;
                 // The time the same rays would take at the raw rates, over the time they took.
-                let raw_s = r.camera as f64 / packet.max(camera) + r.bounce as f64 / bounce + r.shadow as f64 / shadow;
+                let raw_s = r.camera as f64 / packet[i].max(camera[i])
+                    + r.bounce as f64 / bounce[i]
+                    + r.shadow as f64 / shadow[i];
                 let paths = (cfg.image * cfg.image * cfg.spp) as f64;
                 per_threads.push(json!({
-                    "threads": threads,
-                    "camera_mrays": camera / 1e6,
-                    "camera_packet_mrays": packet / 1e6,
-                    "bounce_mrays": bounce / 1e6,
-                    "shadow_mrays": shadow / 1e6,
+                    "threads": THREADS[i],
+                    "camera_mrays": camera[i] / 1e6,
+                    "camera_packet_mrays": packet[i] / 1e6,
+                    "bounce_mrays": bounce[i] / 1e6,
+                    "shadow_mrays": shadow[i] / 1e6,
                     "integrator_mpaths": paths / out.seconds / 1e6,
                     "integrator_mrays": r.total() as f64 / out.seconds / 1e6,
                     "integrator_fraction_of_raw": raw_s / out.seconds,

@@ -105,8 +105,8 @@ struct BenchArgs {
     /// Camera rays form a SIDE×SIDE grid.
     #[arg(long, default_value_t = 512)]
     side: u32,
-    /// Passes over each ray set.
-    #[arg(long, default_value_t = 3)]
+    /// Timed passes over each ray set (the fastest counts; builds and renders: up to 3).
+    #[arg(long, default_value_t = 5)]
     repeats: usize,
     /// Integrator image side (pixels).
     #[arg(long, default_value_t = 256)]
