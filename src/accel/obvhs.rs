@@ -35,13 +35,14 @@ use super::{refine_hit, Accel, Hit, Ray};
 use crate::error::{Error, Result};
 use crate::scene::Scene;
 
-/// The build preset, chosen by measurement on the 1M-triangle bench mesh (single thread, ray rate
-/// as a fraction of Embree's on the same rays): the fast, medium, slow and very-slow presets traced
+/// The build preset, chosen by measurement on the 1M-triangle bench mesh (ray rate as a fraction
+/// of Embree's on the same rays, same process): the fast, medium, slow and very-slow presets traced
 /// within 5 % of each other with the BVH2 traversal and within 4 % with the 4-wide one (fast
 /// 0.58/0.57/0.58× camera/bounce/shadow, medium 0.58/0.55/0.55×; leaf sizes 4 or 8 and collapse
-/// costs 2–5 also within 4 %), so the fastest build that keeps leaves small wins (0.4–0.6 s, vs
-/// 0.47–0.8, 1.0 and 2.9 s for the others).
-pub const PRESET: fn() -> BvhBuildParams = BvhBuildParams::fast_build;
+/// costs 2–5 also within 4 %). Against fast, very-fast traced at the same rates within the noise
+/// of two alternating rounds (0.55–0.66× against 0.49–0.70×, 1 and 2 threads) and built in
+/// 0.44–0.54 s against 0.63 s (Embree: 0.23–0.28 s), so it wins.
+pub const PRESET: fn() -> BvhBuildParams = BvhBuildParams::very_fast_build;
 
 /// A child reference with this bit set is a leaf: bits 27..31 hold the group count − 1 and the low
 /// 27 bits the first group; otherwise it is a node index.
