@@ -255,7 +255,7 @@ pub fn run(cfg: &BenchConfig) -> Result<Value> {
             // The fastest of a few identical renders (same rays, same image) per thread count,
             // the thread counts taking turns, as for the raw rates.
             let mut best: Vec<Option<Rendered>> = vec![None; THREADS.len()];
-            for _ in 0..cfg.repeats.min(3) {
+            for _ in 0..cfg.repeats {
                 for (b, integrator) in best.iter_mut().zip(&integrators) {
                     let out = integrator.render(&|_, _| {})?;
                     if b.as_ref().is_none_or(|b| out.seconds < b.seconds) {

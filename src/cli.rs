@@ -105,7 +105,7 @@ struct BenchArgs {
     /// Camera rays form a SIDE×SIDE grid.
     #[arg(long, default_value_t = 512)]
     side: u32,
-    /// Timed passes over each ray set (the fastest counts; builds and renders: up to 3).
+    /// Timed passes over each ray set and renders per thread count (the fastest counts; builds: up to 3).
     #[arg(long, default_value_t = 5)]
     repeats: usize,
     /// Integrator image side (pixels).
