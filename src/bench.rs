@@ -14,8 +14,7 @@ use serde_json::{json, Value};
 use crate::accel::{self, Accel, Hit, Ray, PACKET};
 use crate::env::{Environment, Mapping};
 use crate::error::{Error, Result};
-use crate::integrator::{Heuristic, Integrator, Rendered, Settings, Strategy};
-use crate::sampling::SamplerKind;
+use crate::integrator::{Integrator, Rendered, Settings};
 use crate::scene::procedural::{sphere_cloud, write_glb, MaterialData, SceneSpec};
 use crate::scene::Scene;
 
@@ -236,19 +235,9 @@ pub fn run(cfg: &BenchConfig) -> Result<Value> {
             let integrators = THREADS
                 .iter()
                 .map(|&threads| {
-                    let settings = Settings {
-                        width: cfg.image,
-                        height: cfg.image,
-                        spp: cfg.spp,
-                        max_depth: 8,
-                        strategy: Strategy::Mis,
-                        heuristic: Heuristic::Power,
-                        sampler: SamplerKind::Sobol,
-                        scramble: true,
-                        seed: 0,
-                        threads,
-                        camera: scene.camera(None, 1.0)?,
-                    };
+                    // The defaults are the setting: mis, sobol, depth 8.
+                    let camera = scene.camera(None, 1.0)?;
+                    let settings = Settings { threads, ..Settings::new(camera, cfg.image, cfg.image, cfg.spp) };
                     Integrator::new(&scene, acc, &env, settings)
                 })
                 .collect::<Result<Vec<_>>>()?;

@@ -5,26 +5,15 @@ mod common;
 
 use embrace::accel;
 use embrace::env::Environment;
-use embrace::integrator::{Heuristic, Integrator, Settings, Strategy};
+use embrace::integrator::{Integrator, Settings, Strategy};
 use embrace::sampling::SamplerKind;
 use embrace::scene::Scene;
 use embrace::Rgb;
 use glam::Vec2;
 
 fn settings(scene: &Scene, size: u32, spp: u32, strategy: Strategy) -> Settings {
-    Settings {
-        width: size,
-        height: size,
-        spp,
-        max_depth: 8,
-        strategy,
-        heuristic: Heuristic::Power,
-        sampler: SamplerKind::Random,
-        scramble: true,
-        seed: 7,
-        threads: 2,
-        camera: scene.camera(None, 1.0).expect("camera"),
-    }
+    let camera = scene.camera(None, 1.0).expect("camera");
+    Settings { strategy, sampler: SamplerKind::Random, seed: 7, threads: 2, ..Settings::new(camera, size, size, spp) }
 }
 
 /// Mean and standard error of the pixels accepted by `keep`, from the image's own variances.

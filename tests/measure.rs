@@ -7,26 +7,15 @@ use std::time::Instant;
 
 use embrace::accel;
 use embrace::env::{Environment, Mapping};
-use embrace::integrator::{Heuristic, Integrator, Settings, Strategy};
+use embrace::integrator::{Integrator, Settings, Strategy};
 use embrace::sampling::SamplerKind;
 use embrace::scene::procedural::{ground, uv_sphere, write_glb, MaterialData, SceneSpec};
 use embrace::scene::Scene;
 use glam::{Vec2, Vec3};
 
 fn settings(scene: &Scene, size: u32, spp: u32, strategy: Strategy, seed: u64) -> Settings {
-    Settings {
-        width: size,
-        height: size,
-        spp,
-        max_depth: 8,
-        strategy,
-        heuristic: Heuristic::Power,
-        sampler: SamplerKind::Sobol,
-        scramble: true,
-        seed,
-        threads: 2,
-        camera: scene.camera(None, 1.0).expect("camera"),
-    }
+    let camera = scene.camera(None, 1.0).expect("camera");
+    Settings { strategy, seed, threads: 2, ..Settings::new(camera, size, size, spp) }
 }
 
 /// Relative MSE: mean over pixels of (x − ref)² / (ref² + 1e-3), on luminance.

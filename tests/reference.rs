@@ -10,7 +10,7 @@ use std::f32::consts::PI;
 
 use embrace::accel::{self, Accel, Ray};
 use embrace::env::{Environment, Mapping};
-use embrace::integrator::{Heuristic, Integrator, Settings, Strategy};
+use embrace::integrator::{Integrator, Settings, Strategy};
 use embrace::sampling::SamplerKind;
 use embrace::scene::procedural::{uv_sphere, write_glb, MaterialData, SceneSpec};
 use embrace::scene::Scene;
@@ -206,18 +206,13 @@ fn check_case(c: &Case, mappings: &[Mapping], strategies: &[Strategy], spp: u32)
         let env = Environment::from_texels(map.w as usize, map.h as usize, map.texels.clone(), mapping, 1.0, 0.0)
             .expect("env");
         for &strategy in strategies {
+            let camera = scene.camera(None, 1.0).expect("camera");
             let settings = Settings {
-                width: SIZE,
-                height: SIZE,
-                spp,
-                max_depth: 8,
                 strategy,
-                heuristic: Heuristic::Power,
                 sampler: SamplerKind::Random,
-                scramble: true,
                 seed: 11,
                 threads: 2,
-                camera: scene.camera(None, 1.0).expect("camera"),
+                ..Settings::new(camera, SIZE, SIZE, spp)
             };
             let out = Integrator::new(&scene, acc.as_ref(), &env, settings)
                 .expect("integrator")

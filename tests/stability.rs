@@ -12,7 +12,7 @@ use std::f64::consts::PI;
 
 use embrace::accel::{self, Accel};
 use embrace::env::{Environment, Mapping};
-use embrace::integrator::{Heuristic, Integrator, Rendered, Settings, Strategy};
+use embrace::integrator::{Integrator, Rendered, Settings, Strategy};
 use embrace::sampling::{measure_rejection_efficiency, rejection_sample, PowerDensity, SamplerKind};
 use embrace::scene::procedural::{ground, uv_sphere, write_glb, MaterialData, MeshData, SceneSpec};
 use embrace::scene::{Camera, Scene};
@@ -65,19 +65,8 @@ fn plane_from_above(material: MaterialData) -> (tempfile::TempDir, Scene) {
 }
 
 fn settings(scene: &Scene, size: u32, spp: u32, strategy: Strategy, sampler: SamplerKind, seed: u64) -> Settings {
-    Settings {
-        width: size,
-        height: size,
-        spp,
-        max_depth: 8,
-        strategy,
-        heuristic: Heuristic::Power,
-        sampler,
-        scramble: true,
-        seed,
-        threads: 2,
-        camera: scene.camera(None, 1.0).expect("camera"),
-    }
+    let camera = scene.camera(None, 1.0).expect("camera");
+    Settings { strategy, sampler, seed, threads: 2, ..Settings::new(camera, size, size, spp) }
 }
 
 /// Renders and asserts what must hold for every image of this suite: no invalid sample, every

@@ -5,7 +5,7 @@ mod common;
 
 use embrace::accel;
 use embrace::env::{Environment, Mapping};
-use embrace::integrator::{Heuristic, Integrator, Settings, Strategy};
+use embrace::integrator::{Integrator, Settings, Strategy};
 use embrace::sampling::SamplerKind;
 use embrace::scene::procedural::{ground, uv_sphere, write_glb, write_latlong_hdr, MaterialData, SceneSpec};
 use embrace::scene::Scene;
@@ -43,18 +43,14 @@ fn bsdf_env_and_mis_agree_within_noise() {
     let size = 32;
     let mut results = Vec::new();
     for strategy in [Strategy::Bsdf, Strategy::Env, Strategy::Mis] {
+        let camera = scene.camera(None, 1.0).expect("camera");
         let settings = Settings {
-            width: size,
-            height: size,
-            spp: 64,
             max_depth: 6,
             strategy,
-            heuristic: Heuristic::Power,
             sampler: SamplerKind::Random,
-            scramble: true,
             seed: 3,
             threads: 2,
-            camera: scene.camera(None, 1.0).expect("camera"),
+            ..Settings::new(camera, size, size, 64)
         };
         let out = Integrator::new(&scene, acc.as_ref(), &env, settings)
             .expect("integrator")

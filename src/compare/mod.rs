@@ -14,7 +14,7 @@ use crate::cli::{environment_from, time_mode_strata, CompareArgs, EnvFlags};
 use crate::env::Environment;
 use crate::error::{Error, Result};
 use crate::film::{self, Film};
-use crate::integrator::{Heuristic, Integrator, Rendered, Settings, Strategy};
+use crate::integrator::{Integrator, Rendered, Settings, Strategy};
 use crate::sampling::SamplerKind;
 use crate::scene::{Camera, Scene};
 use crate::Rgb;
@@ -405,17 +405,12 @@ struct Context<'a> {
 impl Context<'_> {
     fn settings(&self, m: &Method, spp: u32, seed: u64) -> Settings {
         Settings {
-            width: self.args.width,
-            height: self.args.height,
-            spp,
             max_depth: self.args.max_depth,
             strategy: m.strategy,
-            heuristic: Heuristic::Power,
             sampler: m.sampler,
-            scramble: true,
             seed,
             threads: self.threads,
-            camera: self.camera,
+            ..Settings::new(self.camera, self.args.width, self.args.height, spp)
         }
     }
 

@@ -119,6 +119,26 @@ pub struct Settings {
     pub camera: Camera,
 }
 
+impl Settings {
+    /// `width`×`height` at `spp` through `camera`, everything else the command line's defaults:
+    /// depth 8, `mis` with the power heuristic, scrambled `sobol`, seed 0, all cores.
+    pub fn new(camera: Camera, width: u32, height: u32, spp: u32) -> Self {
+        Settings {
+            width,
+            height,
+            spp,
+            max_depth: 8,
+            strategy: Strategy::Mis,
+            heuristic: Heuristic::Power,
+            sampler: SamplerKind::Sobol,
+            scramble: true,
+            seed: 0,
+            threads: 0,
+            camera,
+        }
+    }
+}
+
 /// Counts of traced rays by kind.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct RayCounts {

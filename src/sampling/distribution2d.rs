@@ -105,19 +105,13 @@ impl Distribution2D {
     pub fn sample(&self, u: Vec2) -> (Vec2, f32) {
         let ((x, y), _, ur) = self.sample_discrete(u);
         let uv = Vec2::new(point_in_cell(x, ur.x, self.width), point_in_cell(y, ur.y, self.height));
-        let area = (self.width * self.height) as f64;
-        (uv, (self.pmf_f64(x, y) * area) as f32)
+        (uv, (self.pmf_f64(x, y) * area(self.width, self.height)) as f32)
     }
 
     /// Density of [`Distribution2D::sample`]: W·H·P(⌊u W⌋, ⌊v H⌋) in [0,1)², 0 outside.
     pub fn pdf(&self, uv: Vec2) -> f32 {
-        if !(0.0..1.0).contains(&uv.x) || !(0.0..1.0).contains(&uv.y) {
-            return 0.0;
-        }
-        let (w, h) = (self.width as f64, self.height as f64);
-        let x = ((uv.x as f64 * w) as usize).min(self.width - 1);
-        let y = ((uv.y as f64 * h) as usize).min(self.height - 1);
-        (self.pmf_f64(x, y) * w * h) as f32
+        cell_of(uv, self.width, self.height)
+            .map_or(0.0, |(x, y)| (self.pmf_f64(x, y) * area(self.width, self.height)) as f32)
     }
 }
 
@@ -167,19 +161,29 @@ impl FlatDistribution2D {
     pub fn sample(&self, u: Vec2) -> (Vec2, f32) {
         let ((x, y), p, ur) = self.sample_discrete(u);
         let uv = Vec2::new(point_in_cell(x, ur.x, self.width), point_in_cell(y, ur.y, self.height));
-        (uv, (p as f64 * (self.width * self.height) as f64) as f32)
+        (uv, (p as f64 * area(self.width, self.height)) as f32)
     }
 
     /// Density W·H·P(⌊u W⌋, ⌊v H⌋) in [0,1)², 0 outside.
     pub fn pdf(&self, uv: Vec2) -> f32 {
-        if !(0.0..1.0).contains(&uv.x) || !(0.0..1.0).contains(&uv.y) {
-            return 0.0;
-        }
-        let (w, h) = (self.width as f64, self.height as f64);
-        let x = ((uv.x as f64 * w) as usize).min(self.width - 1);
-        let y = ((uv.y as f64 * h) as usize).min(self.height - 1);
-        (self.pmf(x, y) as f64 * w * h) as f32
+        cell_of(uv, self.width, self.height)
+            .map_or(0.0, |(x, y)| (self.pmf(x, y) as f64 * area(self.width, self.height)) as f32)
     }
+}
+
+/// The cell (⌊u W⌋, ⌊v H⌋) of a point of [0,1)² (rounding kept inside the grid); None outside.
+fn cell_of(uv: Vec2, width: usize, height: usize) -> Option<(usize, usize)> {
+    if !(0.0..1.0).contains(&uv.x) || !(0.0..1.0).contains(&uv.y) {
+        return None;
+    }
+    let x = ((uv.x as f64 * width as f64) as usize).min(width - 1);
+    let y = ((uv.y as f64 * height as f64) as usize).min(height - 1);
+    Some((x, y))
+}
+
+/// W·H: the density of a cell per unit of its probability (cells have area 1/(W·H)).
+fn area(width: usize, height: usize) -> f64 {
+    width as f64 * height as f64
 }
 
 #[cfg(test)]
