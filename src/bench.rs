@@ -14,7 +14,8 @@ use serde_json::{json, Value};
 use crate::accel::{self, Accel, Hit, Ray, PACKET};
 use crate::env::{Environment, Mapping};
 use crate::error::{Error, Result};
-use crate::integrator::{Integrator, Rendered, Settings};
+use crate::integrator::{Integrator, Rendered, Settings, Strategy, DEFAULT_MAX_DEPTH};
+use crate::sampling::SamplerKind;
 use crate::scene::procedural::{sphere_cloud, write_glb, MaterialData, SceneSpec};
 use crate::scene::Scene;
 
@@ -188,6 +189,10 @@ pub struct BenchConfig {
     pub scenes: Vec<PathBuf>,
     /// Environment map for the integrator run (a uniform sky when None).
     pub env: Option<PathBuf>,
+    /// The integrator's strategy (the setting: mis).
+    pub strategy: Strategy,
+    /// The integrator's sampler (the setting: sobol).
+    pub sampler: SamplerKind,
     /// Camera grid side for the raw rays.
     pub side: u32,
     /// Passes over each ray set.
@@ -196,6 +201,23 @@ pub struct BenchConfig {
     pub image: u32,
     /// Integrator samples per pixel.
     pub spp: u32,
+}
+
+impl BenchConfig {
+    /// `embrace bench`'s defaults (the setting) for `scenes` under `env`: `mis`, `sobol`,
+    /// camera rays on a 512² grid, 5 passes, the integrator at 256² and 4 spp.
+    pub fn new(scenes: Vec<PathBuf>, env: Option<PathBuf>) -> Self {
+        BenchConfig {
+            scenes,
+            env,
+            strategy: Strategy::Mis,
+            sampler: SamplerKind::Sobol,
+            side: 512,
+            repeats: 5,
+            image: 256,
+            spp: 4,
+        }
+    }
 }
 
 /// Runs the benchmark over every scene and compiled backend; returns the JSON report.
@@ -235,9 +257,13 @@ pub fn run(cfg: &BenchConfig) -> Result<Value> {
             let integrators = THREADS
                 .iter()
                 .map(|&threads| {
-                    // The defaults are the setting: mis, sobol, depth 8.
                     let camera = scene.camera(None, 1.0)?;
-                    let settings = Settings { threads, ..Settings::new(camera, cfg.image, cfg.image, cfg.spp) };
+                    let settings = Settings {
+                        threads,
+                        strategy: cfg.strategy,
+                        sampler: cfg.sampler,
+                        ..Settings::new(camera, cfg.image, cfg.image, cfg.spp)
+                    };
                     Integrator::new(&scene, acc, &env, settings)
                 })
                 .collect::<Result<Vec<_>>>()?;
@@ -286,13 +312,23 @@ pub fn run(cfg: &BenchConfig) -> Result<Value> {
         }));
     }
     Ok(json!({"scenes": scenes, "peak_rss_bytes": peak_rss(), "image": cfg.image, "spp": cfg.spp,
+        "strategy": cfg.strategy.name(), "sampler": cfg.sampler.name(), "max_depth": DEFAULT_MAX_DEPTH,
         "env": cfg.env.as_ref().map(|p| p.display().to_string())}))
 }
 
 /// The report as a table.
 pub fn table(report: &Value) -> String {
     let f = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
-    let mut out = String::new();
+    let mut out = format!(
+        "integrator: {}/{}, depth {}, {}x{} at {} spp, under {}\n",
+        report["strategy"].as_str().unwrap_or("?"),
+        report["sampler"].as_str().unwrap_or("?"),
+        report["max_depth"],
+        report["image"],
+        report["image"],
+        report["spp"],
+        report["env"].as_str().unwrap_or("the uniform sky")
+    );
     for s in report["scenes"].as_array().into_iter().flatten() {
         out += &format!(
             "{} — {} triangles, scene memory {:.1} bytes/triangle\n",

@@ -72,7 +72,7 @@ pub struct CompareArgs {
     #[command(flatten)]
     pub environment: EnvFlags,
     /// Maximum number of surface interactions per path.
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = crate::integrator::DEFAULT_MAX_DEPTH)]
     pub max_depth: u32,
     /// Worker threads [default: all cores].
     #[arg(long)]
@@ -100,8 +100,17 @@ struct BenchArgs {
     #[arg(long, default_value_t = 1_000_000)]
     triangles: usize,
     /// Environment map for the integrator runs [default: ../shared/assets/hdri/quarry_01_1k.hdr when present].
-    #[arg(long)]
+    #[arg(long, conflicts_with = "uniform_env")]
     env: Option<PathBuf>,
+    /// Integrator runs under the uniform sky of radiance 1 instead of a map.
+    #[arg(long)]
+    uniform_env: bool,
+    /// Integrator's light-gathering strategy.
+    #[arg(long, default_value = "mis", value_parser = ["bsdf", "env", "mis"])]
+    strategy: String,
+    /// Integrator's sample generator.
+    #[arg(long, default_value = "sobol", value_parser = ["random", "stratified", "nrooks", "halton", "sobol"])]
+    sampler: String,
     /// Camera rays form a SIDE×SIDE grid.
     #[arg(long, default_value_t = 512)]
     side: u32,
@@ -158,7 +167,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub no_scramble: bool,
     /// Maximum number of surface interactions per path.
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = crate::integrator::DEFAULT_MAX_DEPTH)]
     pub max_depth: u32,
     /// Seed of every random stream.
     #[arg(long, default_value_t = 0)]
@@ -237,10 +246,15 @@ fn bench(a: BenchArgs) -> Result<()> {
         true => crate::bench::default_scenes(&std::env::temp_dir(), a.triangles)?,
         false => a.scenes.clone(),
     };
-    let env = a.env.clone().or_else(crate::bench::default_env);
+    let env = match a.uniform_env {
+        true => None,
+        false => a.env.clone().or_else(crate::bench::default_env),
+    };
     let cfg = crate::bench::BenchConfig {
         scenes,
         env,
+        strategy: a.strategy.parse().map_err(Error::input)?,
+        sampler: a.sampler.parse()?,
         side: a.side.max(4),
         repeats: a.repeats.max(1),
         image: a.image.max(4),

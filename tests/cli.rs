@@ -305,11 +305,19 @@ fn bench_reports_every_backend_rate_and_ratio() {
         }
     }
     assert!(report["peak_rss_bytes"].as_f64().is_some_and(|b| b > 0.0));
-    // The table states the thread and backend ratios the performance targets are written in.
-    let out = run(&args, dir.path());
+    assert_eq!((report["strategy"].as_str(), report["sampler"].as_str()), (Some("mis"), Some("sobol")));
+    // The table names the integrator's setting, here the cheapest one (the floor of the fraction),
+    // and states the thread and backend ratios the performance targets are written in.
+    let cheap = ["--uniform-env", "--strategy", "bsdf", "--sampler", "random"];
+    let out = run(&[&args[..], &cheap].concat(), dir.path());
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.starts_with("integrator: bsdf/random, depth 8, 8x8 at 1 spp, under the uniform sky\n"), "{table}");
     assert!(table.contains("2 threads / 1: camera"), "{table}");
     if embrace::accel::COMPILED.len() > 1 {
         assert!(table.contains("obvhs / embree at 1 thread(s): camera"), "{table}");
     }
+    // A map and the uniform sky at once is a usage error.
+    let out = run(&[&args[..], &["--uniform-env", "--env", "sky.hdr"]].concat(), dir.path());
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
 }

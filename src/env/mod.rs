@@ -272,6 +272,9 @@ impl Environment {
     /// Radiance from world direction `dir`: the texel it falls in after d_map = R_y(rotate)·dir,
     /// times scale.
     pub fn radiance(&self, dir: Vec3) -> Rgb {
+        if let Some(t) = self.constant() {
+            return t.radiance;
+        }
         let d = self.to_map * dir;
         let (x, y) = self.mapping.texel(d, self.width, self.height);
         self.texels[y * self.width + x].radiance
@@ -378,6 +381,9 @@ impl Environment {
     /// needs for its MIS weight.
     #[inline]
     pub fn radiance_pdf(&self, dir: Vec3) -> (Rgb, f32) {
+        if let Some(t) = self.constant() {
+            return (t.radiance, if self.dist.is_none() { 0.0 } else { t.pdf });
+        }
         let d = self.to_map * dir;
         let (x, y) = self.mapping.texel(d, self.width, self.height);
         let t = self.texels[y * self.width + x];
@@ -388,6 +394,13 @@ impl Environment {
         } else {
             (t.radiance, self.pdf_in_map_frame(d, x, y))
         }
+    }
+
+    /// The one texel of a 1×1 lat-long map (the uniform sky), whose radiance and pdf are the
+    /// same in every direction, so a look-up needs no trigonometry.
+    #[inline]
+    fn constant(&self) -> Option<Texel> {
+        (self.texels.len() == 1 && self.mapping == Mapping::LatLong).then(|| self.texels[0])
     }
 
     /// The pdf at map-frame direction `d`, which lies in texel (x, y).

@@ -392,9 +392,14 @@ fn black_and_uniform_environments() {
         assert_eq!(s.radiance, Rgb::ONE);
         assert!((s.pdf - 1.0 / (4.0 * std::f32::consts::PI)).abs() < 1e-7);
         assert!((s.dir.length() - 1.0).abs() < 1e-5);
+        // The one-texel shortcut of the look-ups agrees with the general pdf.
+        let d = s.dir * -1.0;
+        assert_eq!(u.radiance_pdf(d), (Rgb::ONE, u.pdf(d)));
+        assert_eq!(u.radiance_pdf(d).1, s.pdf);
     }
     assert_eq!(u.radiance(Vec3::new(0.3, -0.2, 0.9).normalize()), Rgb::ONE);
     assert!(!Environment::uniform(Rgb::ZERO).has_distribution());
+    assert_eq!(Environment::uniform(Rgb::ZERO).radiance_pdf(Vec3::Y), (Rgb::ZERO, 0.0));
     assert_eq!(Environment::uniform(Rgb::new(f32::NAN, -1.0, 2.0)).radiance(Vec3::X), Rgb::new(0.0, 0.0, 2.0));
 }
 

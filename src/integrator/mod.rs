@@ -119,6 +119,9 @@ pub struct Settings {
     pub camera: Camera,
 }
 
+/// The default of `--max-depth`.
+pub const DEFAULT_MAX_DEPTH: u32 = 8;
+
 impl Settings {
     /// `width`×`height` at `spp` through `camera`, everything else the command line's defaults:
     /// depth 8, `mis` with the power heuristic, scrambled `sobol`, seed 0, all cores.
@@ -127,7 +130,7 @@ impl Settings {
             width,
             height,
             spp,
-            max_depth: 8,
+            max_depth: DEFAULT_MAX_DEPTH,
             strategy: Strategy::Mis,
             heuristic: Heuristic::Power,
             sampler: SamplerKind::Sobol,
