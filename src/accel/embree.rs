@@ -6,10 +6,11 @@
 #![allow(unsafe_code)]
 
 use std::ffi::{c_char, c_void, CStr};
-use std::marker::PhantomData;
 use std::ptr;
 use std::sync::atomic::{AtomicI64, Ordering};
 use std::sync::{Mutex, OnceLock};
+
+use glam::Vec3;
 
 use super::{refine_hit, Accel, Hit, Ray};
 use crate::error::{Error, Result};
@@ -100,7 +101,9 @@ pub struct EmbreeAccel<'a> {
     scene: sys::RTCScene,
     meshes: &'a Scene,
     bytes: usize,
-    _borrow: PhantomData<&'a Scene>,
+    /// Padded copies of the position arrays that lack the spare element Embree needs; their heap
+    /// buffers, which Embree reads, stay put for the accelerator's life.
+    _copies: Vec<Option<Vec<Vec3>>>,
 }
 
 // SAFETY: a committed Embree scene is immutable and may be traversed from any number of threads.
@@ -114,22 +117,30 @@ impl<'a> EmbreeAccel<'a> {
         set_ftz_daz();
         take_error();
         let before = BYTES.load(Ordering::Relaxed);
+        // Embree reads vertices with 16-byte loads, so each shared positions array needs one
+        // initialised spare element after its end: the mesh's own when it has it, else a copy.
+        let copies: Vec<Option<Vec<Vec3>>> = scene
+            .meshes
+            .iter()
+            .map(|m| m.padded_positions().is_none().then(|| crate::scene::padded(m.positions.clone())))
+            .collect();
+        let positions: Vec<&[Vec3]> =
+            scene.meshes.iter().zip(&copies).map(|(m, c)| c.as_deref().unwrap_or(&m.positions)).collect();
         // SAFETY: dev is live; every handle created here is released in Drop or right after
-        // attaching; the shared buffers outlive the scene because of the 'a borrow, and each
-        // positions array keeps one initialised spare element after its end (Mesh guarantees it)
-        // because Embree reads vertices with 16-byte loads.
+        // attaching; the shared buffers (`positions`, each with its spare element, and the
+        // indices) outlive the scene because of the 'a borrow and `_copies`.
         let handle = unsafe {
             let s = sys::rtcNewScene(dev);
             if s.is_null() {
                 return Err(Error::internal(take_error().unwrap_or_else(|| "rtcNewScene failed".into())));
             }
-            for (id, mesh) in scene.meshes.iter().enumerate() {
+            for (id, (mesh, pos)) in scene.meshes.iter().zip(&positions).enumerate() {
                 let g = sys::rtcNewGeometry(dev, sys::RTCGeometryType_RTC_GEOMETRY_TYPE_TRIANGLE);
                 if g.is_null() {
                     sys::rtcReleaseScene(s);
                     return Err(Error::internal(take_error().unwrap_or_else(|| "rtcNewGeometry failed".into())));
                 }
-                let (pos, idx) = mesh.padded_buffers();
+                let idx = &mesh.indices;
                 sys::rtcSetSharedGeometryBuffer(
                     g,
                     sys::RTCBufferType_RTC_BUFFER_TYPE_VERTEX,
@@ -138,7 +149,7 @@ impl<'a> EmbreeAccel<'a> {
                     pos.as_ptr() as *const c_void,
                     0,
                     12,
-                    mesh.positions.len(),
+                    pos.len(),
                 );
                 sys::rtcSetSharedGeometryBuffer(
                     g,
@@ -162,7 +173,7 @@ impl<'a> EmbreeAccel<'a> {
             s
         };
         let bytes = (BYTES.load(Ordering::Relaxed) - before).max(0) as usize;
-        Ok(EmbreeAccel { scene: handle, meshes: scene, bytes, _borrow: PhantomData })
+        Ok(EmbreeAccel { scene: handle, meshes: scene, bytes, _copies: copies })
     }
 
     fn ray_hit(ray: &Ray) -> sys::RTCRayHit {
@@ -329,5 +340,35 @@ impl Drop for EmbreeAccel<'_> {
     fn drop(&mut self) {
         // SAFETY: the scene handle was created in new() and is released exactly once.
         unsafe { sys::rtcReleaseScene(self.scene) };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Mesh;
+
+    #[test]
+    fn a_mesh_without_the_spare_vertex_is_copied_not_overread() {
+        // Built by hand, not by Mesh::new: the allocation ends at the last vertex.
+        let mut positions = vec![Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(0.0, 1.0, 0.0)];
+        positions.shrink_to_fit();
+        let mesh = Mesh { positions, indices: vec![[0, 1, 2]], normals: None, uvs: None, material: 0 };
+        assert!(mesh.padded_positions().is_none());
+        assert!(Mesh::new(mesh.positions.clone(), vec![[0, 1, 2]], None, 0).padded_positions().is_some());
+        let scene = Scene {
+            path: "triangle".into(),
+            meshes: vec![mesh],
+            materials: Vec::new(),
+            textures: Vec::new(),
+            cameras: Vec::new(),
+            bounds: (Vec3::splat(-1.0), Vec3::ONE),
+            environment: None,
+            warnings: Vec::new(),
+        };
+        let accel = EmbreeAccel::new(&scene).expect("build");
+        assert!(accel._copies[0].is_some());
+        let hit = accel.intersect(&Ray::new(Vec3::new(0.0, 0.0, 2.0), -Vec3::Z)).expect("hit");
+        assert_eq!((hit.prim, hit.t), (0, 2.0));
     }
 }

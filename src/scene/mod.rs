@@ -16,8 +16,8 @@ use crate::error::Result;
 /// One glTF primitive, transformed to world space.
 #[derive(Clone, Debug, Default)]
 pub struct Mesh {
-    /// Vertex positions. The allocation always holds one initialised element past `len()`
-    /// because Embree reads the last vertex with a 16-byte load.
+    /// Vertex positions. [`Mesh::new`] leaves one initialised element past `len()` in the
+    /// allocation, because Embree reads the last vertex with a 16-byte load.
     pub positions: Vec<Vec3>,
     /// Counter-clockwise triangles (indices into `positions`).
     pub indices: Vec<[u32; 3]>,
@@ -31,11 +31,8 @@ pub struct Mesh {
 
 impl Mesh {
     /// A mesh; pads the positions' allocation for Embree (see [`Mesh::positions`]).
-    pub fn new(mut positions: Vec<Vec3>, indices: Vec<[u32; 3]>, normals: Option<Vec<Vec3>>, material: u32) -> Self {
-        positions.reserve_exact(1);
-        positions.push(Vec3::ZERO);
-        positions.pop();
-        Mesh { positions, indices, normals, uvs: None, material }
+    pub fn new(positions: Vec<Vec3>, indices: Vec<[u32; 3]>, normals: Option<Vec<Vec3>>, material: u32) -> Self {
+        Mesh { positions: padded(positions), indices, normals, uvs: None, material }
     }
 
     /// The three corners of triangle `i`.
@@ -45,10 +42,10 @@ impl Mesh {
         [self.positions[a as usize], self.positions[b as usize], self.positions[c as usize]]
     }
 
-    /// Position and index arrays for a backend that reads them in place (see [`Mesh::positions`]).
-    pub fn padded_buffers(&self) -> (&[Vec3], &[[u32; 3]]) {
-        debug_assert!(self.positions.capacity() > self.positions.len());
-        (&self.positions, &self.indices)
+    /// The positions for a backend that reads them in place, if their allocation still has the
+    /// spare element of [`Mesh::new`] (a clone or a hand-built mesh may not).
+    pub fn padded_positions(&self) -> Option<&[Vec3]> {
+        (self.positions.capacity() > self.positions.len()).then_some(self.positions.as_slice())
     }
 
     /// Bytes of the arrays this mesh keeps.
@@ -58,6 +55,14 @@ impl Mesh {
             + self.normals.as_ref().map_or(0, |n| std::mem::size_of_val(n.as_slice()))
             + self.uvs.as_ref().map_or(0, |n| std::mem::size_of_val(n.as_slice()))
     }
+}
+
+/// `positions` with one initialised spare element allocated past the end (see [`Mesh::positions`]).
+pub fn padded(mut positions: Vec<Vec3>) -> Vec<Vec3> {
+    positions.reserve_exact(1);
+    positions.push(Vec3::ZERO);
+    positions.pop();
+    positions
 }
 
 /// Where the glTF root's `extras.environment` points (the uri already resolved against the file).
@@ -136,8 +141,9 @@ impl Scene {
             + self.textures.iter().map(|t| t.memory_bytes()).sum::<usize>()
     }
 
-    /// A scale for ray offsets: the bounding radius, at least 1.
-    pub fn extent(&self) -> f32 {
-        self.bounding_sphere().1.max(1.0)
+    /// How far a ray leaving a surface starts off it, along the normal: 5·10⁻⁵ of the bounding
+    /// radius (at least 10⁻³), so that it does not hit its own triangle again.
+    pub fn ray_offset(&self) -> f32 {
+        5e-5 * self.bounding_sphere().1.max(1e-3)
     }
 }
