@@ -99,7 +99,7 @@ struct BenchArgs {
     /// Size of the procedural mesh.
     #[arg(long, default_value_t = 1_000_000)]
     triangles: usize,
-    /// Environment map for the integrator runs [default: ../shared/assets/hdri/quarry_01_1k.hdr when present].
+    /// Lat-long environment map for the integrator runs [default: ../shared/assets/hdri/quarry_01_1k.hdr when present].
     #[arg(long, conflicts_with = "uniform_env")]
     env: Option<PathBuf>,
     /// Integrator runs under the uniform sky of radiance 1 instead of a map.
@@ -149,7 +149,7 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 64, conflicts_with = "time")]
     pub spp: u32,
     /// Render progressively until this many seconds are spent instead of a fixed --spp.
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", allow_hyphen_values = true)]
     pub time: Option<f64>,
     /// The `--env*` flags.
     #[command(flatten)]
@@ -219,9 +219,11 @@ pub fn main() -> i32 {
                 eprint!("{e}");
                 return 2;
             }
-            // One line, as SPEC section 6 asks: clap's first line says what is wrong.
+            // One line, as SPEC section 6 asks: clap's first paragraph (what is wrong, then the
+            // missing argument or the possible values on lines of their own), joined.
             let text = e.to_string();
-            let first = text.lines().next().unwrap_or("bad arguments").trim_start_matches("error: ");
+            let first = text.split("\n\n").next().unwrap_or("bad arguments").trim_start_matches("error: ");
+            let first = first.split_whitespace().collect::<Vec<_>>().join(" ");
             eprintln!("embrace: {first} (see embrace --help)");
             return 2;
         }
@@ -278,7 +280,7 @@ pub struct EnvFlags {
     #[arg(long = "env-mapping", value_name = "MAPPING", value_parser = ["latlong", "angular", "cube"])]
     pub mapping: Option<String>,
     /// Radiance scale of the map.
-    #[arg(long = "env-scale", value_name = "S")]
+    #[arg(long = "env-scale", value_name = "S", allow_hyphen_values = true)]
     pub scale: Option<f32>,
     /// Rotation of the map about +Y, degrees.
     #[arg(long = "env-rotate", value_name = "DEG", allow_hyphen_values = true)]
@@ -304,12 +306,15 @@ pub(crate) fn check_image_args(width: u32, height: u32, max_depth: u32, threads:
 
 /// The environment a render uses: the `--env` flags over the scene's `extras.environment`, else
 /// the uniform furnace of radiance 1. Returns the map and how many texels sanitising zeroed.
-pub fn environment(args: &RenderArgs, scene: &Scene) -> Result<(Environment, Option<PathBuf>, usize)> {
-    environment_from(&args.environment, scene)
-}
-
-/// [`environment`] for any set of `--env*` flags.
 pub fn environment_from(args: &EnvFlags, scene: &Scene) -> Result<(Environment, Option<PathBuf>, usize)> {
+    // The flags are checked even when no map is used, so that a bad value never passes unnoticed;
+    // the scene's own values were checked when it was loaded.
+    if let Some(scale) = args.scale.filter(|s| !s.is_finite() || *s < 0.0) {
+        return Err(Error::input(format!("--env-scale {scale}: must be a finite number ≥ 0")));
+    }
+    if args.rotate.is_some_and(|r| !r.is_finite()) {
+        return Err(Error::input("--env-rotate must be finite"));
+    }
     let from_scene = scene.environment.as_ref();
     let path = args.env.clone().or_else(|| from_scene.map(|e| e.path.clone()));
     let Some(path) = path else {
@@ -326,12 +331,6 @@ pub fn environment_from(args: &EnvFlags, scene: &Scene) -> Result<(Environment, 
     };
     let scale = pick(args.scale, from_scene.and_then(|e| e.scale), 1.0);
     let rotate = pick(args.rotate, from_scene.and_then(|e| e.rotate_deg), 0.0);
-    if !scale.is_finite() || scale < 0.0 {
-        return Err(Error::input(format!("--env-scale {scale}: must be a finite number ≥ 0")));
-    }
-    if !rotate.is_finite() {
-        return Err(Error::input("--env-rotate must be finite"));
-    }
     let (env, zeroed) = Environment::load(&path, mapping, scale, rotate, args.sanitize)?;
     Ok((env, Some(path), zeroed))
 }
@@ -364,15 +363,14 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
 
     let scene = Scene::load(&args.scene)?;
     let output = args.output.clone().unwrap_or_else(|| default_output(&args.scene));
-    for p in [Some(&output), args.png.as_ref(), args.variance.as_ref(), args.stats.as_ref()].into_iter().flatten() {
-        crate::film::check_writable(p)?;
-    }
+    let outputs = [Some(&output), args.png.as_ref(), args.variance.as_ref(), args.stats.as_ref()];
+    crate::film::check_outputs(&outputs.into_iter().flatten().map(PathBuf::as_path).collect::<Vec<_>>())?;
     if !args.quiet {
         for w in &scene.warnings {
             eprintln!("embrace: warning: {w}");
         }
     }
-    let (env, env_path, zeroed) = environment(args, &scene)?;
+    let (env, env_path, zeroed) = environment_from(&args.environment, &scene)?;
     if zeroed > 0 && !args.quiet {
         if let Some(p) = &env_path {
             eprintln!("embrace: {}: --env-sanitize zeroed {zeroed} texel(s)", p.display());
@@ -435,12 +433,13 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
         b.finish_and_clear();
     }
 
-    rendered.film.write_exr(&output)?;
+    let mut written = crate::film::Written::default();
+    written.add(&output, rendered.film.write_exr(&output))?;
     if let Some(p) = &args.png {
-        rendered.film.write_png(p)?;
+        written.add(p, rendered.film.write_png(p))?;
     }
     if let Some(p) = &args.variance {
-        rendered.film.write_variance_exr(p)?;
+        written.add(p, rendered.film.write_variance_exr(p))?;
     }
     let rays = rendered.rays.total();
     let stats = json!({
@@ -475,8 +474,9 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
         "output": output.display().to_string(),
     });
     if let Some(p) = &args.stats {
-        crate::film::write_json(p, &stats)?;
+        written.add(p, crate::film::write_json(p, &stats))?;
     }
+    written.keep();
     if !args.quiet {
         eprintln!(
             "embrace: {}×{} at {} spp{} in {:.2} s ({:.2} Mrays/s, {}, {} thread(s)) → {}",

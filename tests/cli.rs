@@ -141,34 +141,59 @@ fn bad_input_exits_2_with_one_line_and_no_output() {
             "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[0,0,0]}]}"#,
     )
     .expect("write");
-    let keep = ["furnace.glb", "notgltf.gltf", "truncated.glb", "empty.gltf", "points.gltf", "badbuffer.gltf"];
-    let cases: Vec<(Vec<String>, &str)> = vec![
-        (vec!["render".into(), "missing.glb".into()], "missing file"),
-        (vec!["render".into(), "notgltf.gltf".into()], "not glTF"),
-        (vec!["render".into(), "truncated.glb".into()], "truncated glb"),
-        (vec!["render".into(), "empty.gltf".into()], "no triangles"),
-        (vec!["render".into(), "points.gltf".into()], "points primitive"),
-        (vec!["render".into(), "badbuffer.gltf".into()], "buffer index out of range"),
-        (vec!["render".into(), good_s.clone(), "--spp".into(), "0".into()], "--spp 0"),
-        (vec!["render".into(), good_s.clone(), "--frobnicate".into()], "unknown flag"),
-        (vec!["render".into(), good_s.clone(), "-o".into(), "/nonexistent-dir/x.exr".into()], "unwritable output"),
-        (vec!["render".into(), good_s.clone(), "--backend".into(), "optix".into()], "unknown backend"),
-        (vec!["info".into(), "truncated.glb".into()], "info on truncated glb"),
+    std::fs::write(
+        d.join("negscale.gltf"),
+        br#"{"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],
+            "extras":{"environment":{"uri":"sky.hdr","scale":-1}},
+            "meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],
+            "buffers":[{"byteLength":36,"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAIA/AAAAAAAAAAA="}],
+            "bufferViews":[{"buffer":0,"byteLength":36}],
+            "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}]}"#,
+    )
+    .expect("write");
+    std::fs::create_dir(d.join("folder")).expect("mkdir");
+    let keep = [
+        "furnace.glb",
+        "notgltf.gltf",
+        "truncated.glb",
+        "empty.gltf",
+        "points.gltf",
+        "badbuffer.gltf",
+        "negscale.gltf",
+        "folder",
     ];
-    for (args, what) in cases {
+    let small = |extra: &[&str]| -> Vec<String> {
+        let args = ["render", &good_s, "--width", "8", "--height", "8", "--spp", "1"];
+        args.iter().chain(extra).map(|s| s.to_string()).collect()
+    };
+    let render = |scene: &str| vec!["render".to_string(), scene.to_string()];
+    // (arguments, what is wrong, what the one line must name).
+    let cases: Vec<(Vec<String>, &str, &str)> = vec![
+        (render("missing.glb"), "missing file", "missing.glb"),
+        (render("notgltf.gltf"), "not glTF", "notgltf.gltf"),
+        (render("truncated.glb"), "truncated glb", "truncated.glb"),
+        (render("empty.gltf"), "no triangles", "empty.gltf"),
+        (render("points.gltf"), "points primitive", "points.gltf"),
+        (render("badbuffer.gltf"), "buffer index out of range", "badbuffer.gltf"),
+        (render("negscale.gltf"), "negative extras.environment.scale", "negscale.gltf"),
+        (vec!["info".into(), "truncated.glb".into()], "info on truncated glb", "truncated.glb"),
+        (small(&["--spp", "0"]), "--spp 0", "--spp"),
+        (small(&["--frobnicate"]), "unknown flag", "--frobnicate"),
+        (small(&["-o", "/nonexistent-dir/x.exr"]), "unwritable output", "/nonexistent-dir/x.exr"),
+        (small(&["--backend", "optix"]), "unknown backend", "optix"),
+        (small(&["--width", "100000", "--height", "100000"]), "image too large", "--width"),
+        (small(&["--env-scale", "-1"]), "--env-scale -1 without a map", "--env-scale"),
+        (small(&["-o", "folder"]), "output is a folder", "folder"),
+        (small(&["-o", "x.exr", "--png", "folder"]), "a later output fails: the EXR is not left behind", "folder"),
+        (small(&["-o", "x.exr", "--stats", "x.exr"]), "two outputs named alike", "x.exr"),
+        (vec!["render".into()], "no scene", "<SCENE>"),
+    ];
+    for (args, what, names) in cases {
         let a: Vec<&str> = args.iter().map(String::as_str).collect();
         let out = run(&a, d);
         assert_input_error(&out, d, &keep, what);
         let err = String::from_utf8_lossy(&out.stderr);
-        if let Some(file) = a.get(1).filter(|f| f.ends_with(".glb") || f.ends_with(".gltf")) {
-            if !what.starts_with("--")
-                && what != "unknown flag"
-                && what != "unwritable output"
-                && what != "unknown backend"
-            {
-                assert!(err.contains(file), "{what}: message should name {file}: {err}");
-            }
-        }
+        assert!(err.contains(names), "{what}: the message should name {names}: {err}");
     }
 }
 

@@ -258,14 +258,15 @@ fn bad_arguments_exit_2_with_one_line() {
     let small = embrace::film::write_exr(&d.join("small.exr"), 8, 8, &[embrace::Rgb::ONE; 64]);
     small.expect("write small.exr");
     std::fs::write(d.join("garbage.exr"), b"not an exr").expect("write");
+    let owned = |args: &[&str]| -> Vec<String> { args.iter().map(|s| s.to_string()).collect() };
     let base = |extra: &[&str]| -> Vec<String> {
-        let mut v: Vec<String> =
-            ["compare", &scene, "--width", "24", "--height", "16", "--out", "out", "--reference-spp", "4"]
-                .iter()
-                .map(|s| s.to_string())
-                .collect();
-        v.extend(extra.iter().map(|s| s.to_string()));
-        v
+        let common = ["compare", &scene, "--width", "24", "--height", "16", "--out", "out", "--reference-spp", "4"];
+        owned(&[&common[..], extra].concat())
+    };
+    // The reference cases go without --reference-spp, which --reference excludes.
+    let with_reference = |file: &str, extra: &[&str]| -> Vec<String> {
+        let common = ["compare", &scene, "--methods", "mis/sobol", "--spp", "1", "--out", "out", "--reference", file];
+        owned(&[&common[..], extra].concat())
     };
     let cases: Vec<(&str, Vec<String>)> = vec![
         ("method without sampler", base(&["--methods", "mis", "--spp", "1"])),
@@ -285,65 +286,14 @@ fn bad_arguments_exit_2_with_one_line() {
         ("spp and times", base(&["--methods", "mis/sobol", "--spp", "1", "--times", "1"])),
         ("zero seeds", base(&["--methods", "mis/sobol", "--spp", "1", "--seeds", "0"])),
         ("bad crop", base(&["--methods", "mis/sobol", "--spp", "1", "--crop", "20,0,10,10"])),
-        (
-            "missing reference",
-            vec!["compare", &scene, "--methods", "mis/sobol", "--spp", "1", "--out", "out", "--reference", "nope.exr"]
-                .into_iter()
-                .map(String::from)
-                .collect(),
-        ),
-        (
-            "unreadable reference",
-            vec![
-                "compare",
-                &scene,
-                "--methods",
-                "mis/sobol",
-                "--spp",
-                "1",
-                "--out",
-                "out",
-                "--reference",
-                "garbage.exr",
-            ]
-            .into_iter()
-            .map(String::from)
-            .collect(),
-        ),
-        (
-            "wrong-size reference",
-            vec![
-                "compare",
-                &scene,
-                "--methods",
-                "mis/sobol",
-                "--spp",
-                "1",
-                "--out",
-                "out",
-                "--reference",
-                "small.exr",
-                "--width",
-                "24",
-                "--height",
-                "16",
-            ]
-            .into_iter()
-            .map(String::from)
-            .collect(),
-        ),
-        (
-            "render --spp with --time",
-            vec!["render", &scene, "--spp", "4", "--time", "1", "-o", "x.exr"].into_iter().map(String::from).collect(),
-        ),
-        (
-            "render --time 0",
-            vec!["render", &scene, "--time", "0", "-o", "x.exr"].into_iter().map(String::from).collect(),
-        ),
-        (
-            "render --time nan",
-            vec!["render", &scene, "--time", "NaN", "-o", "x.exr"].into_iter().map(String::from).collect(),
-        ),
+        ("crop past u32", base(&["--methods", "mis/sobol", "--spp", "1", "--crop", "4294967295,0,1,1"])),
+        ("crop with a junk item", base(&["--methods", "mis/sobol", "--spp", "1", "--crop", "0,0,4,4,x"])),
+        ("missing reference", with_reference("nope.exr", &[])),
+        ("unreadable reference", with_reference("garbage.exr", &[])),
+        ("wrong-size reference", with_reference("small.exr", &["--width", "24", "--height", "16"])),
+        ("render --spp with --time", owned(&["render", &scene, "--spp", "4", "--time", "1", "-o", "x.exr"])),
+        ("render --time 0", owned(&["render", &scene, "--time", "0", "-o", "x.exr"])),
+        ("render --time nan", owned(&["render", &scene, "--time", "NaN", "-o", "x.exr"])),
     ];
     for (what, args) in cases {
         let args: Vec<&str> = args.iter().map(String::as_str).collect();

@@ -200,9 +200,16 @@ pub fn parse_crop(text: Option<&str>, width: u32, height: u32) -> Result<Crop> {
         let side = (width.min(height) / 2).clamp(1, 48);
         return Ok(Crop { x: (width - side) / 2, y: (height - side) / 2, w: side, h: side });
     };
-    let v: Vec<u32> = split_list("--crop", text)?.into_iter().filter_map(|x| x.parse().ok()).collect();
-    match v[..] {
-        [x, y, w, h] if w > 0 && h > 0 && x + w <= width && y + h <= height => Ok(Crop { x, y, w, h }),
+    let v: Option<Vec<u32>> = split_list("--crop", text)?.into_iter().map(|x| x.parse().ok()).collect();
+    match v.as_deref() {
+        Some(&[x, y, w, h])
+            if w > 0
+                && h > 0
+                && x.checked_add(w).is_some_and(|r| r <= width)
+                && y.checked_add(h).is_some_and(|b| b <= height) =>
+        {
+            Ok(Crop { x, y, w, h })
+        }
         _ => {
             Err(Error::input(format!("--crop '{text}': need X,Y,W,H of a non-empty rectangle inside {width}×{height}")))
         }

@@ -4,7 +4,7 @@
 //! write never leaves a partial output file behind.
 
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
@@ -86,10 +86,51 @@ pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<Rgb>)> {
 
 /// Checks before a long render that `path` can be created, so a bad `-o` fails fast (exit 2).
 pub fn check_writable(path: &Path) -> Result<()> {
+    if path.is_dir() {
+        return Err(Error::file(path, "cannot write output: it is a folder"));
+    }
     let tmp = temp_name(path);
     File::create(&tmp).map_err(|e| Error::file(path, format!("cannot write output: {e}")))?;
     let _ = std::fs::remove_file(&tmp);
     Ok(())
+}
+
+/// [`check_writable`] for each of a command's output files, which must also be distinct.
+pub fn check_outputs(paths: &[&Path]) -> Result<()> {
+    for (i, p) in paths.iter().enumerate() {
+        if paths[..i].contains(p) {
+            return Err(Error::file(p, "named as two different outputs"));
+        }
+        check_writable(p)?;
+    }
+    Ok(())
+}
+
+/// The output files a command has written so far: removed again when it is dropped before
+/// [`Written::keep`], so that a command failing half-way leaves no partial output (SPEC section 6).
+#[derive(Default)]
+pub struct Written(Vec<PathBuf>);
+
+impl Written {
+    /// Records `path` once `result` (its write) has succeeded; passes an error on.
+    pub fn add(&mut self, path: &Path, result: Result<()>) -> Result<()> {
+        result?;
+        self.0.push(path.to_owned());
+        Ok(())
+    }
+
+    /// The command succeeded: keep every file.
+    pub fn keep(mut self) {
+        self.0.clear();
+    }
+}
+
+impl Drop for Written {
+    fn drop(&mut self) {
+        for p in &self.0 {
+            let _ = std::fs::remove_file(p);
+        }
+    }
 }
 
 fn temp_name(path: &Path) -> PathBuf {
@@ -111,12 +152,35 @@ fn atomically(path: &Path, write: impl FnOnce(&Path) -> std::result::Result<(), 
 /// Writes `value` as pretty JSON to `path` (atomically).
 pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
     atomically(path, |tmp| {
-        let f = File::create(tmp).map_err(|e| e.to_string())?;
-        serde_json::to_writer_pretty(BufWriter::new(f), value).map_err(|e| e.to_string())
+        let mut f = BufWriter::new(File::create(tmp).map_err(|e| e.to_string())?);
+        serde_json::to_writer_pretty(&mut f, value).map_err(|e| e.to_string())?;
+        // An explicit flush: dropping a BufWriter would swallow a failed final write.
+        f.flush().map_err(|e| e.to_string())
     })
 }
 
 /// Writes `bytes` to `path` (atomically).
 pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
     atomically(path, |tmp| std::fs::write(tmp, bytes).map_err(|e| e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn written_files_go_unless_kept() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let (a, b) = (dir.path().join("a.json"), dir.path().join("b.json"));
+        let mut w = Written::default();
+        w.add(&a, write_json(&a, &serde_json::json!(1))).expect("a");
+        let failed = w.add(&b, Err(Error::input("the second write failed")));
+        assert!(failed.is_err() && a.exists());
+        drop(w);
+        assert!(!a.exists(), "a command that fails half-way leaves no output");
+        let mut w = Written::default();
+        w.add(&a, write_json(&a, &serde_json::json!(2))).expect("a");
+        w.keep();
+        assert!(a.exists(), "a finished command keeps its output");
+    }
 }

@@ -119,6 +119,10 @@ pub struct Settings {
     pub camera: Camera,
 }
 
+/// The largest image, in pixels: pixel indices and sample counts then stay well inside u32, and the
+/// film's sums (48 bytes a pixel) inside 13 GiB.
+pub const MAX_PIXELS: u64 = 1 << 28;
+
 /// The default of `--max-depth`.
 pub const DEFAULT_MAX_DEPTH: u32 = 8;
 
@@ -214,6 +218,13 @@ impl<'a> Integrator<'a> {
         if settings.width == 0 || settings.height == 0 {
             return Err(Error::input("--width and --height must be at least 1"));
         }
+        let pixels = u64::from(settings.width) * u64::from(settings.height);
+        if pixels > MAX_PIXELS {
+            return Err(Error::input(format!(
+                "--width {} --height {}: at most {MAX_PIXELS} pixels (16384×16384)",
+                settings.width, settings.height
+            )));
+        }
         if settings.spp == 0 {
             return Err(Error::input("--spp must be at least 1"));
         }
@@ -224,7 +235,7 @@ impl<'a> Integrator<'a> {
             scene,
             accel,
             env,
-            eps: 5e-5 * scene.bounding_sphere().1.max(1e-3),
+            eps: scene.ray_offset(),
             strategy,
             settings,
             packets,

@@ -304,7 +304,16 @@ fn root_environment(path: &Path, doc: &gltf::Document) -> Result<Option<Environm
     };
     let root: RootExtras =
         serde_json::from_str(raw.get()).map_err(|e| Error::file(path, format!("malformed root extras: {e}")))?;
-    Ok(root.environment.map(|e| EnvironmentRef {
+    let Some(e) = root.environment else {
+        return Ok(None);
+    };
+    if e.scale.is_some_and(|s| !s.is_finite() || s < 0.0) {
+        return Err(Error::file(path, "extras.environment.scale must be a finite number ≥ 0"));
+    }
+    if e.rotate_deg.is_some_and(|r| !r.is_finite()) {
+        return Err(Error::file(path, "extras.environment.rotate_deg must be finite"));
+    }
+    Ok(Some(EnvironmentRef {
         path: path.parent().unwrap_or(Path::new(".")).join(e.uri),
         mapping: e.mapping,
         scale: e.scale,
