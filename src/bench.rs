@@ -34,7 +34,7 @@ pub struct RaySets {
 pub fn ray_sets(scene: &Scene, reference: &dyn Accel, side: u32) -> Result<RaySets> {
     let side = side.div_ceil(4) * 4;
     let cam = scene.camera(None, 1.0)?;
-    let eps = 5e-5 * scene.bounding_sphere().1;
+    let eps = scene.ray_offset();
     let mut camera = Vec::with_capacity((side * side) as usize);
     for by in (0..side).step_by(4) {
         for bx in (0..side).step_by(4) {
@@ -60,9 +60,8 @@ pub fn ray_sets(scene: &Scene, reference: &dyn Accel, side: u32) -> Result<RaySe
             let n = if hit.ng.dot(r.dir) > 0.0 { -hit.ng } else { hit.ng };
             let p = r.org + r.dir * hit.t + n * eps;
             let f = crate::sampling::Frame::from_z(n);
-            let (u1, u2) = (rnd(), rnd());
-            let (s, phi) = ((1.0 - u2).max(0.0).sqrt(), 2.0 * std::f32::consts::PI * u1);
-            bounce.push(Ray::new(p, f.to_world(Vec3::new(s * phi.cos(), s * phi.sin(), u2.sqrt()))));
+            let u = glam::Vec2::new(rnd(), rnd());
+            bounce.push(Ray::new(p, f.to_world(crate::sampling::warp::square_to_cosine_hemisphere(u))));
             let l = if sun.dot(n) > 0.0 { sun } else { -sun };
             shadow.push(Ray::new(p, l));
         }
@@ -187,7 +186,7 @@ pub fn default_env() -> Option<PathBuf> {
 pub struct BenchConfig {
     /// Scenes to measure.
     pub scenes: Vec<PathBuf>,
-    /// Environment map for the integrator run (a uniform sky when None).
+    /// Lat-long environment map for the integrator run, read strictly (a uniform sky when None).
     pub env: Option<PathBuf>,
     /// The integrator's strategy (the setting: mis).
     pub strategy: Strategy,
@@ -228,7 +227,7 @@ pub fn run(cfg: &BenchConfig) -> Result<Value> {
         let scene = Scene::load(path)?;
         let load_s = t.elapsed().as_secs_f64();
         let env = match &cfg.env {
-            Some(p) => Environment::load(p, Mapping::LatLong, 1.0, 0.0, true)?.0,
+            Some(p) => Environment::load(p, Mapping::LatLong, 1.0, 0.0, false)?.0,
             None => Environment::uniform(crate::Rgb::ONE),
         };
         let mut sets = None;

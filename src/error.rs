@@ -1,6 +1,6 @@
 //! Errors split by who is at fault: bad input (exit 2) or a bug/system failure (exit 1).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// An error that the CLI turns into an exit code: [`Error::Input`] → 2, [`Error::Internal`] → 1.
 #[derive(Debug, thiserror::Error)]
@@ -37,8 +37,3 @@ impl Error {
 
 /// Result with [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;
-
-/// A path with its display form, for messages.
-pub fn show(p: &Path) -> PathBuf {
-    p.to_path_buf()
-}

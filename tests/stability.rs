@@ -209,6 +209,36 @@ fn check_exact(
     z_worst
 }
 
+/// Renders at seeds 0..4 with `random`; seed 0's render is also checked for invalid samples.
+fn seed_renders(
+    scene: &Scene,
+    acc: &dyn Accel,
+    env: &Environment,
+    size: u32,
+    spp: u32,
+    strategy: Strategy,
+) -> Vec<Rendered> {
+    (0..4)
+        .map(|seed| {
+            let s = settings(scene, size, spp, strategy, SamplerKind::Random, seed);
+            if seed == 0 {
+                render_checked(scene, acc, env, s)
+            } else {
+                render(scene, acc, env, s)
+            }
+        })
+        .collect()
+}
+
+/// Mean over `outs` of the relative MSE against `reference`, printed with each render's.
+fn mean_rel_mse(what: &str, strategy: Strategy, outs: &[Rendered], reference: &[f64]) -> f64 {
+    let e: Vec<f64> = outs.iter().map(|o| rel_mse(&o.film.pixels, reference)).collect();
+    let mean = e.iter().sum::<f64>() / e.len() as f64;
+    let per_seed: Vec<String> = e.iter().map(|v| format!("{v:.3e}")).collect();
+    eprintln!("{what} {:<4} relMSE per seed [{}], mean {mean:.4e}", strategy.name(), per_seed.join(", "));
+    mean
+}
+
 // ---------------------------------------------------------------------------------------------
 // Case 1: a small intense light on a diffuse surface (BRDF sampling fails)
 // ---------------------------------------------------------------------------------------------
@@ -226,29 +256,14 @@ fn plane_strategy_errors(what: &str, w: usize, h: usize, texels: Vec<Rgb>) -> [f
     let reference = vec![reference; (size * size) as usize];
     let mut err = [0.0; 3];
     for (i, strategy) in STRATEGIES.into_iter().enumerate() {
-        let mut e = Vec::new();
-        for seed in 0..4 {
-            let s = settings(&scene, size, spp, strategy, SamplerKind::Random, seed);
-            let out = if seed == 0 {
-                render_checked(&scene, acc.as_ref(), &env, s)
-            } else {
-                render(&scene, acc.as_ref(), &env, s)
-            };
-            if strategy != Strategy::Bsdf && seed == 0 {
-                // 16 spp with 1 % of samples below the horizon (worth 0): the per-pixel variance
-                // estimate is unreliable, the pooled one is not.
-                let r = Rgb::splat(reference[0] as f32);
-                check_exact(&format!("{what} {}", strategy.name()), &out, |_, _| Some(r), false, 0.0);
-            }
-            e.push(rel_mse(&out.film.pixels, &reference));
+        let outs = seed_renders(&scene, acc.as_ref(), &env, size, spp, strategy);
+        if strategy != Strategy::Bsdf {
+            // 16 spp with 1 % of samples below the horizon (worth 0): the per-pixel variance
+            // estimate is unreliable, the pooled one is not.
+            let r = Rgb::splat(reference[0] as f32);
+            check_exact(&format!("{what} {}", strategy.name()), &outs[0], |_, _| Some(r), false, 0.0);
         }
-        err[i] = e.iter().sum::<f64>() / e.len() as f64;
-        eprintln!(
-            "{what} {:<4} relMSE per seed [{}], mean {:.4e}",
-            strategy.name(),
-            e.iter().map(|v| format!("{v:.3e}")).collect::<Vec<_>>().join(", "),
-            err[i]
-        );
+        err[i] = mean_rel_mse(what, strategy, &outs, &reference);
     }
     let [bsdf, env_, mis] = err;
     eprintln!("{what} ratios: bsdf/env {:.1}, mis/min(bsdf, env) {:.3}", bsdf / env_, mis / bsdf.min(env_));
@@ -320,20 +335,8 @@ fn case2_near_mirror_defeats_env_sampling() {
     let reference: Vec<f64> = reference.film.pixels.iter().map(|&p| luminance(p) as f64).collect();
     let mut err = Vec::new();
     for strategy in STRATEGIES {
-        let mut e = Vec::new();
-        for seed in 0..4 {
-            let s = settings(&scene, size, spp, strategy, SamplerKind::Random, seed);
-            let out = if seed == 0 {
-                render_checked(&scene, acc.as_ref(), &env, s)
-            } else {
-                render(&scene, acc.as_ref(), &env, s)
-            };
-            e.push(rel_mse(&out.film.pixels, &reference));
-        }
-        let mean = e.iter().sum::<f64>() / e.len() as f64;
-        let per_seed: Vec<String> = e.iter().map(|v| format!("{v:.3e}")).collect();
-        eprintln!("case 2 {:<4} relMSE per seed [{}], mean {mean:.4e}", strategy.name(), per_seed.join(", "));
-        err.push(mean);
+        let outs = seed_renders(&scene, acc.as_ref(), &env, size, spp, strategy);
+        err.push(mean_rel_mse("case 2", strategy, &outs, &reference));
     }
     let (bsdf, env_, mis) = (err[0], err[1], err[2]);
     eprintln!("case 2 ratios: env/bsdf {:.1}, mis/min {:.3}", env_ / bsdf, mis / bsdf.min(env_));

@@ -32,10 +32,6 @@ impl Ray {
     pub fn new(org: Vec3, dir: Vec3) -> Self {
         Ray { org, dir, tnear: 0.0, tfar: f32::INFINITY }
     }
-    /// The segment `org + t·dir`, t ∈ [0, tfar].
-    pub fn segment(org: Vec3, dir: Vec3, tfar: f32) -> Self {
-        Ray { org, dir, tnear: 0.0, tfar }
-    }
 }
 
 /// The closest hit: p = (1 − u − v)·v0 + u·v1 + v·v2 of triangle `prim` of mesh `geom`.

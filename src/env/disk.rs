@@ -58,9 +58,15 @@ impl Piece {
 #[derive(Clone, Debug)]
 pub(crate) struct ClippedTexel {
     r: f64,
-    pieces: Vec<Piece>,
+    /// The first `count` are the pieces, left to right; fixed-size so that a look-up at the
+    /// rim allocates nothing.
+    pieces: [Piece; MAX_PIECES],
+    count: usize,
     area: f64,
 }
+
+/// Cuts are the x-range's two ends and ±t for each of the two edges: at most 6, so 5 pieces.
+const MAX_PIECES: usize = 5;
 
 /// Whether the whole texel lies in the disk (its farthest corner does).
 pub(crate) fn texel_inside(x0: f64, x1: f64, y0: f64, y1: f64, r: f64) -> bool {
@@ -92,20 +98,28 @@ impl ClippedTexel {
     /// Splits the texel's x-range at the points where a column's bounds change branch.
     pub(crate) fn new(x0: f64, x1: f64, y0: f64, y1: f64, r: f64) -> Self {
         let (a0, b0) = (x0.max(-r), x1.min(r));
-        let mut cuts = vec![a0, b0];
+        let mut cuts = [a0, b0, 0.0, 0.0, 0.0, 0.0];
+        // A texel beside the disk has a0 > b0 and no piece.
+        let mut n = if a0 <= b0 { 2 } else { 0 };
         for y in [y0, y1] {
             // |y| = r (a tangent) still needs its cut at t = 0, or a piece's midpoint could sit
             // exactly on the tangent point and pick the wrong bound.
             if y.abs() <= r {
                 let t = (r * r - y * y).sqrt();
-                cuts.extend([t, -t]);
+                for c in [t, -t] {
+                    if c >= a0 && c <= b0 {
+                        cuts[n] = c;
+                        n += 1;
+                    }
+                }
             }
         }
-        cuts.retain(|&t| t >= a0 && t <= b0);
+        let cuts = &mut cuts[..n];
         cuts.sort_by(f64::total_cmp);
-        cuts.dedup();
-        let mut pieces = Vec::new();
+        let empty = Piece { a: 0.0, b: 0.0, lo: Bound::Edge(0.0), hi: Bound::Edge(0.0), area: 0.0 };
+        let (mut pieces, mut count) = ([empty; MAX_PIECES], 0);
         let mut area = 0.0;
+        // Equal neighbouring cuts give an empty window, which the `b <= a` test skips.
         for w in cuts.windows(2) {
             let (a, b) = (w[0], w[1]);
             if b <= a {
@@ -122,9 +136,10 @@ impl ClippedTexel {
             let mut p = Piece { a, b, lo, hi, area: 0.0 };
             p.area = p.area_to(b, r);
             area += p.area;
-            pieces.push(p);
+            pieces[count] = p;
+            count += 1;
         }
-        ClippedTexel { r, pieces, area }
+        ClippedTexel { r, pieces, count, area }
     }
 
     /// Area of texel ∩ disk (texel units²).
@@ -137,8 +152,8 @@ impl ClippedTexel {
     pub(crate) fn sample(&self, s: f64, t: f64) -> Option<(f64, f64)> {
         let r = self.r;
         let mut target = s.clamp(0.0, 1.0) * self.area;
-        let last = self.pieces.len().checked_sub(1)?;
-        for (i, p) in self.pieces.iter().enumerate() {
+        let last = self.count.checked_sub(1)?;
+        for (i, p) in self.pieces[..self.count].iter().enumerate() {
             if target > p.area && i < last {
                 target -= p.area;
                 continue;
@@ -169,7 +184,7 @@ impl ClippedTexel {
     /// can behave like √(r − |x|) (the circle's vertical tangent) and plain Gauss–Legendre is poor.
     pub(crate) fn integrate(&self, f: impl Fn(f64, f64) -> f64) -> f64 {
         let mut sum = 0.0;
-        for p in &self.pieces {
+        for p in &self.pieces[..self.count] {
             let len = p.b - p.a;
             // Two halves of s ∈ [0, 1], 4 nodes each.
             for half in [0.0, 0.5] {

@@ -392,9 +392,10 @@ fn black_and_uniform_environments() {
         assert_eq!(s.radiance, Rgb::ONE);
         assert!((s.pdf - 1.0 / (4.0 * std::f32::consts::PI)).abs() < 1e-7);
         assert!((s.dir.length() - 1.0).abs() < 1e-5);
-        // The one-texel shortcut of the look-ups agrees with the general pdf.
+        // The one-texel shortcut of the look-ups agrees with the pdf computed from the
+        // distribution, and with the sample's.
         let d = s.dir * -1.0;
-        assert_eq!(u.radiance_pdf(d), (Rgb::ONE, u.pdf(d)));
+        assert_eq!(u.radiance_pdf(d), (Rgb::ONE, u.pdf_in_map_frame(d, 0, 0)));
         assert_eq!(u.radiance_pdf(d).1, s.pdf);
     }
     assert_eq!(u.radiance(Vec3::new(0.3, -0.2, 0.9).normalize()), Rgb::ONE);
