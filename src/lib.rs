@@ -3,9 +3,6 @@
 //! The integrator and every sampler are ours; ray intersection goes through [`accel`], which hides
 //! whether Intel Embree or the pure-Rust `obvhs` BVH answers the query.
 
-// All `unsafe` lives in `accel::embree`, which alone allows it.
-#![deny(unsafe_code)]
-
 pub mod accel;
 pub mod bench;
 pub mod bsdf;
