@@ -15,6 +15,7 @@ use crate::accel::{self, Accel, Hit, Ray, PACKET};
 use crate::env::{Environment, Mapping};
 use crate::error::{Error, Result};
 use crate::integrator::{Integrator, Rendered, Settings, Strategy, DEFAULT_MAX_DEPTH};
+use crate::sampling::xorshift::XorShift64;
 use crate::sampling::SamplerKind;
 use crate::scene::procedural::{sphere_cloud, write_glb, MaterialData, SceneSpec};
 use crate::scene::Scene;
@@ -47,13 +48,8 @@ pub fn ray_sets(scene: &Scene, reference: &dyn Accel, side: u32) -> Result<RaySe
     }
     let mut bounce = Vec::new();
     let mut shadow = Vec::new();
-    let mut h = 0x2545_F491_4F6C_DD1Du64;
-    let mut rnd = || {
-        h ^= h << 13;
-        h ^= h >> 7;
-        h ^= h << 17;
-        (h >> 40) as f32 / (1u64 << 24) as f32
-    };
+    let mut rng = XorShift64::new(0x2545_F491_4F6C_DD1D);
+    let mut rnd = || rng.next_f32();
     let sun = Vec3::new(0.3, 0.8, 0.5).normalize();
     for r in &camera {
         if let Some(hit) = reference.intersect(r) {

@@ -140,14 +140,9 @@ fn lost_lobe_mass_reference() {
 
 #[test]
 fn eval_is_reciprocal() {
-    let mut state = 0x9e37_79b9_u32;
-    let mut next = move || {
-        // xorshift32: a deterministic stream of uniforms, good enough for picking directions.
-        state ^= state << 13;
-        state ^= state >> 17;
-        state ^= state << 5;
-        (state >> 8) as f32 / (1u32 << 24) as f32
-    };
+    // A deterministic stream of uniforms, good enough for picking directions.
+    let mut rng = embrace::sampling::xorshift::XorShift64::new(0x9e37_79b9);
+    let mut next = move || rng.next_f32();
     for n in EXPONENTS {
         for (d, s) in mixes() {
             let p = Phong::new(d, s, n);

@@ -480,13 +480,8 @@ mod tests {
 
     #[test]
     fn hits_are_the_true_nearest_and_occlusion_agrees() {
-        let mut h = 0x2545_F491_4F6C_DD1Du64;
-        let mut rnd = move || {
-            h ^= h << 13;
-            h ^= h >> 7;
-            h ^= h << 17;
-            (h >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut rng = crate::sampling::xorshift::XorShift64::new(0x2545_F491_4F6C_DD1D);
+        let mut rnd = move || rng.next_f32();
         for scale in [1e-3f32, 1.0, 1e3] {
             let scene = soup(3000, scale, &mut rnd);
             let accel = ObvhsAccel::new(&scene).expect("build");

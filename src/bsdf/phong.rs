@@ -234,12 +234,9 @@ mod tests {
             assert!((sum - 1.0).abs() <= 1e-6, "{d} {s}: pd + ps = {sum}");
         }
         // And over a deterministic spread of random reflectances, zeros included.
-        let mut x = 0x2545_f491_u32;
+        let mut rng = crate::sampling::xorshift::XorShift64::new(0x2545_f491);
         let mut next = move || {
-            x ^= x << 13;
-            x ^= x >> 17;
-            x ^= x << 5;
-            let v = (x >> 8) as f32 / (1u32 << 24) as f32;
+            let v = rng.next_f32();
             if v < 0.1 {
                 0.0
             } else {

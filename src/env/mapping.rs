@@ -546,13 +546,8 @@ mod tests {
 
     #[test]
     fn jacobians_match_finite_differences() {
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut rnd = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = crate::sampling::xorshift::XorShift64::new(0x2545_f491_4f6c_dd1d);
+        let mut rnd = || rng.next_f64();
         for m in [Mapping::LatLong, Mapping::Angular, Mapping::Cube] {
             let mut checked = 0;
             while checked < 300 {

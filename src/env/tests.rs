@@ -4,17 +4,18 @@
 use super::*;
 use crate::env::disk;
 use crate::sampling::chi2::{self, ChiSquareConfig, ChiSquareResult};
+use crate::sampling::xorshift::XorShift64;
 
 const ALL: [Mapping; 3] = [Mapping::LatLong, Mapping::Angular, Mapping::Cube];
 
-/// A small deterministic generator for test maps and sample points.
-struct Rng(u64);
+/// The shared test generator, with the two draws these tests make.
+struct Rng(XorShift64);
 impl Rng {
+    fn new(seed: u64) -> Self {
+        Rng(XorShift64::new(seed))
+    }
     fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        self.0.next_f64()
     }
     fn vec2(&mut self) -> Vec2 {
         Vec2::new(self.next() as f32, self.next() as f32).min(Vec2::splat(0.999_999_9))
@@ -47,7 +48,7 @@ fn single(m: Mapping, (w, h): (usize, usize), x: usize, y: usize) -> Environment
 
 /// Random texels, some of them black.
 fn random(m: Mapping, (w, h): (usize, usize), seed: u64) -> Environment {
-    let mut r = Rng(seed);
+    let mut r = Rng::new(seed);
     let t = (0..w * h)
         .map(|_| {
             let v = r.next();
@@ -72,7 +73,7 @@ fn uv_chi2(e: &Environment, (nx, ny): (usize, usize), m: usize, c: &ChiSquareCon
     let map = e.mapping();
     let mut counts = vec![0.0; nx * ny];
     let mut unbinned = 0;
-    let mut rng = Rng(c.seed | 1);
+    let mut rng = Rng::new(c.seed | 1);
     let mut reason = None;
     for _ in 0..c.samples {
         match e.sample(rng.vec2()) {
@@ -215,7 +216,7 @@ fn pdf_integrates_to_one() {
 fn sample_pdf_matches_pdf_and_radiance() {
     for m in ALL {
         for e in [random(m, size(m, 24), 21), constant(m, size(m, 6), Rgb::ONE)] {
-            let mut rng = Rng(77);
+            let mut rng = Rng::new(77);
             let mut none = 0;
             for _ in 0..20_000 {
                 let Some(s) = e.sample(rng.vec2()) else {
@@ -242,7 +243,7 @@ fn latlong_weights_equal_the_integral() {
             .unwrap_or_else(|e| panic!("{e}"));
         let integral = c * scale * 4.0 * std::f32::consts::PI;
         assert!((e.luminance_integral() as f32 - luminance(integral)).abs() < 1e-5 * luminance(integral));
-        let mut rng = Rng(5);
+        let mut rng = Rng::new(5);
         for _ in 0..20_000 {
             let s = e.sample(rng.vec2()).unwrap_or_else(|| panic!("{w}×{h}: no sample"));
             let wgt = s.radiance / s.pdf;
@@ -256,7 +257,7 @@ fn latlong_weights_equal_the_integral() {
     // Any lat-long map: Y(L)/pdf is the luminance integral for every sample, poles included.
     let e = random(Mapping::LatLong, (32, 16), 8);
     let sigma = e.luminance_integral();
-    let mut rng = Rng(6);
+    let mut rng = Rng::new(6);
     for _ in 0..20_000 {
         let Some(s) = e.sample(rng.vec2()) else {
             continue;
@@ -314,7 +315,7 @@ fn angular_and_cube_weights_are_bounded() {
             // Y(L)/pdf = Σ·J(uv)/J̄(texel) ≤ Σ·spread, with Σ = 4π for a constant map of 1.
             let spread = jacobian_spread(m, w, h);
             let bound = 4.0 * PI * spread * 1.1;
-            let mut rng = Rng(k as u64);
+            let mut rng = Rng::new(k as u64);
             let mut max_w: f64 = 0.0;
             for _ in 0..20_000 {
                 let Some(s) = e.sample(rng.vec2()) else {
@@ -364,7 +365,7 @@ fn rotation_turns_the_map_about_y() {
             .count();
         assert!(differ > 0, "{m}: rotation changed nothing");
         // Samples turn with the map.
-        let mut rng = Rng(4);
+        let mut rng = Rng::new(4);
         for _ in 0..200 {
             let u = rng.vec2();
             if let (Some(a), Some(b)) = (base.sample(u), rot.sample(u)) {
@@ -386,7 +387,7 @@ fn black_and_uniform_environments() {
     let u = Environment::uniform(Rgb::ONE);
     assert!(u.has_distribution());
     assert_eq!((u.width(), u.height(), u.mapping()), (1, 1, Mapping::LatLong));
-    let mut rng = Rng(3);
+    let mut rng = Rng::new(3);
     for _ in 0..1000 {
         let s = u.sample(rng.vec2()).unwrap_or_else(|| panic!("no sample"));
         assert_eq!(s.radiance, Rgb::ONE);

@@ -9,6 +9,7 @@ pub mod distribution2d;
 pub mod estimator;
 pub mod sampler;
 pub mod warp;
+pub mod xorshift;
 
 pub use continuous::{
     measure_rejection_efficiency, rejection_sample, Exponential, LinearDensity, PowerDensity, RejectionEfficiency,

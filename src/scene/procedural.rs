@@ -9,6 +9,7 @@ use glam::{Mat3, Quat, Vec3};
 use serde_json::{json, Value};
 
 use crate::error::{Error, Result};
+use crate::sampling::xorshift::XorShift64;
 
 /// A triangle mesh to write: positions, optional normals, CCW triangles, material index.
 #[derive(Clone, Debug, Default)]
@@ -118,13 +119,8 @@ pub fn ground(center: Vec3, half: f32, material: usize) -> MeshData {
 /// placed deterministically in a cube of side 2 so that they overlap.
 pub fn sphere_cloud(count: u32, rings: u32, segments: u32, material: usize) -> MeshData {
     let mut out = MeshData { material, normals: Some(Vec::new()), ..Default::default() };
-    let mut state = 0x9E37_79B9_7F4A_7C15u64;
-    let mut next = || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 40) as f32 / (1u64 << 24) as f32
-    };
+    let mut rng = XorShift64::new(0x9E37_79B9_7F4A_7C15);
+    let mut next = || rng.next_f32();
     for _ in 0..count {
         let c = Vec3::new(next() * 2.0 - 1.0, next() * 2.0 - 1.0, next() * 2.0 - 1.0);
         let s = uv_sphere(c, 0.1 + 0.2 * next(), rings, segments, true, material);
