@@ -106,7 +106,7 @@ fn main() -> anyhow::Result<()> {
     ];
     for (title, f, exact) in cases {
         let mut curves = Vec::new();
-        for kind in SamplerKind::ALL {
+        for &kind in SamplerKind::all() {
             let c = rmse_curve(kind, SEED, 2, &f, exact, &ns, PIXELS);
             let s = log_log_slope(&c);
             println!("{title}: {:<10} slope {s:+.3}", kind.name());

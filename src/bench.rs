@@ -11,12 +11,11 @@ use glam::Vec3;
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
-use crate::accel::{self, Accel, Hit, Ray, PACKET};
-use crate::env::{Environment, Mapping};
+use crate::accel::{self, Accel, Backend, Hit, Ray, PACKET};
 use crate::error::{Error, Result};
-use crate::integrator::{Integrator, Rendered, Settings, Strategy, DEFAULT_MAX_DEPTH};
+use crate::integrator::{Budget, Rendered, Settings, DEFAULT_MAX_DEPTH};
+use crate::job::{EnvironmentOptions, ImageOptions, MethodOptions, RenderJob, RenderOptions};
 use crate::sampling::xorshift::XorShift64;
-use crate::sampling::SamplerKind;
 use crate::scene::procedural::{sphere_cloud, write_glb, MaterialData, SceneSpec};
 use crate::scene::Scene;
 
@@ -182,12 +181,10 @@ pub fn default_env() -> Option<PathBuf> {
 pub struct BenchConfig {
     /// Scenes to measure.
     pub scenes: Vec<PathBuf>,
-    /// Lat-long environment map for the integrator run, read strictly (a uniform sky when None).
-    pub env: Option<PathBuf>,
-    /// The integrator's strategy (the setting: mis).
-    pub strategy: Strategy,
-    /// The integrator's sampler (the setting: sobol).
-    pub sampler: SamplerKind,
+    /// The integrator runs' environment (the uniform sky with `uniform`).
+    pub environment: EnvironmentOptions,
+    /// The integrator's strategy and sampler (the setting: mis, sobol).
+    pub method: MethodOptions,
     /// Camera grid side for the raw rays.
     pub side: u32,
     /// Passes over each ray set.
@@ -199,14 +196,14 @@ pub struct BenchConfig {
 }
 
 impl BenchConfig {
-    /// `embrace bench`'s defaults (the setting) for `scenes` under `env`: `mis`, `sobol`,
-    /// camera rays on a 512² grid, 5 passes, the integrator at 256² and 4 spp.
+    /// `embrace bench`'s defaults (the setting) for `scenes` under the lat-long map `env`
+    /// (the uniform sky when None): `mis`, `sobol`, camera rays on a 512² grid, 5 passes, the
+    /// integrator at 256² and 4 spp.
     pub fn new(scenes: Vec<PathBuf>, env: Option<PathBuf>) -> Self {
         BenchConfig {
             scenes,
-            env,
-            strategy: Strategy::Mis,
-            sampler: SamplerKind::Sobol,
+            environment: EnvironmentOptions { uniform: env.is_none(), env, ..Default::default() },
+            method: MethodOptions::default(),
             side: 512,
             repeats: 5,
             image: 256,
@@ -218,83 +215,28 @@ impl BenchConfig {
 /// Runs the benchmark over every scene and compiled backend; returns the JSON report.
 pub fn run(cfg: &BenchConfig) -> Result<Value> {
     let mut scenes = Vec::new();
+    let mut env_file = None;
     for path in &cfg.scenes {
         let t = Instant::now();
-        let scene = Scene::load(path)?;
+        let render = RenderOptions { method: cfg.method.clone(), ..Default::default() };
+        let image = ImageOptions::new(cfg.image, cfg.image);
+        let job = RenderJob::load(path, &image, &cfg.environment, &render, Budget::Spp(cfg.spp))?;
         let load_s = t.elapsed().as_secs_f64();
-        let env = match &cfg.env {
-            Some(p) => Environment::load(p, Mapping::LatLong, 1.0, 0.0, false)?.0,
-            None => Environment::uniform(crate::Rgb::ONE),
-        };
+        env_file = job.environment_file.clone();
         let mut sets = None;
         let mut backends = Vec::new();
-        for &name in accel::COMPILED {
-            // The fastest of a few builds, as for the ray rates (each earlier BVH is dropped first).
-            let mut build_s = f64::INFINITY;
-            let mut accel = None;
-            for _ in 0..cfg.repeats.min(3) {
-                drop(accel.take());
-                let t = Instant::now();
-                accel = Some(accel::build(&scene, Some(name))?);
-                build_s = build_s.min(t.elapsed().as_secs_f64());
-            }
-            let accel = accel.ok_or_else(|| Error::internal("no build"))?;
+        for &backend in accel::COMPILED {
+            let (accel, build_s) = fastest_build(&job, backend, cfg.repeats.min(3))?;
             if sets.is_none() {
-                sets = Some(ray_sets(&scene, accel.as_ref(), cfg.side)?);
+                sets = Some(ray_sets(&job.scene, accel.as_ref(), cfg.side)?);
             }
             let s = sets.as_ref().ok_or_else(|| Error::internal("ray sets"))?;
-            let mut per_threads = Vec::new();
-            let acc = accel.as_ref();
-            let camera = rates(acc, &s.camera, Kind::Closest, cfg.repeats)?;
-            let packet = rates(acc, &s.camera, Kind::Packet, cfg.repeats)?;
-            let bounce = rates(acc, &s.bounce, Kind::Closest, cfg.repeats)?;
-            let shadow = rates(acc, &s.shadow, Kind::Occlusion, cfg.repeats)?;
-            let integrators = THREADS
-                .iter()
-                .map(|&threads| {
-                    let camera = scene.camera(None, 1.0)?;
-                    let settings = Settings {
-                        threads,
-                        strategy: cfg.strategy,
-                        sampler: cfg.sampler,
-                        ..Settings::new(camera, cfg.image, cfg.image, cfg.spp)
-                    };
-                    Integrator::new(&scene, acc, &env, settings)
-                })
-                .collect::<Result<Vec<_>>>()?;
-            // The fastest of a few identical renders (same rays, same image) per thread count,
-            // the thread counts taking turns, as for the raw rates.
-            let mut best: Vec<Option<Rendered>> = vec![None; THREADS.len()];
-            for _ in 0..cfg.repeats {
-                for (b, integrator) in best.iter_mut().zip(&integrators) {
-                    let out = integrator.render(&|_, _| {})?;
-                    if b.as_ref().is_none_or(|b| out.seconds < b.seconds) {
-                        *b = Some(out);
-                    }
-                }
-            }
-            for (i, out) in best.into_iter().enumerate() {
-                let out = out.ok_or_else(|| Error::internal("no render"))?;
-                let r = out.rays;
-                // The time the same rays would take at the raw rates, over the time they took.
-                let raw_s = r.camera as f64 / packet[i].max(camera[i])
-                    + r.bounce as f64 / bounce[i]
-                    + r.shadow as f64 / shadow[i];
-                let paths = (cfg.image * cfg.image * cfg.spp) as f64;
-                per_threads.push(json!({
-                    "threads": THREADS[i],
-                    "camera_mrays": camera[i] / 1e6,
-                    "camera_packet_mrays": packet[i] / 1e6,
-                    "bounce_mrays": bounce[i] / 1e6,
-                    "shadow_mrays": shadow[i] / 1e6,
-                    "integrator_mpaths": paths / out.seconds / 1e6,
-                    "integrator_mrays": r.total() as f64 / out.seconds / 1e6,
-                    "integrator_fraction_of_raw": raw_s / out.seconds,
-                }));
-            }
-            backends.push(json!({"backend": name, "build_seconds": build_s, "accel_bytes": accel.memory_bytes(),
-                "runs": per_threads}));
+            let runs = measure_backend(&job, accel.as_ref(), s, cfg)?;
+            backends
+                .push(json!({"backend": backend.name(), "build_seconds": build_s, "accel_bytes": accel.memory_bytes(),
+                "runs": runs}));
         }
+        let scene = &job.scene;
         let tris = scene.triangle_count();
         scenes.push(json!({
             "scene": path.display().to_string(),
@@ -307,8 +249,65 @@ pub fn run(cfg: &BenchConfig) -> Result<Value> {
         }));
     }
     Ok(json!({"scenes": scenes, "peak_rss_bytes": peak_rss(), "image": cfg.image, "spp": cfg.spp,
-        "strategy": cfg.strategy.name(), "sampler": cfg.sampler.name(), "max_depth": DEFAULT_MAX_DEPTH,
-        "env": cfg.env.as_ref().map(|p| p.display().to_string())}))
+        "strategy": cfg.method.strategy.name(), "sampler": cfg.method.sampler.name(), "max_depth": DEFAULT_MAX_DEPTH,
+        "env": env_file.map(|p| p.display().to_string())}))
+}
+
+/// The fastest of `tries` builds of `backend` over the job's scene (each earlier BVH is dropped
+/// first), as for the ray rates.
+fn fastest_build(job: &RenderJob, backend: Backend, tries: usize) -> Result<(Box<dyn Accel + '_>, f64)> {
+    let mut build_s = f64::INFINITY;
+    let mut accel = None;
+    for _ in 0..tries.max(1) {
+        drop(accel.take());
+        let t = Instant::now();
+        accel = Some(accel::build(&job.scene, backend)?);
+        build_s = build_s.min(t.elapsed().as_secs_f64());
+    }
+    Ok((accel.ok_or_else(|| Error::internal("no build"))?, build_s))
+}
+
+/// One backend's raw rates and integrator runs, per thread count of [`THREADS`].
+fn measure_backend(job: &RenderJob, acc: &dyn Accel, s: &RaySets, cfg: &BenchConfig) -> Result<Vec<Value>> {
+    let camera = rates(acc, &s.camera, Kind::Closest, cfg.repeats)?;
+    let packet = rates(acc, &s.camera, Kind::Packet, cfg.repeats)?;
+    let bounce = rates(acc, &s.bounce, Kind::Closest, cfg.repeats)?;
+    let shadow = rates(acc, &s.shadow, Kind::Occlusion, cfg.repeats)?;
+    let integrators = THREADS
+        .iter()
+        .map(|&threads| job.integrator(acc, Settings { threads, ..job.settings.clone() }))
+        .collect::<Result<Vec<_>>>()?;
+    // The fastest of a few identical renders (same rays, same image) per thread count,
+    // the thread counts taking turns, as for the raw rates.
+    let mut best: Vec<Option<Rendered>> = vec![None; THREADS.len()];
+    for _ in 0..cfg.repeats {
+        for (b, integrator) in best.iter_mut().zip(&integrators) {
+            let out = integrator.render(&|_, _| {})?;
+            if b.as_ref().is_none_or(|b| out.seconds < b.seconds) {
+                *b = Some(out);
+            }
+        }
+    }
+    let mut runs = Vec::new();
+    for (i, out) in best.into_iter().enumerate() {
+        let out = out.ok_or_else(|| Error::internal("no render"))?;
+        let r = out.rays;
+        // The time the same rays would take at the raw rates, over the time they took.
+        let raw_s =
+            r.camera as f64 / packet[i].max(camera[i]) + r.bounce as f64 / bounce[i] + r.shadow as f64 / shadow[i];
+        let paths = (cfg.image * cfg.image * cfg.spp) as f64;
+        runs.push(json!({
+            "threads": THREADS[i],
+            "camera_mrays": camera[i] / 1e6,
+            "camera_packet_mrays": packet[i] / 1e6,
+            "bounce_mrays": bounce[i] / 1e6,
+            "shadow_mrays": shadow[i] / 1e6,
+            "integrator_mpaths": paths / out.seconds / 1e6,
+            "integrator_mrays": r.total() as f64 / out.seconds / 1e6,
+            "integrator_fraction_of_raw": raw_s / out.seconds,
+        }));
+    }
+    Ok(runs)
 }
 
 /// The report as a table.

@@ -6,12 +6,14 @@
 pub mod accel;
 pub mod bench;
 pub mod bsdf;
+pub mod choice;
 pub mod cli;
 pub mod compare;
 pub mod env;
 pub mod error;
 pub mod film;
 pub mod integrator;
+pub mod job;
 pub mod plot;
 pub mod sampling;
 pub mod scene;

@@ -3,7 +3,7 @@
 
 mod common;
 
-use embrace::accel;
+use embrace::accel::{self, Backend};
 use embrace::env::Environment;
 use embrace::integrator::{Integrator, Settings, Strategy};
 use embrace::sampling::SamplerKind;
@@ -36,7 +36,7 @@ fn masked_mean(film: &embrace::film::Film, keep: impl Fn(u32, u32) -> bool) -> (
 fn furnace_diffuse_sphere_is_its_albedo() {
     let dir = tempfile::tempdir().expect("tempdir");
     let scene = Scene::load(&common::furnace_sphere(dir.path(), 0.8)).expect("load");
-    let accel = accel::build(&scene, None).expect("accel");
+    let accel = accel::build(&scene, Backend::default()).expect("accel");
     let env = Environment::uniform(Rgb::ONE);
     let size = 48;
     for strategy in [Strategy::Bsdf, Strategy::Mis, Strategy::Env] {
@@ -111,8 +111,8 @@ mod backends {
         let dir = tempfile::tempdir().expect("tempdir");
         let scene = agreement_mesh(dir.path());
         assert!(scene.triangle_count() >= 50_000, "mesh has {} triangles", scene.triangle_count());
-        let a = accel::build(&scene, Some("embree")).expect("embree");
-        let b = accel::build(&scene, Some("obvhs")).expect("obvhs");
+        let a = accel::build(&scene, Backend::Embree).expect("embree");
+        let b = accel::build(&scene, Backend::Obvhs).expect("obvhs");
         let cam = scene.camera(None, 1.0).expect("camera");
         let mut rng = rand_pcg::Pcg32::seed_from_u64(1);
         let mut rays = Vec::new();
@@ -175,8 +175,8 @@ mod backends {
         let env = Environment::uniform(Rgb::new(0.9, 0.95, 1.0));
         let _ = dir;
         let mut images = Vec::new();
-        for backend in ["embree", "obvhs"] {
-            let accel = accel::build(&scene, Some(backend)).expect("accel");
+        for backend in [Backend::Embree, Backend::Obvhs] {
+            let accel = accel::build(&scene, backend).expect("accel");
             let s = settings(&scene, 64, 4, Strategy::Mis);
             let out = Integrator::new(&scene, accel.as_ref(), &env, s)
                 .expect("integrator")
@@ -203,7 +203,7 @@ mod packets {
     fn packet_hits_equal_single_ray_hits() {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/studio.glb");
         let scene = Scene::load(&path).expect("load");
-        let acc = accel::build(&scene, Some("embree")).expect("embree");
+        let acc = accel::build(&scene, Backend::Embree).expect("embree");
         assert!(acc.has_packets());
         let cam = scene.camera(None, 1.0).expect("camera");
         let mut rays = Vec::new();
@@ -233,7 +233,7 @@ mod packets {
     fn image_is_the_same_with_and_without_packets() {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/studio.glb");
         let scene = Scene::load(&path).expect("load");
-        let acc = accel::build(&scene, Some("embree")).expect("embree");
+        let acc = accel::build(&scene, Backend::Embree).expect("embree");
         let env = Environment::uniform(Rgb::ONE);
         let mut images = Vec::new();
         for on in [true, false] {

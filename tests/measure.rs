@@ -5,7 +5,7 @@ mod common;
 
 use std::time::Instant;
 
-use embrace::accel;
+use embrace::accel::{self, Backend};
 use embrace::env::{Environment, Mapping};
 use embrace::integrator::{Integrator, Settings, Strategy};
 use embrace::sampling::SamplerKind;
@@ -48,7 +48,7 @@ fn strategies_relative_mse_on_a_real_hdri() {
     write_glb(&spec, &path).expect("write");
     let scene = Scene::load(&path).expect("load");
     let (env, _) = Environment::load(&map, Mapping::LatLong, 1.0, 0.0, false).expect("env");
-    let acc = accel::build(&scene, None).expect("accel");
+    let acc = accel::build(&scene, Backend::default()).expect("accel");
     let size = 64;
     let render = |strategy, spp, seed| {
         Integrator::new(&scene, acc.as_ref(), &env, settings(&scene, size, spp, strategy, seed))
@@ -125,7 +125,7 @@ fn phong_sphere_image_variance_by_material() {
         let p = dir.path().join(format!("{name}.glb"));
         write_glb(&spec, &p).expect("write");
         let scene = Scene::load(&p).expect("load");
-        let acc = accel::build(&scene, None).expect("accel");
+        let acc = accel::build(&scene, Backend::default()).expect("accel");
         for strategy in [Strategy::Bsdf, Strategy::Mis] {
             let mut st = settings(&scene, 32, 64, strategy, 1);
             st.sampler = SamplerKind::Random;

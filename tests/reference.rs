@@ -8,7 +8,7 @@ mod common;
 
 use std::f32::consts::PI;
 
-use embrace::accel::{self, Accel, Ray};
+use embrace::accel::{self, Accel, Backend, Ray};
 use embrace::env::{Environment, Mapping};
 use embrace::integrator::{Integrator, Settings, Strategy};
 use embrace::sampling::SamplerKind;
@@ -193,7 +193,7 @@ fn check_case(c: &Case, mappings: &[Mapping], strategies: &[Strategy], spp: u32)
     let spp = std::env::var("REF_SPP").ok().and_then(|v| v.parse().ok()).unwrap_or(spp);
     let dir = tempfile::tempdir().expect("tempdir");
     let scene = sphere_scene(dir.path(), c);
-    let acc = accel::build(&scene, None).expect("accel");
+    let acc = accel::build(&scene, Backend::default()).expect("accel");
     for &mapping in mappings {
         let map = make_map(mapping);
         // Sub-points per texel side: fine enough to resolve the lobe (width ≈ sqrt(2/n) rad).

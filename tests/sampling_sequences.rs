@@ -29,7 +29,7 @@ fn convergence_slopes() {
     let pixels = 64;
     let mut report = String::new();
     let random = rmse_curve(SamplerKind::Random, 2024, 2, &smooth_2d, SMOOTH_2D_INTEGRAL, &ns, pixels);
-    for kind in SamplerKind::ALL {
+    for &kind in SamplerKind::all() {
         let (s, c) = slope(kind, 2, &smooth_2d, SMOOTH_2D_INTEGRAL, &ns, pixels);
         report += &format!("{kind}: slope {s:.3} {:?}\n", c.iter().map(|p| p.rmse).collect::<Vec<_>>());
         match kind {
@@ -53,7 +53,7 @@ fn convergence_slopes() {
 fn convergence_slopes_discontinuous() {
     let ns = [16, 64, 256, 1024, 4096, 16384];
     let mut report = String::new();
-    for kind in SamplerKind::ALL {
+    for &kind in SamplerKind::all() {
         let (s, _) = slope(kind, 2, &disk_2d, DISK_2D_INTEGRAL, &ns, 64);
         report += &format!("{kind}: slope {s:.3}\n");
         match kind {
@@ -95,7 +95,7 @@ fn pairwise_stratification_loses_its_advantage_in_10d() {
 
 #[test]
 fn unscrambled_pixels_share_their_sample_sets() {
-    for kind in SamplerKind::ALL {
+    for &kind in SamplerKind::all() {
         let mut a = PixelSampler::new(kind, 99, 16, false);
         let mut b = PixelSampler::new(kind, 99, 16, false);
         for i in 0..16 {
@@ -121,7 +121,7 @@ fn scrambled_pixels_are_uncorrelated() {
     let pairs = 400u32;
     let n = 16;
     let f = |x: &[f32]| smooth_2d(x) + x[2] as f64 * x[3] as f64;
-    for kind in SamplerKind::ALL {
+    for &kind in SamplerKind::all() {
         for scramble in [true, false] {
             let mut s = PixelSampler::new(kind, 7, n, scramble);
             let (mut a, mut b) = (Vec::new(), Vec::new());
@@ -169,7 +169,7 @@ fn draw(s: &mut PixelSampler, pixel: u32, index: u32) -> Vec<f32> {
 
 #[test]
 fn values_do_not_depend_on_visiting_order() {
-    for kind in SamplerKind::ALL {
+    for &kind in SamplerKind::all() {
         for scramble in [true, false] {
             let spp = 8;
             let pixels: Vec<u32> = (0..50).map(|k| k * 7919 % 1000).collect();
@@ -214,7 +214,7 @@ fn values_do_not_depend_on_visiting_order() {
 
 #[test]
 fn many_dimensions_and_indices_beyond_the_tables_stay_valid() {
-    for kind in SamplerKind::ALL {
+    for &kind in SamplerKind::all() {
         let mut s = PixelSampler::new(kind, 1, 4, true);
         for index in [0u32, 3, 70_000, u32::MAX] {
             s.start(u32::MAX, index);

@@ -10,7 +10,7 @@
 
 use std::f64::consts::PI;
 
-use embrace::accel::{self, Accel};
+use embrace::accel::{self, Accel, Backend};
 use embrace::env::{Environment, Mapping};
 use embrace::integrator::{Integrator, Rendered, Settings, Strategy};
 use embrace::sampling::{measure_rejection_efficiency, rejection_sample, PowerDensity, SamplerKind};
@@ -251,7 +251,7 @@ fn plane_strategy_errors(what: &str, w: usize, h: usize, texels: Vec<Rgb>) -> [f
     let reference = rho as f64 / PI * plane_irradiance(w, h, &texels);
     let env = Environment::from_texels(w, h, texels, Mapping::LatLong, 1.0, 0.0).expect("map");
     let (_dir, scene) = plane_from_above(MaterialData::phong("diffuse", [rho; 3], [0.0; 3], 0.0));
-    let acc = accel::build(&scene, None).expect("accel");
+    let acc = accel::build(&scene, Backend::default()).expect("accel");
     let (size, spp) = (32, 16);
     let reference = vec![reference; (size * size) as usize];
     let mut err = [0.0; 3];
@@ -328,7 +328,7 @@ fn case2_near_mirror_defeats_env_sampling() {
     });
     let (_dir, scene) =
         plane(MaterialData::phong("mirror", [0.0; 3], [0.9; 3], 1e4), 20.0, Vec3::new(0.0, 1.0, 2.0), Vec3::ZERO, 40.0);
-    let acc = accel::build(&scene, None).expect("accel");
+    let acc = accel::build(&scene, Backend::default()).expect("accel");
     let (size, spp) = (32, 16);
     let reference =
         render(&scene, acc.as_ref(), &env, settings(&scene, size, 1024, Strategy::Bsdf, SamplerKind::Random, 1000));
@@ -464,7 +464,7 @@ fn case4_unscrambled_qmc_gives_structured_error() {
         camera: Some((Vec3::new(0.0, 0.0, 2.6), Vec3::ZERO, 40.0)),
         environment: None,
     });
-    let acc = accel::build(&scene, None).expect("accel");
+    let acc = accel::build(&scene, Backend::default()).expect("accel");
     let size = 32;
     let cam = scene.camera(None, 1.0).expect("camera");
     // Interior pixels: all four corners' rays hit the sphere (convex, so the whole pixel does).
@@ -554,8 +554,8 @@ fn case5_degenerate_triangles() {
     });
     assert_eq!(scene.triangle_count(), 2 + 48, "the loader must keep the degenerate triangles");
     let env = Environment::uniform(Rgb::ONE);
-    for backend in accel::COMPILED {
-        let acc = accel::build(&scene, Some(backend)).expect("accel");
+    for &backend in accel::COMPILED {
+        let acc = accel::build(&scene, backend).expect("accel");
         for strategy in STRATEGIES {
             let out = extreme(&scene, acc.as_ref(), &env, strategy, 1);
             check_exact(
@@ -584,8 +584,8 @@ fn case5_grazing_rays() {
     );
     let env = Environment::uniform(Rgb::ONE);
     let half = EXTREME_SIZE / 2;
-    for backend in accel::COMPILED {
-        let acc = accel::build(&scene, Some(backend)).expect("accel");
+    for &backend in accel::COMPILED {
+        let acc = accel::build(&scene, backend).expect("accel");
         for strategy in STRATEGIES {
             let out = extreme(&scene, acc.as_ref(), &env, strategy, 2);
             let what = format!("grazing {backend} {}", strategy.name());
@@ -628,7 +628,7 @@ fn case5_shading_normals_facing_away() {
         environment: None,
     });
     let env = Environment::uniform(Rgb::ONE);
-    let acc = accel::build(&scene, None).expect("accel");
+    let acc = accel::build(&scene, Backend::default()).expect("accel");
     let cam = scene.camera(None, 1.0).expect("camera");
     let lit = rho * (1.0 + tau.cos()) / 2.0;
     let expected = |x, y| {
@@ -666,7 +666,7 @@ fn case5_all_black_map() {
         camera: Some((Vec3::new(0.0, 1.0, 2.5), Vec3::new(0.0, 0.35, 0.0), 40.0)),
         environment: None,
     });
-    let acc = accel::build(&scene, None).expect("accel");
+    let acc = accel::build(&scene, Backend::default()).expect("accel");
     for strategy in STRATEGIES {
         let out = extreme(&scene, acc.as_ref(), &env, strategy, 4);
         assert_eq!(out.fell_back, strategy != Strategy::Bsdf);
@@ -690,7 +690,7 @@ fn case5_one_texel_map_is_a_furnace() {
         materials: vec![MaterialData::phong("diffuse", [rho; 3], [0.0; 3], 0.0)],
         ..Default::default()
     });
-    let acc = accel::build(&scene, None).expect("accel");
+    let acc = accel::build(&scene, Backend::default()).expect("accel");
     let cam = scene.camera(None, 1.0).expect("camera");
     let hits = |x, y| {
         corners(&cam, EXTREME_SIZE, x, y).map(|d| acc.intersect(&embrace::accel::Ray::new(cam.position, d)).is_some())
@@ -731,7 +731,7 @@ fn case5_dynamic_range_1e8() {
     let (w, h) = (64, 32);
     let rho = 0.8f32;
     let (_dir, scene) = plane_from_above(MaterialData::phong("diffuse", [rho; 3], [0.0; 3], 0.0));
-    let acc = accel::build(&scene, None).expect("accel");
+    let acc = accel::build(&scene, Backend::default()).expect("accel");
     for (name, row) in [("above", 10usize), ("below", 22usize)] {
         let mut texels = vec![Rgb::splat(1e-4); w * h];
         texels[row * w + 20] = Rgb::splat(1e4);
@@ -766,7 +766,7 @@ fn check_phong_furnace(name: &str, rd: f32, rs: f32, n: f32, strategies: &[(Stra
     let p = scene.materials[0].phong_at(None);
     assert_eq!((p.rho_d().x, p.rho_s().x, p.exponent()), (rd, rs, n), "{name}: the material was changed");
     let env = Environment::uniform(Rgb::ONE);
-    let acc = accel::build(&scene, None).expect("accel");
+    let acc = accel::build(&scene, Backend::default()).expect("accel");
     let cam = scene.camera(None, 1.0).expect("camera");
     let expected: Vec<f32> = (0..EXTREME_SIZE * EXTREME_SIZE)
         .map(|k| {

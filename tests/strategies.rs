@@ -3,7 +3,7 @@
 
 mod common;
 
-use embrace::accel;
+use embrace::accel::{self, Backend};
 use embrace::env::{Environment, Mapping};
 use embrace::integrator::{Integrator, Settings, Strategy};
 use embrace::sampling::SamplerKind;
@@ -39,7 +39,7 @@ fn bsdf_env_and_mis_agree_within_noise() {
         p
     });
     let (env, _) = Environment::load(&map, Mapping::LatLong, 1.0, 30.0, true).expect("env");
-    let acc = accel::build(&scene, None).expect("accel");
+    let acc = accel::build(&scene, Backend::default()).expect("accel");
     let size = 32;
     let mut results = Vec::new();
     for strategy in [Strategy::Bsdf, Strategy::Env, Strategy::Mis] {

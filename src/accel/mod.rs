@@ -84,40 +84,56 @@ pub trait Accel: Send + Sync {
 /// Rays per packet in [`Accel::intersect_packet`].
 pub const PACKET: usize = 16;
 
+/// The intersection backends of `--backend`, compiled or not (see [`COMPILED`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, clap::ValueEnum)]
+pub enum Backend {
+    /// Intel Embree, through our bindgen bindings (cargo feature `embree`).
+    Embree,
+    /// The pure-Rust BVH of the `obvhs` crate (cargo feature `obvhs`).
+    Obvhs,
+}
+
+crate::choice::named_choice!(Backend, "backend");
+
 /// The backends this binary was compiled with, in order of preference.
-pub const COMPILED: &[&str] = &[
+pub const COMPILED: &[Backend] = &[
     #[cfg(feature = "embree")]
-    "embree",
+    Backend::Embree,
     #[cfg(feature = "obvhs")]
-    "obvhs",
+    Backend::Obvhs,
 ];
 
-/// Builds the named backend (or the first compiled one) over the scene.
-pub fn build<'a>(scene: &'a Scene, backend: Option<&str>) -> Result<Box<dyn Accel + 'a>> {
-    let name = match backend {
-        Some(n) => n,
-        None => COMPILED.first().copied().ok_or_else(|| Error::input("no backend compiled"))?,
-    };
-    match name {
-        #[cfg(feature = "embree")]
-        "embree" => Ok(Box::new(embree::EmbreeAccel::new(scene)?)),
-        #[cfg(feature = "obvhs")]
-        "obvhs" => Ok(Box::new(obvhs::ObvhsAccel::new(scene)?)),
-        other => build_check(other).and_then(|()| Err(Error::internal("backend listed but not built"))),
+impl Default for Backend {
+    /// The first compiled backend (`--backend`'s default).
+    fn default() -> Self {
+        COMPILED.first().copied().unwrap_or(Backend::Obvhs)
     }
 }
 
-/// Ok when `name` is a backend compiled into this binary; else the error [`build`] would give.
-pub fn build_check(name: &str) -> Result<()> {
-    if COMPILED.contains(&name) {
-        return Ok(());
+impl Backend {
+    /// Ok when this binary has the backend; else an input error that names its cargo feature.
+    pub fn check_compiled(self) -> Result<()> {
+        if COMPILED.contains(&self) {
+            return Ok(());
+        }
+        let compiled: Vec<String> = COMPILED.iter().map(|b| b.name()).collect();
+        Err(Error::input(format!(
+            "--backend {self}: this binary was built without the `{self}` cargo feature (rebuild with `--features {self}`; compiled: {})",
+            compiled.join(", ")
+        )))
     }
-    match name {
-        "embree" | "obvhs" => Err(Error::input(format!(
-            "--backend {name}: this binary was built without the `{name}` cargo feature (rebuild with `--features {name}`; compiled: {})",
-            COMPILED.join(", ")
-        ))),
-        other => Err(Error::input(format!("--backend {other}: unknown backend (expected embree or obvhs)"))),
+}
+
+/// Builds `backend` over the scene (an input error when it was not compiled).
+pub fn build(scene: &Scene, backend: Backend) -> Result<Box<dyn Accel + '_>> {
+    backend.check_compiled()?;
+    match backend {
+        #[cfg(feature = "embree")]
+        Backend::Embree => Ok(Box::new(embree::EmbreeAccel::new(scene)?)),
+        #[cfg(feature = "obvhs")]
+        Backend::Obvhs => Ok(Box::new(obvhs::ObvhsAccel::new(scene)?)),
+        #[allow(unreachable_patterns)]
+        _ => Err(Error::internal(format!("backend {backend} listed as compiled but not built"))),
     }
 }
 

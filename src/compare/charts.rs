@@ -174,7 +174,7 @@ where
         let c = PALETTE[mi % PALETTE.len()];
         area.draw(&PathElement::new([(8, y), (32, y)], c.stroke_width(3))).map_err(draw_err)?;
         area.draw(&Circle::new((20, y), 3, c.filled())).map_err(draw_err)?;
-        area.draw(&Text::new(m.label.clone(), (40, y - 7), font.clone())).map_err(draw_err)?;
+        area.draw(&Text::new(m.to_string(), (40, y - 7), font.clone())).map_err(draw_err)?;
         y += 22;
     }
     let note = (FAMILY, 11).into_font().color(&BLACK.mix(0.7));
@@ -271,7 +271,7 @@ pub fn write_grid(o: &Outcome, path: &Path) -> Result<()> {
         let col_x = |col: u32| (LABEL_W + col * (cw + GAP)) as i32;
         root.draw(&Text::new("reference", (col_x(0), 4), font.clone())).map_err(draw_err)?;
         for (mi, m) in o.methods.iter().enumerate() {
-            root.draw(&Text::new(m.label.clone(), (col_x(mi as u32 + 1), 4), font.clone())).map_err(draw_err)?;
+            root.draw(&Text::new(m.to_string(), (col_x(mi as u32 + 1), 4), font.clone())).map_err(draw_err)?;
         }
         for (r, &bi) in rows.iter().enumerate() {
             let y = (HEADER_H + r as u32 * (ch + CAPTION_H + GAP)) as i32;

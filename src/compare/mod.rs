@@ -1,6 +1,9 @@
 //! `embrace compare`: renders each method (strategy/sampler[/backend]) at each budget (samples
 //! per pixel or seconds) and seed, measures seconds, rays and error against a reference, and
 //! writes a CSV, a summary, error charts and an image grid into the output folder.
+//!
+//! It reaches the integrator through [`crate::job`], as `render` does: one job (scene,
+//! environment, settings) whose settings each method and seed vary.
 
 mod charts;
 pub mod metrics;
@@ -9,14 +12,14 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use crate::accel::{self, Accel};
-use crate::cli::{environment_from, time_mode_strata, CompareArgs, EnvFlags};
-use crate::env::Environment;
+use clap::Args;
+
+use crate::accel::{self, Accel, Backend};
 use crate::error::{Error, Result};
 use crate::film::{self, Film};
-use crate::integrator::{Integrator, Rendered, Settings, Strategy};
+use crate::integrator::{Budget, Progressive, Settings, Strategy};
+use crate::job::{EnvironmentOptions, ImageOptions, RenderJob, RenderOptions, TraceOptions};
 use crate::sampling::SamplerKind;
-use crate::scene::{Camera, Scene};
 use crate::Rgb;
 
 pub use metrics::{cost_to_reach, errors, Errors, Reach, REL_EPS};
@@ -27,6 +30,56 @@ pub const DEFAULT_REFERENCE_SPP: u32 = 4096;
 /// Seed of the rendered reference: far from the seeds 0..K of the measured renders, so that the
 /// reference's own noise is independent of theirs and does not hide their error.
 pub const REFERENCE_SEED: u64 = 0x7265_6665_7265_6e63;
+
+/// The method a rendered reference uses.
+pub const REFERENCE: Method = Method { strategy: Strategy::Mis, sampler: SamplerKind::Sobol, backend: None };
+
+/// Arguments of `embrace compare`: methods × budgets × seeds measured against a reference.
+#[derive(Args, Debug, Clone)]
+#[command(mut_arg("width", |a| a.default_value("160")), mut_arg("height", |a| a.default_value("120")))]
+pub struct CompareArgs {
+    /// The scene (.gltf or .glb).
+    pub scene: PathBuf,
+    /// Reference image (OpenEXR of the same size) instead of rendering one.
+    #[arg(long, conflicts_with = "reference_spp")]
+    pub reference: Option<PathBuf>,
+    /// Samples per pixel of the rendered reference (mis/sobol) [default: 4096].
+    #[arg(long)]
+    pub reference_spp: Option<u32>,
+    /// Comma-separated methods strategy/sampler[/backend], e.g. mis/sobol,bsdf/random/obvhs.
+    #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = parse_method)]
+    pub methods: Vec<Method>,
+    /// Comma-separated sample counts per pixel, e.g. 1,4,16,64.
+    #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = parse_spp, conflicts_with = "times")]
+    pub spp: Vec<u32>,
+    /// Comma-separated time budgets in seconds (progressive renders), e.g. 0.25,0.5,1,2.
+    #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = parse_seconds)]
+    pub times: Vec<f64>,
+    /// Seeds per budget in the lower half of the budget range (larger budgets get one).
+    #[arg(long, default_value_t = 4)]
+    pub seeds: u32,
+    /// Output folder for the CSVs, charts, grid and cached reference.
+    #[arg(long, default_value = "compare")]
+    pub out: PathBuf,
+    /// Size and camera.
+    #[command(flatten)]
+    pub image: ImageOptions,
+    /// The `--env*` flags.
+    #[command(flatten)]
+    pub environment: EnvironmentOptions,
+    /// Depth and threads.
+    #[command(flatten)]
+    pub trace: TraceOptions,
+    /// Crop of the image grid as X,Y,W,H [default: a centred square of side min(W,H)/2, at most 48].
+    #[arg(long, value_name = "X,Y,W,H", value_delimiter = ',')]
+    pub crop: Option<Vec<u32>>,
+    /// Relative MSE whose time and spp the summary interpolates.
+    #[arg(long, default_value_t = 0.05)]
+    pub target: f64,
+    /// No per-render lines on stderr.
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
+}
 
 /// Columns of `results.csv`, in order.
 pub const CSV_COLUMNS: [&str; 14] = [
@@ -47,48 +100,63 @@ pub const CSV_COLUMNS: [&str; 14] = [
 ];
 
 /// One method of `--methods`: a strategy, a sampler and optionally a backend.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Method {
-    /// The text as given (normalised), e.g. `mis/sobol/embree`.
-    pub label: String,
     /// Light-gathering strategy.
     pub strategy: Strategy,
     /// Sample generator.
     pub sampler: SamplerKind,
     /// Intersection backend; None is the first compiled.
-    pub backend: Option<String>,
+    pub backend: Option<Backend>,
+}
+
+impl std::fmt::Display for Method {
+    /// `strategy/sampler[/backend]`, the label of charts and CSVs.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.strategy, self.sampler)?;
+        match self.backend {
+            Some(b) => write!(f, "/{b}"),
+            None => Ok(()),
+        }
+    }
 }
 
 impl std::str::FromStr for Method {
     type Err = Error;
 
-    /// Parses `strategy/sampler[/backend]`; the error names the method and what is wrong.
+    /// Parses `strategy/sampler[/backend]`; the error says what is wrong.
     fn from_str(text: &str) -> Result<Self> {
-        let t = text.trim();
-        let parts: Vec<&str> = t.split('/').map(str::trim).collect();
-        let bad = |what: String| Error::input(format!("--methods '{t}': {what}"));
+        let parts: Vec<&str> = text.trim().split('/').map(str::trim).collect();
         if !(2..=3).contains(&parts.len()) || parts.iter().any(|p| p.is_empty()) {
-            return Err(bad("expected strategy/sampler[/backend], e.g. mis/sobol or bsdf/random/obvhs".into()));
+            return Err(Error::input("expected strategy/sampler[/backend], e.g. mis/sobol or bsdf/random/obvhs"));
         }
-        let strategy: Strategy = parts[0].parse().map_err(bad)?;
-        let sampler: SamplerKind = parts[1].parse().map_err(|e: Error| bad(e.to_string()))?;
-        let backend = parts.get(2).map(|b| b.to_string());
-        if let Some(b) = &backend {
-            accel::build_check(b).map_err(|e| bad(e.to_string()))?;
+        let backend: Option<Backend> = parts.get(2).map(|b| b.parse()).transpose()?;
+        if let Some(b) = backend {
+            b.check_compiled()?;
         }
-        Ok(Method { label: parts.join("/"), strategy, sampler, backend })
+        Ok(Method { strategy: parts[0].parse()?, sampler: parts[1].parse()?, backend })
     }
 }
 
-/// Parses a comma-separated `--methods` list (non-empty, no repeats).
-pub fn parse_methods(list: &str) -> Result<Vec<Method>> {
-    let methods = split_list("--methods", list)?.into_iter().map(str::parse).collect::<Result<Vec<Method>>>()?;
-    for (i, m) in methods.iter().enumerate() {
-        if methods[..i].contains(m) {
-            return Err(Error::input(format!("--methods: '{}' is listed twice", m.label)));
-        }
+/// `--methods`' item parser.
+fn parse_method(text: &str) -> Result<Method> {
+    text.parse()
+}
+
+/// `--spp`'s item parser: a whole number ≥ 1.
+fn parse_spp(text: &str) -> Result<u32> {
+    match text.trim().parse::<u32>() {
+        Ok(n) if n > 0 => Ok(n),
+        _ => Err(Error::input("need a whole number ≥ 1")),
     }
-    Ok(methods)
+}
+
+/// `--times`' item parser: a positive number of seconds.
+fn parse_seconds(text: &str) -> Result<f64> {
+    match text.trim().parse::<f64>() {
+        Ok(t) if t.is_finite() && t > 0.0 => Ok(t),
+        _ => Err(Error::input("need a positive number of seconds")),
+    }
 }
 
 /// What a budget counts: samples per pixel or seconds of progressive rendering.
@@ -126,47 +194,24 @@ impl Budgets {
     }
 }
 
-/// Parses `--spp` or `--times` (exactly one): positive values, sorted, repeats removed.
-pub fn parse_budgets(spp: Option<&str>, times: Option<&str>) -> Result<Budgets> {
-    match (spp, times) {
-        (Some(_), Some(_)) => Err(Error::input("--spp and --times cannot be used together")),
-        (None, None) => Err(Error::input("need a list of budgets: --spp 1,4,16,... or --times 0.5,1,2,...")),
-        (Some(list), None) => {
-            let mut v = split_list("--spp", list)?
-                .into_iter()
-                .map(|x| match x.parse::<u32>() {
-                    Ok(n) if n > 0 => Ok(n),
-                    _ => Err(Error::input(format!("--spp '{x}': need a whole number ≥ 1"))),
-                })
-                .collect::<Result<Vec<u32>>>()?;
+/// The budgets of `--spp` or `--times` (exactly one list): sorted, repeats removed.
+pub fn budgets(spp: &[u32], times: &[f64]) -> Result<Budgets> {
+    match (spp.is_empty(), times.is_empty()) {
+        (false, false) => Err(Error::input("--spp and --times cannot be used together")),
+        (true, true) => Err(Error::input("need a list of budgets: --spp 1,4,16,... or --times 0.5,1,2,...")),
+        (false, true) => {
+            let mut v = spp.to_vec();
             v.sort_unstable();
             v.dedup();
             Ok(Budgets::Spp(v))
         }
-        (None, Some(list)) => {
-            let mut v = split_list("--times", list)?
-                .into_iter()
-                .map(|x| match x.parse::<f64>() {
-                    Ok(t) if t.is_finite() && t > 0.0 => Ok(t),
-                    _ => Err(Error::input(format!("--times '{x}': need a positive number of seconds"))),
-                })
-                .collect::<Result<Vec<f64>>>()?;
+        (true, false) => {
+            let mut v = times.to_vec();
             v.sort_by(f64::total_cmp);
             v.dedup();
             Ok(Budgets::Times(v))
         }
     }
-}
-
-fn split_list<'s>(flag: &str, list: &'s str) -> Result<Vec<&'s str>> {
-    if list.trim().is_empty() {
-        return Err(Error::input(format!("{flag}: empty list")));
-    }
-    let items: Vec<&str> = list.split(',').map(str::trim).collect();
-    if items.iter().any(|s| s.is_empty()) {
-        return Err(Error::input(format!("{flag} '{list}': empty item in the list")));
-    }
-    Ok(items)
 }
 
 /// Seeds rendered at `budget`: `k` in the lower half of the budget range (on a log scale, where
@@ -194,24 +239,26 @@ pub struct Crop {
     pub h: u32,
 }
 
-/// Parses `--crop X,Y,W,H` (inside a W×H image), or the default centred square.
-pub fn parse_crop(text: Option<&str>, width: u32, height: u32) -> Result<Crop> {
-    let Some(text) = text else {
-        let side = (width.min(height) / 2).clamp(1, 48);
-        return Ok(Crop { x: (width - side) / 2, y: (height - side) / 2, w: side, h: side });
-    };
-    let v: Option<Vec<u32>> = split_list("--crop", text)?.into_iter().map(|x| x.parse().ok()).collect();
-    match v.as_deref() {
-        Some(&[x, y, w, h])
-            if w > 0
-                && h > 0
-                && x.checked_add(w).is_some_and(|r| r <= width)
-                && y.checked_add(h).is_some_and(|b| b <= height) =>
-        {
-            Ok(Crop { x, y, w, h })
-        }
-        _ => {
-            Err(Error::input(format!("--crop '{text}': need X,Y,W,H of a non-empty rectangle inside {width}×{height}")))
+impl Crop {
+    /// `--crop X,Y,W,H` (inside a `width`×`height` image), or the default centred square.
+    pub fn new(items: Option<&[u32]>, width: u32, height: u32) -> Result<Crop> {
+        let Some(items) = items else {
+            let side = (width.min(height) / 2).clamp(1, 48);
+            return Ok(Crop { x: (width - side) / 2, y: (height - side) / 2, w: side, h: side });
+        };
+        match *items {
+            [x, y, w, h]
+                if w > 0
+                    && h > 0
+                    && x.checked_add(w).is_some_and(|r| r <= width)
+                    && y.checked_add(h).is_some_and(|b| b <= height) =>
+            {
+                Ok(Crop { x, y, w, h })
+            }
+            _ => Err(Error::input(format!(
+                "--crop {}: need X,Y,W,H of a non-empty rectangle inside {width}×{height}",
+                items.iter().map(u32::to_string).collect::<Vec<_>>().join(",")
+            ))),
         }
     }
 }
@@ -222,7 +269,7 @@ pub struct Row {
     /// Index into the methods.
     pub method: usize,
     /// The backend that traced the rays.
-    pub backend: String,
+    pub backend: Backend,
     /// The budget (spp or seconds).
     pub budget: f64,
     /// Seed of the render.
@@ -282,75 +329,129 @@ impl Outcome {
     }
 }
 
+/// What `compare` was asked, checked before anything is rendered.
+struct Plan {
+    methods: Vec<Method>,
+    budgets: Budgets,
+    crop: Crop,
+}
+
+impl Plan {
+    /// Everything that can be wrong with the arguments, found before any file is read.
+    fn new(args: &CompareArgs) -> Result<Self> {
+        if args.methods.is_empty() {
+            return Err(Error::input("need --methods LIST, e.g. --methods mis/sobol,bsdf/sobol,env/sobol"));
+        }
+        for (i, m) in args.methods.iter().enumerate() {
+            if args.methods[..i].contains(m) {
+                return Err(Error::input(format!("--methods: '{m}' is listed twice")));
+            }
+        }
+        let budgets = budgets(&args.spp, &args.times)?;
+        if args.seeds == 0 {
+            return Err(Error::input("--seeds 0: need at least one seed"));
+        }
+        if args.reference_spp == Some(0) {
+            return Err(Error::input("--reference-spp 0: need at least one sample per pixel"));
+        }
+        if !(args.target.is_finite() && args.target > 0.0) {
+            return Err(Error::input(format!("--target {}: need a positive relative MSE", args.target)));
+        }
+        let crop = Crop::new(args.crop.as_deref(), args.image.width, args.image.height)?;
+        Ok(Plan { methods: args.methods.clone(), budgets, crop })
+    }
+}
+
 /// `embrace compare`: parse, render the reference (or read/reuse it), measure, write.
 pub fn run(args: &CompareArgs) -> Result<()> {
-    // Everything that can be wrong with the arguments fails before any rendering.
-    let methods = parse_methods(
-        args.methods
-            .as_deref()
-            .ok_or_else(|| Error::input("need --methods LIST, e.g. --methods mis/sobol,bsdf/sobol,env/sobol"))?,
-    )?;
-    let budgets = parse_budgets(args.spp.as_deref(), args.times.as_deref())?;
-    if args.seeds == 0 {
-        return Err(Error::input("--seeds 0: need at least one seed"));
-    }
-    crate::cli::check_image_args(args.width, args.height, args.max_depth, args.threads)?;
-    if args.reference_spp == Some(0) {
-        return Err(Error::input("--reference-spp 0: need at least one sample per pixel"));
-    }
-    if !(args.target.is_finite() && args.target > 0.0) {
-        return Err(Error::input(format!("--target {}: need a positive relative MSE", args.target)));
-    }
-    let crop = parse_crop(args.crop.as_deref(), args.width, args.height)?;
+    let plan = Plan::new(args)?;
     crate::plot::load_font()?;
     std::fs::create_dir_all(&args.out).map_err(|e| Error::file(&args.out, format!("cannot create folder: {e}")))?;
     crate::film::check_writable(&args.out.join("results.csv"))?;
 
-    let scene = Scene::load(&args.scene)?;
-    let flags = args.environment.clone();
-    let (env, env_path, _) = environment_from(&flags, &scene)?;
-    let camera = scene.camera(args.camera, args.width as f32 / args.height as f32)?;
-    let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let ctx = Context { scene: &scene, env: &env, camera, threads, args };
-
+    let render = RenderOptions { trace: args.trace.clone(), ..Default::default() };
+    let job = RenderJob::load(&args.scene, &args.image, &args.environment, &render, Budget::Spp(1))?;
     let (reference, reference_label) = match &args.reference {
-        Some(path) => (read_reference(path, args.width, args.height)?, format!("reference {}", path.display())),
+        Some(path) => {
+            (read_reference(path, args.image.width, args.image.height)?, format!("reference {}", path.display()))
+        }
         None => {
             let spp = args.reference_spp.unwrap_or(DEFAULT_REFERENCE_SPP);
-            (cached_reference(&ctx, &flags, env_path.as_deref(), spp)?, format!("reference mis/sobol, {spp} spp"))
+            (cached_reference(&job, args, spp)?, format!("reference {REFERENCE}, {spp} spp"))
         }
     };
+    let accels = build_accels(&job, &plan.methods)?;
+    let (rows, images) = measure(&job, &accels, &plan, &reference, args)?;
 
-    // One BVH per backend, built once: build time is not part of any method's seconds.
-    let mut accels: BTreeMap<String, Box<dyn Accel + '_>> = BTreeMap::new();
-    for m in &methods {
-        let key = m.backend.clone().unwrap_or_default();
-        if let std::collections::btree_map::Entry::Vacant(slot) = accels.entry(key) {
-            let a = accel::build(&scene, m.backend.as_deref())?;
-            // A throw-away 1-spp render, so that the first measured render does not pay for
-            // cold caches and thread start-up.
-            ctx.render(a.as_ref(), m, 1, 0)?;
+    let stem = args.scene.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let outcome = Outcome {
+        methods: plan.methods,
+        budgets: plan.budgets,
+        rows,
+        reference,
+        reference_label,
+        images,
+        crop: plan.crop,
+        title: format!("{stem}, {}×{}", args.image.width, args.image.height),
+    };
+    write_outcome(&outcome, args)
+}
+
+/// One BVH per backend the methods use, built once (build time is not part of any method's
+/// seconds) and warmed up by a throw-away 1-spp render, so that the first measured render does
+/// not pay for cold caches and thread start-up.
+fn build_accels<'a>(job: &'a RenderJob, methods: &[Method]) -> Result<BTreeMap<Backend, Box<dyn Accel + 'a>>> {
+    let mut accels = BTreeMap::new();
+    for m in methods {
+        let backend = m.backend.unwrap_or_default();
+        if let std::collections::btree_map::Entry::Vacant(slot) = accels.entry(backend) {
+            let a = accel::build(&job.scene, backend)?;
+            render_method(job, a.as_ref(), m, Budget::Spp(1), 0)?;
             slot.insert(a);
         }
     }
+    Ok(accels)
+}
 
-    let values = budgets.values();
+/// The job's settings for method `m` at `budget` and `seed`.
+fn settings_for(job: &RenderJob, m: &Method, budget: Budget, seed: u64) -> Settings {
+    Settings { strategy: m.strategy, sampler: m.sampler, seed, spp: budget.strata(m.sampler), ..job.settings.clone() }
+}
+
+fn render_method(job: &RenderJob, acc: &dyn Accel, m: &Method, budget: Budget, seed: u64) -> Result<Progressive> {
+    job.integrator(acc, settings_for(job, m, budget, seed))?.run(budget, &|_| {})
+}
+
+/// The CSV rows of every (method, budget, seed) and each (method, budget)'s seed-0 image.
+type Measured = (Vec<Row>, BTreeMap<(usize, usize), Film>);
+
+/// Renders every (method, budget, seed) and measures it against `reference`.
+fn measure(
+    job: &RenderJob,
+    accels: &BTreeMap<Backend, Box<dyn Accel + '_>>,
+    plan: &Plan,
+    reference: &Film,
+    args: &CompareArgs,
+) -> Result<Measured> {
+    let values = plan.budgets.values();
     let mut rows = Vec::new();
     let mut images = BTreeMap::new();
-    for (mi, m) in methods.iter().enumerate() {
-        let acc = accels[&m.backend.clone().unwrap_or_default()].as_ref();
+    for (mi, m) in plan.methods.iter().enumerate() {
+        let backend = m.backend.unwrap_or_default();
+        let acc = accels[&backend].as_ref();
         for (bi, &b) in values.iter().enumerate() {
+            let budget = match plan.budgets {
+                Budgets::Spp(_) => Budget::Spp(b as u32),
+                Budgets::Times(_) => Budget::Seconds(b),
+            };
             for seed in 0..seeds_for(b, &values, args.seeds) as u64 {
-                let (rendered, spp) = match &budgets {
-                    Budgets::Spp(_) => (ctx.render(acc, m, b as u32, seed)?, b as u32),
-                    Budgets::Times(_) => ctx.render_time(acc, m, b, seed)?,
-                };
+                let Progressive { rendered, spp } = render_method(job, acc, m, budget, seed)?;
                 let e = errors(&rendered.film.pixels, &reference.pixels);
                 if !args.quiet {
                     eprintln!(
                         "compare: {:<22} {:>10} seed {seed}: {spp:>6} spp {:>8.3} s  rmse {:.4e}  relMSE {:.4e}",
-                        m.label,
-                        budgets.label(b),
+                        m.to_string(),
+                        plan.budgets.label(b),
                         rendered.seconds,
                         e.rmse,
                         e.rel_mse
@@ -358,7 +459,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
                 }
                 rows.push(Row {
                     method: mi,
-                    backend: acc.name().to_string(),
+                    backend,
                     budget: b,
                     seed,
                     spp,
@@ -372,64 +473,25 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             }
         }
     }
+    Ok((rows, images))
+}
 
-    let stem = args.scene.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    let outcome = Outcome {
-        methods,
-        budgets,
-        rows,
-        reference,
-        reference_label,
-        images,
-        crop,
-        title: format!("{stem}, {}×{}", args.width, args.height),
-    };
+/// Writes the CSVs, charts and grid into `--out`, and the summary table on stderr.
+fn write_outcome(outcome: &Outcome, args: &CompareArgs) -> Result<()> {
     let out = &args.out;
-    film::write_bytes(&out.join("results.csv"), results_csv(&outcome).as_bytes())?;
-    let summary = summary_csv(&outcome, args.target);
+    film::write_bytes(&out.join("results.csv"), results_csv(outcome).as_bytes())?;
+    let summary = summary_csv(outcome, args.target);
     film::write_bytes(&out.join("summary.csv"), summary.as_bytes())?;
-    charts::write_charts(&outcome, out)?;
-    charts::write_grid(&outcome, &out.join("grid.png"))?;
+    charts::write_charts(outcome, out)?;
+    charts::write_grid(outcome, &out.join("grid.png"))?;
     if !args.quiet {
-        eprint!("{}", summary_table(&outcome, args.target));
+        eprint!("{}", summary_table(outcome, args.target));
         eprintln!(
             "compare: wrote {} (results.csv, summary.csv, error_vs_time.svg/png, error_vs_spp.svg/png, grid.png)",
             out.display()
         );
     }
     Ok(())
-}
-
-/// What every render of a comparison shares.
-struct Context<'a> {
-    scene: &'a Scene,
-    env: &'a Environment,
-    camera: Camera,
-    threads: usize,
-    args: &'a CompareArgs,
-}
-
-impl Context<'_> {
-    fn settings(&self, m: &Method, spp: u32, seed: u64) -> Settings {
-        Settings {
-            max_depth: self.args.max_depth,
-            strategy: m.strategy,
-            sampler: m.sampler,
-            seed,
-            threads: self.threads,
-            ..Settings::new(self.camera, self.args.width, self.args.height, spp)
-        }
-    }
-
-    fn render(&self, acc: &dyn Accel, m: &Method, spp: u32, seed: u64) -> Result<Rendered> {
-        Integrator::new(self.scene, acc, self.env, self.settings(m, spp, seed))?.render(&|_, _| {})
-    }
-
-    fn render_time(&self, acc: &dyn Accel, m: &Method, seconds: f64, seed: u64) -> Result<(Rendered, u32)> {
-        let settings = self.settings(m, time_mode_strata(m.sampler), seed);
-        let p = Integrator::new(self.scene, acc, self.env, settings)?.render_time(seconds, &|_, _| {})?;
-        Ok((p.rendered, p.spp))
-    }
 }
 
 /// Reads `--reference`: an OpenEXR of exactly the comparison's size with finite pixels.
@@ -450,11 +512,11 @@ fn fnv1a(state: u64, bytes: &[u8]) -> u64 {
     bytes.iter().fold(state, |h, &b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3))
 }
 
-/// The rendered reference (mis/sobol, `spp`, [`REFERENCE_SEED`]), read from the cache in the
+/// The rendered reference ([`REFERENCE`], `spp`, [`REFERENCE_SEED`]), read from the cache in the
 /// output folder when an earlier run made it for the same scene file contents, size, camera,
 /// depth, environment flags and map contents, and spp; rendered and cached otherwise.
-fn cached_reference(ctx: &Context, flags: &EnvFlags, env_path: Option<&Path>, spp: u32) -> Result<Film> {
-    let args = ctx.args;
+fn cached_reference(job: &RenderJob, args: &CompareArgs, spp: u32) -> Result<Film> {
+    let flags = &args.environment;
     let read = |p: &Path| std::fs::read(p).map_err(|e| Error::file(p, format!("cannot read: {e}")));
     let mut description = String::new();
     let _ = writeln!(description, "embrace compare reference v1");
@@ -462,44 +524,39 @@ fn cached_reference(ctx: &Context, flags: &EnvFlags, env_path: Option<&Path>, sp
     let _ = writeln!(
         description,
         "size {}x{} camera {:?} max_depth {}",
-        args.width, args.height, args.camera, args.max_depth
+        args.image.width, args.image.height, args.image.camera, args.trace.max_depth
     );
     let _ = writeln!(
         description,
         "env {:?} mapping {:?} scale {:?} rotate {:?} sanitize {}",
-        env_path.map(|p| p.display().to_string()),
-        flags.mapping,
+        job.environment_file.as_ref().map(|p| p.display().to_string()),
+        flags.mapping.map(|m| m.name()),
         flags.scale,
         flags.rotate,
         flags.sanitize
     );
-    let _ = writeln!(description, "method mis/sobol seed {REFERENCE_SEED} spp {spp}");
+    let _ = writeln!(description, "method {REFERENCE} seed {REFERENCE_SEED} spp {spp}");
     let mut key = fnv1a(0xcbf2_9ce4_8422_2325, description.as_bytes());
     key = fnv1a(key, &read(&args.scene)?);
-    if let Some(p) = env_path {
+    if let Some(p) = &job.environment_file {
         key = fnv1a(key, &read(p)?);
     }
     let path = args.out.join(format!("reference-{key:016x}.exr"));
     if path.exists() {
         // A damaged or foreign cache file is rendered again rather than trusted.
-        if let Ok(film) = read_reference(&path, args.width, args.height) {
+        if let Ok(film) = read_reference(&path, args.image.width, args.image.height) {
             if !args.quiet {
                 eprintln!("compare: reusing the cached reference {}", path.display());
             }
             return Ok(film);
         }
     }
-    let acc = accel::build(ctx.scene, None)?;
-    let m = Method { label: "mis/sobol".into(), strategy: Strategy::Mis, sampler: SamplerKind::Sobol, backend: None };
-    let r = Integrator::new(
-        ctx.scene,
-        acc.as_ref(),
-        ctx.env,
-        Settings { seed: REFERENCE_SEED, ..ctx.settings(&m, spp, 0) },
-    )?
-    .render(&|_, _| {})?;
+    let acc = accel::build(&job.scene, REFERENCE.backend.unwrap_or_default())?;
+    let budget = Budget::Spp(spp);
+    let settings = Settings { seed: REFERENCE_SEED, ..settings_for(job, &REFERENCE, budget, 0) };
+    let r = job.integrator(acc.as_ref(), settings)?.run(budget, &|_| {})?.rendered;
     if !args.quiet {
-        eprintln!("compare: rendered the reference ({spp} spp mis/sobol) in {:.2} s → {}", r.seconds, path.display());
+        eprintln!("compare: rendered the reference ({spp} spp {REFERENCE}) in {:.2} s → {}", r.seconds, path.display());
     }
     r.film.write_exr(&path)?;
     film::write_bytes(&path.with_extension("txt"), description.as_bytes())?;
@@ -515,7 +572,7 @@ pub fn results_csv(o: &Outcome) -> String {
         let _ = writeln!(
             s,
             "{},{},{},{},{},{},{},{},{:.6},{},{:.6e},{:.6e},{:.6e},{:.6e}",
-            m.label,
+            m,
             m.strategy.name(),
             m.sampler.name(),
             r.backend,
@@ -552,7 +609,7 @@ pub fn summary_csv(o: &Outcome, target: f64) -> String {
     let mut s = String::from("method,target_rel_mse,seconds_to_target,seconds_status,spp_to_target,spp_status\n");
     for (m, (t, n)) in o.methods.iter().zip(targets(o, target)) {
         let f = |v: Option<Reach>| v.map(|r| format!("{:.6},{}", r.cost(), r.status())).unwrap_or_else(|| ",".into());
-        let _ = writeln!(s, "{},{target},{},{}", m.label, f(t), f(n));
+        let _ = writeln!(s, "{m},{target},{},{}", f(t), f(n));
     }
     s
 }
@@ -572,7 +629,7 @@ fn summary_table(o: &Outcome, target: f64) -> String {
             }
             None => "-".into(),
         };
-        let _ = writeln!(s, "  {:<24} {:>14} {:>14}", m.label, f(t, "s"), f(n, "spp"));
+        let _ = writeln!(s, "  {:<24} {:>14} {:>14}", m.to_string(), f(t, "s"), f(n, "spp"));
     }
     s
 }

@@ -7,16 +7,15 @@
 
 use glam::{Vec2, Vec3};
 use std::f64::consts::PI;
-use std::fmt;
-use std::str::FromStr;
 
-/// The largest f32 below 1, so that a clamped coordinate floors into the last texel, not past it.
-const ONE_MINUS: f32 = 1.0 - f32::EPSILON / 2.0;
+use crate::sampling::ONE_MINUS_EPSILON;
 
-/// An environment-map parameterisation of the sphere of directions.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+/// An environment-map parameterisation of the sphere of directions (`--env-mapping`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, clap::ValueEnum)]
 pub enum Mapping {
     /// Equirectangular: u = atan2(x, −z)/2π wrapped into [0,1), v = acos(y)/π.
+    #[default]
+    #[value(name = "latlong")]
     LatLong,
     /// Debevec light probe: centre +Z, rim of the inscribed disk −Z, radius ∝ polar angle.
     Angular,
@@ -24,20 +23,9 @@ pub enum Mapping {
     Cube,
 }
 
+crate::choice::named_choice!(Mapping, "environment mapping");
+
 impl Mapping {
-    /// Every mapping with its command-line name, in the order error messages list them.
-    pub const ALL: [(Mapping, &'static str); 3] =
-        [(Mapping::LatLong, "latlong"), (Mapping::Angular, "angular"), (Mapping::Cube, "cube")];
-
-    /// The command-line name: `latlong`, `angular` or `cube`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Mapping::LatLong => "latlong",
-            Mapping::Angular => "angular",
-            Mapping::Cube => "cube",
-        }
-    }
-
     /// Whole-image uv ∈ [0,1)² of a direction in the map frame (any length; exactly −Z, which is
     /// the whole angular rim, goes to the rim point (0, ½) rather than SPEC's r = 0 centre).
     pub fn dir_to_uv(self, d: Vec3) -> Vec2 {
@@ -157,23 +145,6 @@ impl Mapping {
     }
 }
 
-impl fmt::Display for Mapping {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Mapping {
-    type Err = crate::error::Error;
-    /// Parses `latlong`, `angular` or `cube` (case-insensitive); the error lists the valid names.
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Mapping::ALL.iter().find(|(_, name)| name.eq_ignore_ascii_case(s.trim())).map(|(m, _)| *m).ok_or_else(|| {
-            let names: Vec<&str> = Mapping::ALL.iter().map(|(_, n)| *n).collect();
-            crate::error::Error::input(format!("unknown environment mapping '{s}' (valid: {})", names.join(", ")))
-        })
-    }
-}
-
 /// floor(x) as an index clamped to [0, n−1] (n ≥ 1); NaN goes to 0.
 fn floor_clamp(x: f64, n: usize) -> usize {
     if x.is_nan() || x <= 0.0 {
@@ -183,9 +154,9 @@ fn floor_clamp(x: f64, n: usize) -> usize {
     }
 }
 
-/// Clamp a coordinate into [0, 1) so that it floors into a texel of the image.
+/// Clamp a coordinate into [0, 1) so that it floors into a texel of the image, not past the last.
 fn clamp01(x: f64) -> f32 {
-    (x as f32).clamp(0.0, ONE_MINUS)
+    (x as f32).clamp(0.0, ONE_MINUS_EPSILON)
 }
 
 fn latlong_dir_to_uv(d: Vec3) -> Vec2 {

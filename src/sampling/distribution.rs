@@ -138,11 +138,6 @@ impl Distribution1D {
         self.total
     }
 
-    /// Alias of [`Distribution1D::integral`]: Σ wᵢ.
-    pub fn total(&self) -> f64 {
-        self.total
-    }
-
     /// The normalised CDF, n + 1 values from 0 to 1.
     pub fn cdf(&self) -> &[f64] {
         &self.cdf

@@ -6,12 +6,9 @@
 //! the order in which threads visit pixels.
 
 use super::distribution::ONE_MINUS_EPSILON;
-use crate::error::Error;
 use glam::Vec2;
 use rand_core::RngCore;
 use rand_pcg::Pcg32;
-use std::fmt;
-use std::str::FromStr;
 
 /// A source of uniform variates in [0,1) for one pixel sample at a time; dimensions are
 /// consumed in order (next_1d takes one, next_2d two) from 0 after each `start`.
@@ -25,52 +22,28 @@ pub trait Sampler {
 }
 
 /// The sample generators of `--sampler`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, clap::ValueEnum)]
 pub enum SamplerKind {
     /// Independent uniforms from PCG32 seeded by a hash of (seed, pixel, sample index).
     Random,
     /// Jittered nx×ny strata per 2D pair (nx·ny = spp), strata order permuted per dimension.
     Stratified,
     /// Latin hypercube: each axis of a pair permutes its own spp strata.
+    #[value(name = "nrooks")]
     NRooks,
     /// Radical inverse in the d-th prime base, random-digit scrambled per pixel.
     Halton,
     /// Owen-scrambled Sobol' (`sobol_burley`), seeded per pixel.
+    #[default]
     Sobol,
 }
 
+crate::choice::named_choice!(SamplerKind, "sampler");
+
 impl SamplerKind {
-    /// All kinds, in the order of the command line's help.
-    pub const ALL: [SamplerKind; 5] =
-        [SamplerKind::Random, SamplerKind::Stratified, SamplerKind::NRooks, SamplerKind::Halton, SamplerKind::Sobol];
-
-    /// The command-line name: random | stratified | nrooks | halton | sobol.
-    pub fn name(self) -> &'static str {
-        match self {
-            SamplerKind::Random => "random",
-            SamplerKind::Stratified => "stratified",
-            SamplerKind::NRooks => "nrooks",
-            SamplerKind::Halton => "halton",
-            SamplerKind::Sobol => "sobol",
-        }
-    }
-}
-
-impl fmt::Display for SamplerKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for SamplerKind {
-    type Err = Error;
-
-    /// Parses a [`SamplerKind::name`] (case-insensitive); the error lists the valid names.
-    fn from_str(s: &str) -> Result<Self, Error> {
-        SamplerKind::ALL.into_iter().find(|k| k.name().eq_ignore_ascii_case(s.trim())).ok_or_else(|| {
-            let names: Vec<&str> = SamplerKind::ALL.iter().map(|k| k.name()).collect();
-            Error::input(format!("unknown sampler '{s}' (expected one of: {})", names.join(", ")))
-        })
+    /// Every kind, in the order of the command line's help.
+    pub fn all() -> &'static [SamplerKind] {
+        <SamplerKind as clap::ValueEnum>::value_variants()
     }
 }
 
@@ -228,7 +201,6 @@ pub struct PixelSampler {
     nx: u32,
     ny: u32,
     key: u64,
-    pixel: u32,
     index: u32,
     dim: u32,
     rng: Pcg32,
@@ -256,7 +228,6 @@ impl PixelSampler {
             nx,
             ny,
             key: 0,
-            pixel: 0,
             index: 0,
             dim: 0,
             rng: Pcg32::new(0, 0),
@@ -277,19 +248,9 @@ impl PixelSampler {
         self.spp
     }
 
-    /// Strata (nx, ny) of a 2D pair for `stratified` (nx·ny = spp).
-    pub fn strata(&self) -> (u32, u32) {
-        (self.nx, self.ny)
-    }
-
     /// Dimensions consumed since `start`.
     pub fn dimension(&self) -> u32 {
         self.dim
-    }
-
-    /// The pixel and sample index of the current sample.
-    pub fn current(&self) -> (u32, u32) {
-        (self.pixel, self.index)
     }
 
     /// Hashed uniform for dimension d (used where a sequence runs out of dimensions/indices).
@@ -350,7 +311,6 @@ fn cell(stratum: u32, jitter: f32, n: u32) -> f32 {
 
 impl Sampler for PixelSampler {
     fn start(&mut self, pixel: u32, sample_index: u32) {
-        self.pixel = pixel;
         self.index = sample_index;
         self.dim = 0;
         self.sobol_set = 0;
@@ -408,14 +368,14 @@ mod tests {
 
     #[test]
     fn names_round_trip_and_errors_list_names() {
-        for k in SamplerKind::ALL {
+        for &k in SamplerKind::all() {
             assert_eq!(k.name().parse::<SamplerKind>().unwrap(), k);
         }
         let e = "owen".parse::<SamplerKind>().unwrap_err();
         let msg = e.to_string();
         assert!(msg.contains("owen") && msg.contains("random|stratified".replace('|', ", ").as_str()));
         assert!(msg.contains("halton") && msg.contains("sobol") && msg.contains("nrooks"));
-        assert!(matches!(e, Error::Input(_)));
+        assert!(matches!(e, crate::error::Error::Input(_)));
     }
 
     #[test]
@@ -452,7 +412,7 @@ mod tests {
     #[test]
     fn every_kind_stratifies_where_it_should_and_stays_in_range() {
         let spp = 64;
-        for kind in SamplerKind::ALL {
+        for &kind in SamplerKind::all() {
             let mut s = PixelSampler::new(kind, 3, spp, true);
             let mut first = vec![0u32; spp as usize];
             let mut base2 = vec![0u32; spp as usize];

@@ -315,7 +315,7 @@ fn root_environment(path: &Path, doc: &gltf::Document) -> Result<Option<Environm
     }
     Ok(Some(EnvironmentRef {
         path: path.parent().unwrap_or(Path::new(".")).join(e.uri),
-        mapping: e.mapping,
+        mapping: e.mapping.map(|m| m.parse()).transpose().map_err(|err: Error| Error::file(path, err))?,
         scale: e.scale,
         rotate_deg: e.rotate_deg,
     }))

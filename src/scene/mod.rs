@@ -42,6 +42,33 @@ impl Mesh {
         [self.positions[a as usize], self.positions[b as usize], self.positions[c as usize]]
     }
 
+    /// The point (1 − u − v)·p0 + u·p1 + v·p2 of triangle `prim` at barycentrics (u, v).
+    #[inline]
+    pub fn point(&self, prim: usize, u: f32, v: f32) -> Vec3 {
+        let [a, b, c] = self.triangle(prim);
+        let w = 1.0 - u - v;
+        a * w + b * u + c * v
+    }
+
+    /// The vertex normals of triangle `prim` interpolated at (u, v) and normalised (the zero
+    /// vector where they cancel); None for a mesh without normals.
+    #[inline]
+    pub fn normal_at(&self, prim: usize, u: f32, v: f32) -> Option<Vec3> {
+        let n = self.normals.as_ref()?;
+        let [i0, i1, i2] = self.indices[prim];
+        let w = 1.0 - u - v;
+        Some((n[i0 as usize] * w + n[i1 as usize] * u + n[i2 as usize] * v).normalize_or_zero())
+    }
+
+    /// The texture coordinates of triangle `prim` interpolated at (u, v); None without UVs.
+    #[inline]
+    pub fn uv_at(&self, prim: usize, u: f32, v: f32) -> Option<Vec2> {
+        let uv = self.uvs.as_ref()?;
+        let [i0, i1, i2] = self.indices[prim];
+        let w = 1.0 - u - v;
+        Some(uv[i0 as usize] * w + uv[i1 as usize] * u + uv[i2 as usize] * v)
+    }
+
     /// The positions for a backend that reads them in place, if their allocation still has the
     /// spare element of [`Mesh::new`] (a clone or a hand-built mesh may not).
     pub fn padded_positions(&self) -> Option<&[Vec3]> {
@@ -70,8 +97,8 @@ pub fn padded(mut positions: Vec<Vec3>) -> Vec<Vec3> {
 pub struct EnvironmentRef {
     /// The map file.
     pub path: PathBuf,
-    /// `latlong`, `angular` or `cube`.
-    pub mapping: Option<String>,
+    /// How the map covers the sphere.
+    pub mapping: Option<crate::env::Mapping>,
     /// Radiance scale.
     pub scale: Option<f32>,
     /// Rotation about +Y in degrees.

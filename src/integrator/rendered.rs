@@ -1,0 +1,52 @@
+//! What a render gives back: the image, the rays it traced, its time.
+
+use crate::film::Film;
+
+/// Counts of traced rays by kind.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RayCounts {
+    /// Primary rays.
+    pub camera: u64,
+    /// Continuation rays.
+    pub bounce: u64,
+    /// Shadow rays towards environment samples.
+    pub shadow: u64,
+}
+
+impl RayCounts {
+    /// All rays.
+    pub fn total(&self) -> u64 {
+        self.camera + self.bounce + self.shadow
+    }
+
+    /// Adds `o`'s counts to these.
+    pub fn add(&mut self, o: &RayCounts) {
+        self.camera += o.camera;
+        self.bounce += o.bounce;
+        self.shadow += o.shadow;
+    }
+}
+
+/// The result of a render.
+#[derive(Clone, Debug)]
+pub struct Rendered {
+    /// The image.
+    pub film: Film,
+    /// Rays traced.
+    pub rays: RayCounts,
+    /// Wall-clock seconds spent rendering.
+    pub seconds: f64,
+    /// Samples whose radiance was not finite (counted as black; should be 0).
+    pub invalid_samples: u64,
+    /// True when env/mis fell back to BRDF sampling because the map has no distribution.
+    pub fell_back: bool,
+}
+
+/// The result of a render under a [`super::Budget`]: the image and the samples per pixel it holds.
+#[derive(Clone, Debug)]
+pub struct Progressive {
+    /// The image of `spp` samples per pixel.
+    pub rendered: Rendered,
+    /// Samples per pixel reached (the count itself under an spp budget).
+    pub spp: u32,
+}

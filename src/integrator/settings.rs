@@ -1,0 +1,136 @@
+//! What decides an image besides the scene and the environment, and what a render may spend:
+//! built from the command line's typed options (or by hand) and checked here, once, for every
+//! caller (`render`, `compare`, `bench`, tests).
+
+use super::strategy::{Heuristic, Strategy};
+use crate::error::{Error, Result};
+use crate::sampling::SamplerKind;
+use crate::scene::Camera;
+
+/// The largest image, in pixels: pixel indices and sample counts then stay well inside u32, and the
+/// film's sums (48 bytes a pixel) inside 13 GiB.
+pub const MAX_PIXELS: u64 = 1 << 28;
+
+/// The default of `--max-depth`.
+pub const DEFAULT_MAX_DEPTH: u32 = 8;
+
+/// Stratification size of `stratified` and `nrooks` in a progressive (`--time`) render: their
+/// strata depend on the total sample count, which a time budget cannot know upfront, so every
+/// pass of theirs is a whole number of complete 16-sample stratified sets.
+pub const PROGRESSIVE_STRATA: u32 = 16;
+
+/// Everything that decides the image besides the scene and the environment.
+#[derive(Clone, Debug)]
+pub struct Settings {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Samples per pixel (under a time budget: the stratification size, see [`Budget::strata`]).
+    pub spp: u32,
+    /// Maximum number of surface interactions on a path.
+    pub max_depth: u32,
+    /// Light-gathering strategy.
+    pub strategy: Strategy,
+    /// MIS heuristic (used by [`Strategy::Mis`]).
+    pub heuristic: Heuristic,
+    /// Sample generator.
+    pub sampler: SamplerKind,
+    /// Per-pixel decorrelation of the sample sequence.
+    pub scramble: bool,
+    /// Seed of every random stream.
+    pub seed: u64,
+    /// Worker threads (at least 1).
+    pub threads: usize,
+    /// The camera.
+    pub camera: Camera,
+}
+
+impl Settings {
+    /// `width`×`height` at `spp` through `camera`, everything else the command line's defaults:
+    /// depth 8, `mis` with the power heuristic, scrambled `sobol`, seed 0, all cores.
+    pub fn new(camera: Camera, width: u32, height: u32, spp: u32) -> Self {
+        Settings {
+            width,
+            height,
+            spp,
+            max_depth: DEFAULT_MAX_DEPTH,
+            strategy: Strategy::default(),
+            heuristic: Heuristic::default(),
+            sampler: SamplerKind::default(),
+            scramble: true,
+            seed: 0,
+            threads: all_cores(),
+            camera,
+        }
+    }
+
+    /// Refuses what no render can do, naming the flag: an empty or oversized image, no samples,
+    /// no bounce, no thread.
+    pub fn validate(&self) -> Result<()> {
+        if self.width == 0 || self.height == 0 {
+            return Err(Error::input("--width and --height must be at least 1"));
+        }
+        if u64::from(self.width) * u64::from(self.height) > MAX_PIXELS {
+            return Err(Error::input(format!(
+                "--width {} --height {}: at most {MAX_PIXELS} pixels (16384×16384)",
+                self.width, self.height
+            )));
+        }
+        if self.spp == 0 {
+            return Err(Error::input("--spp 0: need at least one sample per pixel"));
+        }
+        if self.max_depth == 0 {
+            return Err(Error::input("--max-depth 0: need at least one bounce"));
+        }
+        if self.threads == 0 {
+            return Err(Error::input("--threads 0: need at least one thread"));
+        }
+        Ok(())
+    }
+}
+
+/// The number of cores (`--threads`' default), 1 when unknown.
+pub fn all_cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// What a render may spend: a sample count per pixel, or seconds of progressive passes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Budget {
+    /// `--spp N`: exactly N samples per pixel.
+    Spp(u32),
+    /// `--time SECONDS`: passes until the time is spent (at least one).
+    Seconds(f64),
+}
+
+impl Budget {
+    /// `--spp` unless `--time` is given; refuses a time that is not a positive number.
+    pub fn new(spp: u32, time: Option<f64>) -> Result<Self> {
+        match time {
+            Some(t) if !(t.is_finite() && t > 0.0) => {
+                Err(Error::input(format!("--time {t}: need a positive number of seconds")))
+            }
+            Some(t) => Ok(Budget::Seconds(t)),
+            None => Ok(Budget::Spp(spp)),
+        }
+    }
+
+    /// [`Settings::spp`] for this budget: the count itself, or under a time budget the
+    /// stratification size `sampler` needs ([`PROGRESSIVE_STRATA`] or 1), since no count is fixed.
+    pub fn strata(self, sampler: SamplerKind) -> u32 {
+        match (self, sampler) {
+            (Budget::Spp(n), _) => n,
+            (Budget::Seconds(_), SamplerKind::Stratified | SamplerKind::NRooks) => PROGRESSIVE_STRATA,
+            (Budget::Seconds(_), _) => 1,
+        }
+    }
+
+    /// The time budget in seconds, if this is one.
+    pub fn seconds(self) -> Option<f64> {
+        match self {
+            Budget::Seconds(t) => Some(t),
+            Budget::Spp(_) => None,
+        }
+    }
+}

@@ -1,0 +1,233 @@
+//! A render job: the scene, its environment, the settings and the backend, built once from the
+//! command line's typed option groups. `render`, `compare` and `bench` all reach the integrator
+//! this way; the groups are flattened into each subcommand's arguments, so a flag is declared
+//! once for every command that takes it.
+//!
+//! The way of the data: flags → option groups ([`ImageOptions`], [`EnvironmentOptions`],
+//! [`RenderOptions`] = [`MethodOptions`] + [`TraceOptions`] + seed and backend) and a
+//! [`Budget`] → [`RenderJob`] (scene, environment, [`Settings`], backend) → an
+//! [`Integrator`] on the backend's BVH → tiles → paths → film.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+
+use crate::accel::{self, Accel, Backend};
+use crate::env::{Environment, Mapping};
+use crate::error::{Error, Result};
+use crate::integrator::{
+    all_cores, Budget, Heuristic, Integrator, Progress, Progressive, Settings, Strategy, DEFAULT_MAX_DEPTH,
+};
+use crate::sampling::SamplerKind;
+use crate::scene::Scene;
+use crate::Rgb;
+
+/// What the image is: its size and the camera it is seen through.
+#[derive(Args, Clone, Debug, PartialEq, Eq)]
+pub struct ImageOptions {
+    /// Image width in pixels.
+    #[arg(long, default_value_t = 512)]
+    pub width: u32,
+    /// Image height in pixels.
+    #[arg(long, default_value_t = 512)]
+    pub height: u32,
+    /// Index of the glTF camera to use (in node order).
+    #[arg(long)]
+    pub camera: Option<usize>,
+}
+
+impl ImageOptions {
+    /// `width`×`height` through the scene's first camera.
+    pub fn new(width: u32, height: u32) -> Self {
+        ImageOptions { width, height, camera: None }
+    }
+}
+
+/// The `--env*` flags: which map lights the scene, and how it is placed.
+#[derive(Args, Clone, Debug, Default, PartialEq)]
+pub struct EnvironmentOptions {
+    /// Environment map (.hdr or .exr); overrides the scene's extras.environment.
+    #[arg(long = "env", value_name = "FILE")]
+    pub env: Option<PathBuf>,
+    /// How the map covers the sphere [default: the scene's, else latlong].
+    #[arg(long = "env-mapping", value_name = "MAPPING", value_enum)]
+    pub mapping: Option<Mapping>,
+    /// Radiance scale of the map.
+    #[arg(long = "env-scale", value_name = "S", allow_hyphen_values = true)]
+    pub scale: Option<f32>,
+    /// Rotation of the map about +Y, degrees.
+    #[arg(long = "env-rotate", value_name = "DEG", allow_hyphen_values = true)]
+    pub rotate: Option<f32>,
+    /// Zero non-finite or negative texels instead of refusing the map.
+    #[arg(long = "env-sanitize")]
+    pub sanitize: bool,
+    /// Light the scene by the uniform sky of radiance 1, whatever map the scene names.
+    #[arg(long = "uniform-env", conflicts_with = "env")]
+    pub uniform: bool,
+}
+
+/// How light is gathered and sampled.
+#[derive(Args, Clone, Debug, Default, PartialEq, Eq)]
+pub struct MethodOptions {
+    /// Light-gathering strategy.
+    #[arg(long, value_enum, default_value_t)]
+    pub strategy: Strategy,
+    /// MIS heuristic.
+    #[arg(long = "mis", value_name = "HEURISTIC", value_enum, default_value_t)]
+    pub heuristic: Heuristic,
+    /// Sample generator.
+    #[arg(long, value_enum, default_value_t)]
+    pub sampler: SamplerKind,
+    /// Use the same sample sequence in every pixel (shows the artefact decorrelation removes).
+    #[arg(long)]
+    pub no_scramble: bool,
+}
+
+/// How far paths go and how many threads trace them.
+#[derive(Args, Clone, Debug, PartialEq, Eq)]
+pub struct TraceOptions {
+    /// Maximum number of surface interactions per path.
+    #[arg(long, default_value_t = DEFAULT_MAX_DEPTH)]
+    pub max_depth: u32,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+impl Default for TraceOptions {
+    fn default() -> Self {
+        TraceOptions { max_depth: DEFAULT_MAX_DEPTH, threads: None }
+    }
+}
+
+/// Everything about a render besides the image and the environment.
+#[derive(Args, Clone, Debug, Default, PartialEq, Eq)]
+pub struct RenderOptions {
+    /// Strategy and sampler.
+    #[command(flatten)]
+    pub method: MethodOptions,
+    /// Depth and threads.
+    #[command(flatten)]
+    pub trace: TraceOptions,
+    /// Seed of every random stream.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Intersection backend [default: the first compiled].
+    #[arg(long, value_enum)]
+    pub backend: Option<Backend>,
+}
+
+/// A scene ready to render: loaded, lit, with checked settings and a compiled backend.
+pub struct RenderJob {
+    /// The scene.
+    pub scene: Scene,
+    /// The environment that lights it.
+    pub environment: Environment,
+    /// The map file, when a map (not the uniform sky) lights the scene.
+    pub environment_file: Option<PathBuf>,
+    /// Texels that `--env-sanitize` zeroed.
+    pub texels_zeroed: usize,
+    /// Everything that decides the image besides scene and environment, the camera included.
+    pub settings: Settings,
+    /// The backend that traces the rays.
+    pub backend: Backend,
+    /// What the render may spend.
+    pub budget: Budget,
+}
+
+impl RenderJob {
+    /// Loads `scene` and its environment and checks every option, failing with an input error
+    /// (exit 2) that names the flag or file at fault.
+    pub fn load(
+        scene: &Path,
+        image: &ImageOptions,
+        environment: &EnvironmentOptions,
+        render: &RenderOptions,
+        budget: Budget,
+    ) -> Result<Self> {
+        // What can be checked without reading a file fails before anything is read.
+        let backend = render.backend.unwrap_or_default();
+        backend.check_compiled()?;
+        environment.check()?;
+        let scene = Scene::load(scene)?;
+        let camera = scene.camera(image.camera, image.width as f32 / image.height as f32)?;
+        let method = &render.method;
+        let settings = Settings {
+            max_depth: render.trace.max_depth,
+            strategy: method.strategy,
+            heuristic: method.heuristic,
+            sampler: method.sampler,
+            scramble: !method.no_scramble,
+            seed: render.seed,
+            threads: render.trace.threads.unwrap_or_else(all_cores),
+            ..Settings::new(camera, image.width, image.height, budget.strata(method.sampler))
+        };
+        settings.validate()?;
+        let (environment_file, environment, texels_zeroed) = match environment.choose(&scene) {
+            None => (None, Environment::uniform(Rgb::ONE), 0),
+            Some(map) => {
+                let (env, zeroed) = Environment::load(&map.path, map.mapping, map.scale, map.rotate, map.sanitize)?;
+                (Some(map.path), env, zeroed)
+            }
+        };
+        Ok(RenderJob { scene, environment, environment_file, texels_zeroed, settings, backend, budget })
+    }
+
+    /// The backend's BVH over the scene.
+    pub fn accel(&self) -> Result<Box<dyn Accel + '_>> {
+        accel::build(&self.scene, self.backend)
+    }
+
+    /// The integrator of this job's scene and environment on `accel` with `settings` (the job's
+    /// own, or a variant of them: another method, seed or thread count).
+    pub fn integrator<'a>(&'a self, accel: &'a dyn Accel, settings: Settings) -> Result<Integrator<'a>> {
+        Integrator::new(&self.scene, accel, &self.environment, settings)
+    }
+
+    /// Renders the job as it was asked for.
+    pub fn render(&self, accel: &dyn Accel, progress: &(dyn Fn(Progress) + Sync)) -> Result<Progressive> {
+        self.integrator(accel, self.settings.clone())?.run(self.budget, progress)
+    }
+}
+
+/// A map chosen by the flags and the scene, not yet read.
+struct MapChoice {
+    path: PathBuf,
+    mapping: Mapping,
+    scale: f32,
+    rotate: f32,
+    sanitize: bool,
+}
+
+impl EnvironmentOptions {
+    /// Refuses a bad `--env-scale` or `--env-rotate` even when no map is used, so that a bad
+    /// value never passes unnoticed (the scene's own values are checked when it is loaded).
+    fn check(&self) -> Result<()> {
+        if let Some(scale) = self.scale.filter(|s| !s.is_finite() || *s < 0.0) {
+            return Err(Error::input(format!("--env-scale {scale}: must be a finite number ≥ 0")));
+        }
+        if self.rotate.is_some_and(|r| !r.is_finite()) {
+            return Err(Error::input("--env-rotate must be finite"));
+        }
+        Ok(())
+    }
+
+    /// The map that lights the scene: `--env` and its flags, else the scene's
+    /// `extras.environment` (each of its values overridden by a flag), else none (the uniform
+    /// furnace of radiance 1, also with `--uniform-env`).
+    fn choose(&self, scene: &Scene) -> Option<MapChoice> {
+        if self.uniform {
+            return None;
+        }
+        // The scene's values only describe the scene's own map.
+        let from_scene = if self.env.is_none() { scene.environment.as_ref() } else { None };
+        let path = self.env.clone().or_else(|| from_scene.map(|e| e.path.clone()))?;
+        Some(MapChoice {
+            path,
+            mapping: self.mapping.or_else(|| from_scene.and_then(|e| e.mapping)).unwrap_or_default(),
+            scale: self.scale.or_else(|| from_scene.and_then(|e| e.scale)).unwrap_or(1.0),
+            rotate: self.rotate.or_else(|| from_scene.and_then(|e| e.rotate_deg)).unwrap_or(0.0),
+            sanitize: self.sanitize,
+        })
+    }
+}
