@@ -1,4 +1,7 @@
-//! How an environment image wraps the sphere of directions (SPEC section 3).
+//! How an environment image wraps the sphere of directions (SPEC section 3): the [`Mapping`]
+//! names the three, each in its own file (`latlong.rs`, `angular.rs`, `cube.rs`) with its
+//! direction ↔ uv, Jacobian, texel lookup, texel solid angle, point inside a texel and pdf;
+//! this file dispatches to them.
 //!
 //! One internal convention for all three mappings: `uv` covers the **whole image**, u to the right
 //! and v **down** (v = row / H), both in [0,1). SPEC writes the angular map with its v pointing up;
@@ -6,8 +9,10 @@
 //! cube, whose texel is found from its face so that a face edge never spills into a neighbour.
 
 use glam::{Vec2, Vec3};
-use std::f64::consts::PI;
 
+use super::angular::{self, Angular};
+use super::cube::{self, Cube};
+use super::latlong::{self, LatLong};
 use crate::sampling::ONE_MINUS_EPSILON;
 
 /// An environment-map parameterisation of the sphere of directions (`--env-mapping`).
@@ -30,12 +35,9 @@ impl Mapping {
     /// the whole angular rim, goes to the rim point (0, ½) rather than SPEC's r = 0 centre).
     pub fn dir_to_uv(self, d: Vec3) -> Vec2 {
         match self {
-            Mapping::LatLong => latlong_dir_to_uv(d),
-            Mapping::Angular => angular_dir_to_uv(d),
-            Mapping::Cube => {
-                let (face, a, b) = cube_face(d);
-                face.ab_to_uv(a, b)
-            }
+            Mapping::LatLong => latlong::dir_to_uv(d),
+            Mapping::Angular => angular::dir_to_uv(d),
+            Mapping::Cube => cube::dir_to_uv(d),
         }
     }
 
@@ -44,14 +46,9 @@ impl Mapping {
     #[cfg(test)]
     pub(crate) fn dir_to_uv_f64(self, d: Vec3) -> (f64, f64) {
         match self {
-            Mapping::LatLong => latlong_uv64(d),
-            Mapping::Angular => angular_uv64(d),
-            Mapping::Cube => {
-                let (face, a, b) = cube_face(d);
-                let (col, row) = face.cell();
-                let inside = |t: f64| t.clamp(0.0, 1.0 - 1e-12);
-                ((col as f64 + inside((a + 1.0) * 0.5)) / 4.0, (row as f64 + inside((1.0 - b) * 0.5)) / 3.0)
-            }
+            Mapping::LatLong => latlong::uv64(d),
+            Mapping::Angular => angular::uv64(d),
+            Mapping::Cube => cube::dir_to_uv_f64(d),
         }
     }
 
@@ -61,35 +58,9 @@ impl Mapping {
             return None;
         }
         match self {
-            Mapping::LatLong => {
-                let (sp, cp) = (2.0 * PI * uv.x as f64).sin_cos();
-                let (st, ct) = (PI * uv.y as f64).sin_cos();
-                Some(Vec3::new((sp * st) as f32, ct as f32, (-cp * st) as f32))
-            }
-            Mapping::Angular => {
-                let qx = uv.x as f64 - 0.5;
-                // SPEC's angular v points up: v_spec = 1 − v, so the probe's +y is −(v − 0.5).
-                let qy = 0.5 - uv.y as f64;
-                let q = qx.hypot(qy);
-                let rho = 2.0 * q;
-                if rho > 1.0 {
-                    return None;
-                }
-                if q == 0.0 {
-                    return Some(Vec3::Z);
-                }
-                let (st, ct) = (PI * rho).sin_cos();
-                Some(Vec3::new((st * qx / q) as f32, (st * qy / q) as f32, ct as f32))
-            }
-            Mapping::Cube => {
-                let fu = uv.x as f64 * 4.0;
-                let fv = uv.y as f64 * 3.0;
-                let (col, row) = (fu.floor(), fv.floor());
-                let face = Face::at(col, row)?;
-                let a = 2.0 * (fu - col) - 1.0;
-                let b = 1.0 - 2.0 * (fv - row);
-                Some(face.ab_to_dir(a, b))
-            }
+            Mapping::LatLong => Some(latlong::uv_to_dir(uv)),
+            Mapping::Angular => angular::uv_to_dir(uv),
+            Mapping::Cube => cube::uv_to_dir(uv),
         }
     }
 
@@ -99,27 +70,9 @@ impl Mapping {
     /// cube 48 (1 + a² + b²)^(−3/2), since da/du = 8 and db/dv = 6 on top of SPEC's per-(a,b) form.
     pub fn jacobian(self, uv: Vec2) -> f32 {
         match self {
-            Mapping::LatLong => {
-                if !(0.0..=1.0).contains(&uv.y) {
-                    return 0.0;
-                }
-                (2.0 * PI * PI * (PI * uv.y as f64).sin()) as f32
-            }
-            Mapping::Angular => {
-                let rho = 2.0 * (uv.x as f64 - 0.5).hypot(uv.y as f64 - 0.5);
-                angular_jacobian_rho(rho) as f32
-            }
-            Mapping::Cube => {
-                let fu = uv.x as f64 * 4.0;
-                let fv = uv.y as f64 * 3.0;
-                let (col, row) = (fu.floor(), fv.floor());
-                if Face::at(col, row).is_none() {
-                    return 0.0;
-                }
-                let a = 2.0 * (fu - col) - 1.0;
-                let b = 1.0 - 2.0 * (fv - row);
-                (48.0 * cube_jacobian_ab(a, b)) as f32
-            }
+            Mapping::LatLong => latlong::jacobian(uv),
+            Mapping::Angular => angular::jacobian(uv),
+            Mapping::Cube => cube::jacobian(uv),
         }
     }
 
@@ -129,24 +82,74 @@ impl Mapping {
     /// face, column = (a+1)/2·S, row = (1−b)/2·S clamped into that face.
     pub fn texel(self, d: Vec3, width: usize, height: usize) -> (usize, usize) {
         match self {
-            Mapping::LatLong | Mapping::Angular => {
-                let (u, v) = if self == Mapping::LatLong { latlong_uv64(d) } else { angular_uv64(d) };
-                (floor_clamp(u * width as f64, width), floor_clamp(v * height as f64, height))
-            }
-            Mapping::Cube => {
-                let s = width / 4;
-                let (face, a, b) = cube_face(d);
-                let (fc, fr) = face.cell();
-                let cx = floor_clamp((a + 1.0) * 0.5 * s as f64, s);
-                let cy = floor_clamp((1.0 - b) * 0.5 * s as f64, s);
-                (fc * s + cx, fr * s + cy)
-            }
+            Mapping::LatLong => latlong::texel(d, width, height),
+            Mapping::Angular => angular::texel(d, width, height),
+            Mapping::Cube => cube::texel(d, width, height),
+        }
+    }
+}
+
+/// A mapping at one image size: what an [`super::Environment`] asks of its texels.
+#[derive(Clone, Debug)]
+pub(crate) enum Layout {
+    LatLong(LatLong),
+    Angular(Angular),
+    Cube(Cube),
+}
+
+impl Layout {
+    /// `mapping` over a W×H image (of the shape the mapping needs).
+    pub fn new(mapping: Mapping, width: usize, height: usize) -> Self {
+        match mapping {
+            Mapping::LatLong => Layout::LatLong(LatLong::new(width, height)),
+            Mapping::Angular => Layout::Angular(Angular::new(width, height)),
+            Mapping::Cube => Layout::Cube(Cube::new(width, height)),
+        }
+    }
+
+    /// The solid angle of texel (x, y)'s valid part: exact for latlong and cube, by quadrature
+    /// for angular; 0 outside the disk or the cross.
+    pub fn texel_solid_angle(&self, x: usize, y: usize) -> f64 {
+        match self {
+            Layout::LatLong(l) => l.texel_solid_angle(y),
+            Layout::Angular(a) => a.texel_solid_angle(x, y),
+            Layout::Cube(c) => c.texel_solid_angle(x, y),
+        }
+    }
+
+    /// The map-frame direction at in-texel coordinates `s` ∈ [0,1]² of texel (x, y), placed with
+    /// the mapping's within-texel density; None outside the valid region.
+    #[inline]
+    pub fn point_in_texel(&self, x: usize, y: usize, s: Vec2) -> Option<Vec3> {
+        match self {
+            Layout::LatLong(l) => Some(l.point_in_texel(x, y, s)),
+            Layout::Angular(a) => a.point_in_texel(x, y, s),
+            Layout::Cube(c) => c.point_in_texel(x, y, s),
+        }
+    }
+
+    /// The solid-angle pdf at map-frame direction `d`, which lies in texel (x, y), of a texel
+    /// chosen with probability `p` > 0.
+    #[inline]
+    pub fn pdf(&self, p: f64, d: Vec3, x: usize, y: usize) -> f64 {
+        match self {
+            Layout::LatLong(l) => l.pdf(p, y),
+            Layout::Angular(a) => a.pdf(p, d, x, y),
+            Layout::Cube(c) => c.pdf(p, d),
+        }
+    }
+
+    /// Bytes of the mapping's own tables.
+    pub fn memory_bytes(&self) -> usize {
+        match self {
+            Layout::LatLong(l) => l.memory_bytes(),
+            _ => 0,
         }
     }
 }
 
 /// floor(x) as an index clamped to [0, n−1] (n ≥ 1); NaN goes to 0.
-fn floor_clamp(x: f64, n: usize) -> usize {
+pub(super) fn floor_clamp(x: f64, n: usize) -> usize {
     if x.is_nan() || x <= 0.0 {
         0
     } else {
@@ -155,192 +158,15 @@ fn floor_clamp(x: f64, n: usize) -> usize {
 }
 
 /// Clamp a coordinate into [0, 1) so that it floors into a texel of the image, not past the last.
-fn clamp01(x: f64) -> f32 {
+pub(super) fn clamp01(x: f64) -> f32 {
     (x as f32).clamp(0.0, ONE_MINUS_EPSILON)
-}
-
-fn latlong_dir_to_uv(d: Vec3) -> Vec2 {
-    let (u, v) = latlong_uv64(d);
-    // u can round to exactly 1 just below the seam; wrap it to the seam's other side.
-    let mut uf = u as f32;
-    if uf >= 1.0 {
-        uf = 0.0;
-    }
-    Vec2::new(uf.max(0.0), clamp01(v))
-}
-
-/// Lat-long (u, v) in f64, u ∈ [0,1), v ∈ [0,1]: texel lookups use these unrounded values so that
-/// a point just inside a texel edge is not pushed across it by rounding to f32.
-fn latlong_uv64(d: Vec3) -> (f64, f64) {
-    let (x, y, z) = (d.x as f64, d.y as f64, d.z as f64);
-    let mut u = x.atan2(-z) / (2.0 * PI);
-    if u < 0.0 {
-        u += 1.0;
-    }
-    if u >= 1.0 {
-        u = 0.0;
-    }
-    // atan2 of (sin θ, cos θ) equals SPEC's acos(y) for a unit d, but stays precise at the poles
-    // where acos of an f32 near ±1 loses most of its digits.
-    let v = x.hypot(z).atan2(y) / PI;
-    (u, v)
-}
-
-fn angular_dir_to_uv(d: Vec3) -> Vec2 {
-    let (u, v) = angular_uv64(d);
-    Vec2::new(clamp01(u), clamp01(v))
-}
-
-/// Angular (u, v) in f64 (v down), on the closed disk; see [`latlong_uv64`] for why f64.
-fn angular_uv64(d: Vec3) -> (f64, f64) {
-    let (x, y, z) = (d.x as f64, d.y as f64, d.z as f64);
-    let s = x.hypot(y);
-    // atan2(s, z) is SPEC's acos(z) for a unit d, precise near ±Z where acos is ill-conditioned.
-    let theta = s.atan2(z);
-    let (ux, uy) = if s > 0.0 {
-        // u = ½ + x·acos(z)/(2π s): the radius ½·θ/π along the unit vector (x, y)/s.
-        let r = 0.5 * (theta / PI) / s;
-        (x * r, y * r)
-    } else if z < 0.0 {
-        // Exactly −Z is the whole rim; SPEC's r = 0 (meant for +Z) would put it at the centre,
-        // which is +Z's texel. Pick the rim point that −X-ward neighbours converge to.
-        (-0.5, 0.0)
-    } else {
-        (0.0, 0.0)
-    };
-    (0.5 + ux, 0.5 - uy)
-}
-
-/// 4π sin(πρ)/ρ for ρ ∈ [0,1] (limit 4π² at ρ = 0), 0 outside; sin(π(1−ρ)) keeps the rim precise.
-pub(crate) fn angular_jacobian_rho(rho: f64) -> f64 {
-    if !(0.0..=1.0).contains(&rho) {
-        return 0.0;
-    }
-    if rho < 1e-4 {
-        // sin(πρ)/ρ = π(1 − (πρ)²/6 + …); the series avoids 0/0 at the centre.
-        let x = PI * rho;
-        return 4.0 * PI * PI * (1.0 - x * x / 6.0);
-    }
-    4.0 * PI * (PI * (1.0 - rho)).sin() / rho
-}
-
-/// (1 + a² + b²)^(−3/2): solid angle per unit face area (a, b) at distance 1.
-pub(crate) fn cube_jacobian_ab(a: f64, b: f64) -> f64 {
-    let r2 = 1.0 + a * a + b * b;
-    1.0 / (r2 * r2.sqrt())
-}
-
-/// A face of the horizontal cross.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Face {
-    NegX,
-    NegZ,
-    PosX,
-    PosZ,
-    PosY,
-    NegY,
-}
-
-impl Face {
-    /// The face in cross cell (column, row) of the 4×3 grid, or `None` for an empty cell.
-    fn at(col: f64, row: f64) -> Option<Face> {
-        match (col as i64, row as i64) {
-            _ if col < 0.0 || row < 0.0 => None,
-            (0, 1) => Some(Face::NegX),
-            (1, 1) => Some(Face::NegZ),
-            (2, 1) => Some(Face::PosX),
-            (3, 1) => Some(Face::PosZ),
-            (1, 0) => Some(Face::PosY),
-            (1, 2) => Some(Face::NegY),
-            _ => None,
-        }
-    }
-
-    /// The face at face-grid cell (column, row), for texel indices.
-    pub(crate) fn at_cell(col: usize, row: usize) -> Option<Face> {
-        Face::at(col as f64, row as f64)
-    }
-
-    /// (column, row) of this face in the 4×3 grid.
-    pub(crate) fn cell(self) -> (usize, usize) {
-        match self {
-            Face::NegX => (0, 1),
-            Face::NegZ => (1, 1),
-            Face::PosX => (2, 1),
-            Face::PosZ => (3, 1),
-            Face::PosY => (1, 0),
-            Face::NegY => (1, 2),
-        }
-    }
-
-    /// Unit direction at face coordinates (a, b) ∈ [−1,1]², inverting SPEC's face table.
-    pub(crate) fn ab_to_dir(self, a: f64, b: f64) -> Vec3 {
-        let (x, y, z) = match self {
-            Face::NegZ => (a, b, -1.0),
-            Face::PosX => (1.0, b, a),
-            Face::PosZ => (-a, b, 1.0),
-            Face::NegX => (-1.0, b, -a),
-            Face::PosY => (a, 1.0, b),
-            Face::NegY => (a, -1.0, -b),
-        };
-        let n = (x * x + y * y + z * z).sqrt();
-        Vec3::new((x / n) as f32, (y / n) as f32, (z / n) as f32)
-    }
-
-    /// Whole-image uv of face coordinates (a, b), kept strictly inside this face's cell so that
-    /// `uv_to_dir` finds the same face even on an edge shared with an empty cell.
-    fn ab_to_uv(self, a: f64, b: f64) -> Vec2 {
-        let (col, row) = self.cell();
-        let fa = ((a + 1.0) * 0.5).clamp(0.0, 1.0);
-        let fb = ((1.0 - b) * 0.5).clamp(0.0, 1.0);
-        let mut u = ((col as f64 + fa) / 4.0) as f32;
-        let mut v = ((row as f64 + fb) / 3.0) as f32;
-        // Rounding may land on the next cell's boundary: step back one ulp at a time (at most a few).
-        while (u as f64 * 4.0).floor() > col as f64 {
-            u = f32::from_bits(u.to_bits() - 1);
-        }
-        while (v as f64 * 3.0).floor() > row as f64 {
-            v = f32::from_bits(v.to_bits() - 1);
-        }
-        while (v as f64 * 3.0).floor() < row as f64 {
-            v = f32::from_bits(v.to_bits() + 1);
-        }
-        Vec2::new(u, v)
-    }
-}
-
-/// The face a direction hits (largest |component|; ties go X, then Y, then Z) and its (a, b).
-pub(crate) fn cube_face(d: Vec3) -> (Face, f64, f64) {
-    let (x, y, z) = (d.x as f64, d.y as f64, d.z as f64);
-    let (ax, ay, az) = (x.abs(), y.abs(), z.abs());
-    // A zero or NaN direction has no face; −Z's centre is as good an answer as any.
-    let largest = ax.max(ay).max(az);
-    if largest.is_nan() || largest <= 0.0 {
-        return (Face::NegZ, 0.0, 0.0);
-    }
-    let (face, a, b) = if ax >= ay && ax >= az {
-        if x > 0.0 {
-            (Face::PosX, z / ax, y / ax)
-        } else {
-            (Face::NegX, -z / ax, y / ax)
-        }
-    } else if ay >= az {
-        if y > 0.0 {
-            (Face::PosY, x / ay, z / ay)
-        } else {
-            (Face::NegY, x / ay, -z / ay)
-        }
-    } else if z < 0.0 {
-        (Face::NegZ, x / az, y / az)
-    } else {
-        (Face::PosZ, -x / az, y / az)
-    };
-    (face, a.clamp(-1.0, 1.0), b.clamp(-1.0, 1.0))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::env::cube::Face;
+    use std::f64::consts::PI;
 
     fn close(a: Vec3, b: Vec3, tol: f32) -> bool {
         (a - b).length() <= tol

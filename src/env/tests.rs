@@ -2,7 +2,8 @@
 //! harness), normalisation, pdf consistency, bounded weights and rotation.
 
 use super::*;
-use crate::env::disk;
+use crate::env::cube::Face;
+use crate::env::disk::{self, ClippedTexel};
 use crate::sampling::chi2::{self, ChiSquareConfig, ChiSquareResult};
 use crate::sampling::xorshift::XorShift64;
 

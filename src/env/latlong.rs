@@ -1,0 +1,121 @@
+//! The lat-long (equirectangular) mapping, as Mitsuba 3's `envmap` (SPEC section 3):
+//! u = atan2(d.x, −d.z)/2π wrapped into [0,1), v = acos(d.y)/π; inverse φ = 2πu, θ = πv,
+//! d = (sin φ sin θ, cos θ, −cos φ sin θ); |dω/d(u,v)| = 2π² sin θ.
+//!
+//! Within a texel, points are placed with φ uniform and cos θ uniform between the row's edges,
+//! density ∝ |dω/d(u,v)|: the solid-angle pdf is then constant over the texel,
+//! P(texel)/Ω(texel) with Ω = 2π/W·(cos θ₀ − cos θ₁) exact.
+
+use glam::{Vec2, Vec3};
+use std::f64::consts::PI;
+
+use super::mapping::{clamp01, floor_clamp};
+
+/// The map-frame direction at azimuth φ and polar angle θ (given as cos θ and sin θ).
+#[inline]
+fn direction(phi: f64, cos_theta: f64, sin_theta: f64) -> Vec3 {
+    let (sp, cp) = phi.sin_cos();
+    Vec3::new((sp * sin_theta) as f32, cos_theta as f32, (-cp * sin_theta) as f32)
+}
+
+/// Whole-image uv of a direction, u ∈ [0,1) (the seam wraps), v clamped into [0,1).
+pub(crate) fn dir_to_uv(d: Vec3) -> Vec2 {
+    let (u, v) = uv64(d);
+    // u can round to exactly 1 just below the seam; wrap it to the seam's other side.
+    let mut uf = u as f32;
+    if uf >= 1.0 {
+        uf = 0.0;
+    }
+    Vec2::new(uf.max(0.0), clamp01(v))
+}
+
+/// (u, v) in f64, u ∈ [0,1), v ∈ [0,1]: texel lookups use these unrounded values so that a point
+/// just inside a texel edge is not pushed across it by rounding to f32.
+pub(crate) fn uv64(d: Vec3) -> (f64, f64) {
+    let (x, y, z) = (d.x as f64, d.y as f64, d.z as f64);
+    let mut u = x.atan2(-z) / (2.0 * PI);
+    if u < 0.0 {
+        u += 1.0;
+    }
+    if u >= 1.0 {
+        u = 0.0;
+    }
+    // atan2 of (sin θ, cos θ) equals SPEC's acos(y) for a unit d, but stays precise at the poles
+    // where acos of an f32 near ±1 loses most of its digits.
+    let v = x.hypot(z).atan2(y) / PI;
+    (u, v)
+}
+
+/// The unit direction at whole-image uv.
+pub(crate) fn uv_to_dir(uv: Vec2) -> Vec3 {
+    let (st, ct) = (PI * uv.y as f64).sin_cos();
+    direction(2.0 * PI * uv.x as f64, ct, st)
+}
+
+/// |dω/d(u,v)| = 2π² sin(πv) (0 outside v ∈ [0,1]).
+pub(crate) fn jacobian(uv: Vec2) -> f32 {
+    if !(0.0..=1.0).contains(&uv.y) {
+        return 0.0;
+    }
+    (2.0 * PI * PI * (PI * uv.y as f64).sin()) as f32
+}
+
+/// The texel (floor(u·W), floor(v·H)), clamped, of a unit direction.
+pub(crate) fn texel(d: Vec3, width: usize, height: usize) -> (usize, usize) {
+    let (u, v) = uv64(d);
+    (floor_clamp(u * width as f64, width), floor_clamp(v * height as f64, height))
+}
+
+/// A W×H lat-long image: the cosines of its row edges and each row's texel solid angle.
+#[derive(Clone, Debug)]
+pub(crate) struct LatLong {
+    width: usize,
+    /// cos θ at each row edge, cos(π y/H) for y = 0..=H (saves two cos per sample).
+    row_edge_cos: Vec<f64>,
+    /// The exact solid angle of a texel in each row, 2π/W·(cos θ₀ − cos θ₁).
+    row_solid_angle: Vec<f64>,
+}
+
+impl LatLong {
+    /// The rows of a W×H image.
+    pub fn new(width: usize, height: usize) -> Self {
+        let row_edge_cos: Vec<f64> = (0..=height).map(|y| (PI * y as f64 / height as f64).cos()).collect();
+        let row_solid_angle = row_edge_cos.windows(2).map(|c| 2.0 * PI / width as f64 * (c[0] - c[1])).collect();
+        LatLong { width, row_edge_cos, row_solid_angle }
+    }
+
+    /// The solid angle of any texel of row `y`.
+    #[inline]
+    pub fn texel_solid_angle(&self, y: usize) -> f64 {
+        self.row_solid_angle[y]
+    }
+
+    /// cos θ₀ − cos θ₁ of row `y`: how far apart its edges are.
+    #[inline]
+    pub fn row_span(&self, y: usize) -> f64 {
+        self.row_edge_cos[y] - self.row_edge_cos[y + 1]
+    }
+
+    /// The direction at in-texel coordinates `s` ∈ [0,1]² of texel (x, y): φ uniform across
+    /// the texel, cos θ uniform between its row's edges.
+    #[inline]
+    pub fn point_in_texel(&self, x: usize, y: usize, s: Vec2) -> Vec3 {
+        let phi = 2.0 * PI * (x as f64 + s.x as f64) / self.width as f64;
+        let (c0, c1) = (self.row_edge_cos[y], self.row_edge_cos[y + 1]);
+        // cos θ uniform over the row: density ∝ sin θ ∝ |dω/d(u,v)| within the texel.
+        let ct = c0 + s.y as f64 * (c1 - c0);
+        let st = ((1.0 - ct) * (1.0 + ct)).max(0.0).sqrt();
+        direction(phi, ct, st)
+    }
+
+    /// The solid-angle pdf in texel row `y` of a texel chosen with probability `p`: P/Ω.
+    #[inline]
+    pub fn pdf(&self, p: f64, y: usize) -> f64 {
+        p / self.row_solid_angle[y]
+    }
+
+    /// Bytes of the row tables.
+    pub fn memory_bytes(&self) -> usize {
+        (self.row_edge_cos.len() + self.row_solid_angle.len()) * 8
+    }
+}
