@@ -5,7 +5,7 @@
 //! Run: `cargo run --release --example convergence`. Needs the DejaVu Sans font of Debian's
 //! `fonts-dejavu-core` (`EMBRACE_FONT` overrides the path); nothing is downloaded.
 
-use embrace::sampling::convergence::{
+use embrace::sampling::study::convergence::{
     disk_2d, log_log_slope, rmse_curve, smooth_2d, ConvergencePoint, DISK_2D_INTEGRAL, SMOOTH_2D_INTEGRAL,
 };
 use embrace::sampling::SamplerKind;

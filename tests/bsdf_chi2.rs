@@ -18,7 +18,7 @@
 //! N(1 − Σ bins), so a pdf whose total mass is wrong still fails.
 
 use embrace::bsdf::{Phong, MAX_EXPONENT};
-use embrace::sampling::chi2::{sphere_cap_test, sphere_test, test_counts, ChiSquareConfig, ChiSquareResult, SphereCap};
+use embrace::sampling::chi2::{self, test_counts, ChiSquareConfig, ChiSquareResult, SphereCap};
 use embrace::Rgb;
 use glam::{DVec3, Vec2, Vec3};
 use rand_core::RngCore;
@@ -292,18 +292,19 @@ fn harness_sphere_tests_agree() {
     let p = Phong::new(Rgb::splat(0.8), Rgb::ZERO, 0.0);
     for deg in [0.0, 80.0] {
         let wo = wo_at(deg);
-        let r = sphere_test(|u| p.sample(wo, u.x, Vec2::new(u.y, u.z)).map(|s| s.wi), |w| p.pdf(wo, w), &config(3, 31));
+        let r = chi2::test(
+            &SphereCap::FULL,
+            |u| p.sample(wo, u.x, Vec2::new(u.y, u.z)).map(|s| s.wi),
+            |w| p.pdf(wo, w),
+            &config(3, 31),
+        );
         assert!(r.passed, "diffuse, wo {deg}°: {r}");
     }
     let wo = wo_at(45.0);
     let p = Phong::new(Rgb::splat(0.3), Rgb::splat(0.6), 100.0);
     let cap = SphereCap { pole: Vec3::new(-wo.x, -wo.y, wo.z), max_one_minus_cos: lobe_cap_t(100.0) };
-    let r = sphere_cap_test(
-        |u| p.sample(wo, u.x, Vec2::new(u.y, u.z)).map(|s| s.wi),
-        |w| p.pdf(wo, w),
-        cap,
-        &config(3, 32),
-    );
+    let r =
+        chi2::test(&cap, |u| p.sample(wo, u.x, Vec2::new(u.y, u.z)).map(|s| s.wi), |w| p.pdf(wo, w), &config(3, 32));
     assert!(r.passed, "n = 100 cap: {r}");
 }
 

@@ -1,8 +1,10 @@
 //! Chi-square goodness-of-fit of every warp and distribution, pdf normalisation, and negative
 //! controls that the harness must reject.
 
-use embrace::sampling::chi2::{self, ChiSquareConfig, SphereCap};
-use embrace::sampling::*;
+use embrace::sampling::chi2::{self, ChiSquareConfig, Discrete, Interval, SphereCap, Square};
+use embrace::sampling::study::{AliasTable, FlatDistribution2D, PiecewiseConstant1D};
+use embrace::sampling::warp::*;
+use embrace::sampling::{Distribution1D, Distribution2D, ONE_MINUS_EPSILON};
 use glam::{Vec2, Vec3};
 
 /// The family of chi-square tests in this file, for the Šidák correction.
@@ -24,26 +26,32 @@ fn lobe_cap(n: f32) -> SphereCap {
 
 #[test]
 fn uniform_sphere_fits() {
-    let r = chi2::sphere_test(|u| Some(square_to_uniform_sphere(uv(u))), |_| uniform_sphere_pdf(), &cfg(1));
+    let r = chi2::test(&SphereCap::FULL, |u| Some(square_to_uniform_sphere(uv(u))), |_| uniform_sphere_pdf(), &cfg(1));
     assert!(r.passed, "{r}");
 }
 
 #[test]
 fn uniform_hemisphere_fits() {
-    let r = chi2::sphere_test(|u| Some(square_to_uniform_hemisphere(uv(u))), uniform_hemisphere_pdf, &cfg(2));
+    let r =
+        chi2::test(&SphereCap::FULL, |u| Some(square_to_uniform_hemisphere(uv(u))), uniform_hemisphere_pdf, &cfg(2));
     assert!(r.passed, "{r}");
 }
 
 #[test]
 fn cosine_hemisphere_fits() {
-    let r = chi2::sphere_test(|u| Some(square_to_cosine_hemisphere(uv(u))), cosine_hemisphere_pdf, &cfg(3));
+    let r = chi2::test(&SphereCap::FULL, |u| Some(square_to_cosine_hemisphere(uv(u))), cosine_hemisphere_pdf, &cfg(3));
     assert!(r.passed, "{r}");
 }
 
 #[test]
 fn cos_lobe_fits_on_the_sphere_for_small_exponents() {
     for (k, n) in [0.0f32, 1.0, 5.0].into_iter().enumerate() {
-        let r = chi2::sphere_test(|u| Some(square_to_cos_lobe(uv(u), n)), |v| cos_lobe_pdf(v, n), &cfg(10 + k as u64));
+        let r = chi2::test(
+            &SphereCap::FULL,
+            |u| Some(square_to_cos_lobe(uv(u), n)),
+            |v| cos_lobe_pdf(v, n),
+            &cfg(10 + k as u64),
+        );
         assert!(r.passed, "n = {n}: {r}");
     }
 }
@@ -51,10 +59,10 @@ fn cos_lobe_fits_on_the_sphere_for_small_exponents() {
 #[test]
 fn cos_lobe_fits_in_a_zoomed_cap_for_large_exponents() {
     for (k, n) in [10.0f32, 100.0, 1e4, 1e6].into_iter().enumerate() {
-        let r = chi2::sphere_cap_test(
+        let r = chi2::test(
+            &lobe_cap(n),
             |u| Some(square_to_cos_lobe(uv(u), n)),
             |v| cos_lobe_pdf(v, n),
-            lobe_cap(n),
             &cfg(20 + k as u64),
         );
         assert!(r.passed, "n = {n}: {r}");
@@ -71,10 +79,10 @@ fn lobe_around_a_rotated_axis_fits() {
     let r_dir = Vec3::new(0.6, -0.3, 0.2).normalize();
     let frame = Frame::from_z(r_dir);
     let n = 30.0;
-    let res = chi2::sphere_cap_test(
+    let res = chi2::test(
+        &SphereCap { pole: r_dir, max_one_minus_cos: 0.2 },
         |u| Some(frame.to_world(square_to_cos_lobe(uv(u), n))),
         |v| cos_lobe_pdf(frame.to_local(v), n),
-        SphereCap { pole: r_dir, max_one_minus_cos: 0.2 },
         &cfg(30),
     );
     assert!(res.passed, "{res}");
@@ -94,7 +102,8 @@ fn mixture_with_zero_weight_samples_fits() {
         }
         pd * cosine_hemisphere_pdf(v) + (1.0 - pd) * cos_lobe_pdf(frame.to_local(v), n)
     };
-    let r = chi2::sphere_test(
+    let r = chi2::test(
+        &SphereCap::FULL,
         |u| {
             let v = if u.x < pd {
                 square_to_cosine_hemisphere(uv(u))
@@ -113,7 +122,8 @@ fn mixture_with_zero_weight_samples_fits() {
 #[test]
 fn concentric_disk_fits() {
     // (r², φ/2π) of a uniform disk point is uniform on [0,1)²: no disk edge cuts a bin.
-    let r = chi2::square_test(
+    let r = chi2::test(
+        &Square,
         |u| {
             let p = square_to_concentric_disk(uv(u));
             let mut phi = p.y.atan2(p.x) / (2.0 * std::f32::consts::PI);
@@ -141,7 +151,7 @@ fn wide_weights(n: usize) -> Vec<f32> {
 fn cdf_sampler_fits() {
     for (k, w) in [ramp_weights(100), wide_weights(64)].into_iter().enumerate() {
         let d = Distribution1D::new(&w).unwrap();
-        let r = chi2::discrete_test(w.len(), |u| Some(d.sample(u.x).0), |i| d.pmf_f64(i), &cfg(50 + k as u64));
+        let r = chi2::test(&Discrete(w.len()), |u| Some(d.sample(u.x).0), |i| d.pmf_f64(i), &cfg(50 + k as u64));
         assert!(r.passed, "weights {k}: {r}");
     }
 }
@@ -150,10 +160,10 @@ fn cdf_sampler_fits() {
 fn alias_table_fits() {
     for (k, w) in [ramp_weights(100), wide_weights(64)].into_iter().enumerate() {
         let a = AliasTable::new(&w).unwrap();
-        let r = chi2::discrete_test(w.len(), |u| Some(a.sample(u.x).0), |i| a.pmf(i) as f64, &cfg(60 + k as u64));
+        let r = chi2::test(&Discrete(w.len()), |u| Some(a.sample(u.x).0), |i| a.pmf(i) as f64, &cfg(60 + k as u64));
         assert!(r.passed, "weights {k}: {r}");
         let r =
-            chi2::discrete_test(w.len(), |u| Some(a.sample_2d(u.x, u.y).0), |i| a.pmf(i) as f64, &cfg(62 + k as u64));
+            chi2::test(&Discrete(w.len()), |u| Some(a.sample_2d(u.x, u.y).0), |i| a.pmf(i) as f64, &cfg(62 + k as u64));
         assert!(r.passed, "weights {k} (2 uniforms): {r}");
     }
 }
@@ -172,7 +182,8 @@ fn single_nonzero_weight() {
     }
     // The continuous version: all mass in one texel, binned 8 times finer than the texels.
     let pc = PiecewiseConstant1D::new(&w).unwrap();
-    let r = chi2::interval_test(
+    let r = chi2::test(
+        &Interval,
         |u| Some(pc.sample(u.x).0),
         |x| pc.pdf(x),
         &ChiSquareConfig { resolution: (37 * 8, 1), ..cfg(70) },
@@ -184,7 +195,8 @@ fn single_nonzero_weight() {
 fn piecewise_constant_1d_fits() {
     let w = wide_weights(20);
     let pc = PiecewiseConstant1D::new(&w).unwrap();
-    let r = chi2::interval_test(
+    let r = chi2::test(
+        &Interval,
         |u| Some(pc.sample(u.x).0),
         |x| pc.pdf(x),
         &ChiSquareConfig { resolution: (80, 1), ..cfg(71) },
@@ -213,14 +225,16 @@ fn map_16x8() -> Vec<f32> {
 fn distribution2d_continuous_fits() {
     let m = map_16x8();
     let d = Distribution2D::new(&m, 16, 8).unwrap();
-    let r = chi2::square_test(
+    let r = chi2::test(
+        &Square,
         |u| Some(d.sample(uv(u)).0),
         |p| d.pdf(p),
         &ChiSquareConfig { resolution: (32, 16), ..cfg(80) },
     );
     assert!(r.passed, "{r}");
     let f = FlatDistribution2D::new(&m, 16, 8).unwrap();
-    let r = chi2::square_test(
+    let r = chi2::test(
+        &Square,
         |u| Some(f.sample(uv(u)).0),
         |p| f.pdf(p),
         &ChiSquareConfig { resolution: (32, 16), ..cfg(81) },
@@ -240,8 +254,8 @@ fn both_2d_options_give_the_same_distribution() {
         }
     }
     // Option 1's samples against option 2's pmf, and vice versa.
-    let r = chi2::discrete_test(
-        16 * 8,
+    let r = chi2::test(
+        &Discrete(16 * 8),
         |u| {
             let ((x, y), _, _) = f.sample_discrete(uv(u));
             Some(y * 16 + x)
@@ -250,8 +264,8 @@ fn both_2d_options_give_the_same_distribution() {
         &cfg(82),
     );
     assert!(r.passed, "flat vs marginal/conditional pmf: {r}");
-    let r = chi2::discrete_test(
-        16 * 8,
+    let r = chi2::test(
+        &Discrete(16 * 8),
         |u| {
             let ((x, y), p, _) = d.sample_discrete(uv(u));
             assert_eq!(p, d.pmf(x, y));
@@ -268,7 +282,8 @@ fn rescaled_u_within_texel_is_uniform() {
     // The re-scaled u must itself be uniform in the texel, or chained warps are biased.
     let m = map_16x8();
     let d = Distribution2D::new(&m, 16, 8).unwrap();
-    let r = chi2::square_test(
+    let r = chi2::test(
+        &Square,
         |u| Some(d.sample_discrete(uv(u)).2),
         |_| 1.0,
         &ChiSquareConfig { resolution: (16, 16), ..cfg(84) },
@@ -280,12 +295,12 @@ fn rescaled_u_within_texel_is_uniform() {
 fn pdfs_integrate_to_one() {
     let res = (64, 64);
     let cases: Vec<(&str, f64)> = vec![
-        ("sphere", chi2::integrate_sphere(|_| uniform_sphere_pdf(), res)),
-        ("hemisphere", chi2::integrate_sphere(uniform_hemisphere_pdf, res)),
-        ("cosine", chi2::integrate_sphere(cosine_hemisphere_pdf, res)),
-        ("lobe 0", chi2::integrate_sphere(|v| cos_lobe_pdf(v, 0.0), res)),
-        ("lobe 1", chi2::integrate_sphere(|v| cos_lobe_pdf(v, 1.0), res)),
-        ("lobe 20", chi2::integrate_sphere(|v| cos_lobe_pdf(v, 20.0), (64, 256))),
+        ("sphere", chi2::integrate(&SphereCap::FULL, |_| uniform_sphere_pdf(), res)),
+        ("hemisphere", chi2::integrate(&SphereCap::FULL, uniform_hemisphere_pdf, res)),
+        ("cosine", chi2::integrate(&SphereCap::FULL, cosine_hemisphere_pdf, res)),
+        ("lobe 0", chi2::integrate(&SphereCap::FULL, |v| cos_lobe_pdf(v, 0.0), res)),
+        ("lobe 1", chi2::integrate(&SphereCap::FULL, |v| cos_lobe_pdf(v, 1.0), res)),
+        ("lobe 20", chi2::integrate(&SphereCap::FULL, |v| cos_lobe_pdf(v, 20.0), (64, 256))),
     ];
     for (name, i) in cases {
         // Simpson is exact to 1e-6 here but for the kink at the horizon of hemisphere pdfs,
@@ -295,7 +310,7 @@ fn pdfs_integrate_to_one() {
     for n in [100.0f32, 1e4, 1e6] {
         // All but (1 − t)^(n+1) ≈ e^-40 of the lobe lies in the cap 1 − cos α ≤ 40/(n+1).
         let cap = SphereCap { pole: Vec3::Z, max_one_minus_cos: 40.0 / (n as f64 + 1.0) };
-        let i = chi2::integrate_sphere_cap(|v| cos_lobe_pdf(v, n), cap, (16, 256));
+        let i = chi2::integrate(&cap, |v| cos_lobe_pdf(v, n), (16, 256));
         assert!((i - 1.0).abs() < 1e-5, "lobe {n}: {i}");
     }
     // The disk pdf over the unit disk: the area of the disk is approximated by a grid, so
@@ -312,10 +327,10 @@ fn pdfs_integrate_to_one() {
     assert!((disk - 1.0).abs() < 1e-3, "disk {disk}");
     let m = map_16x8();
     let d = Distribution2D::new(&m, 16, 8).unwrap();
-    let i = chi2::integrate_square(|p| d.pdf(p), (16, 8));
+    let i = chi2::integrate(&Square, |p| d.pdf(p), (16, 8));
     assert!((i - 1.0).abs() < 1e-5, "distribution2d {i}");
     let pc = PiecewiseConstant1D::new(&wide_weights(20)).unwrap();
-    let i = chi2::integrate_interval(|x| pc.pdf(x), 20);
+    let i = chi2::integrate(&Interval, |x| pc.pdf(x), (20, 1));
     assert!((i - 1.0).abs() < 1e-5, "piecewise 1d {i}");
 }
 
@@ -365,26 +380,18 @@ fn large_map_builds_and_samples_nonzero_texels() {
 
 #[test]
 fn rejects_uniform_hemisphere_against_cosine_pdf() {
-    let r = chi2::sphere_test(|u| Some(square_to_uniform_hemisphere(uv(u))), cosine_hemisphere_pdf, &cfg(90));
+    let r =
+        chi2::test(&SphereCap::FULL, |u| Some(square_to_uniform_hemisphere(uv(u))), cosine_hemisphere_pdf, &cfg(90));
     assert!(!r.passed, "{r}");
 }
 
 #[test]
 fn rejects_a_lobe_with_the_wrong_exponent() {
-    let r = chi2::sphere_cap_test(
-        |u| Some(square_to_cos_lobe(uv(u), 100.0)),
-        |v| cos_lobe_pdf(v, 105.0),
-        lobe_cap(100.0),
-        &cfg(91),
-    );
+    let r =
+        chi2::test(&lobe_cap(100.0), |u| Some(square_to_cos_lobe(uv(u), 100.0)), |v| cos_lobe_pdf(v, 105.0), &cfg(91));
     assert!(!r.passed, "{r}");
     // Also where f32 cos α is useless (n = 10⁶): a 5 % wrong exponent is still seen.
-    let r = chi2::sphere_cap_test(
-        |u| Some(square_to_cos_lobe(uv(u), 1e6)),
-        |v| cos_lobe_pdf(v, 1.05e6),
-        lobe_cap(1e6),
-        &cfg(96),
-    );
+    let r = chi2::test(&lobe_cap(1e6), |u| Some(square_to_cos_lobe(uv(u), 1e6)), |v| cos_lobe_pdf(v, 1.05e6), &cfg(96));
     assert!(!r.passed, "{r}");
 }
 
@@ -397,23 +404,24 @@ fn rejects_a_slightly_wrong_pmf() {
     wrong[k] *= 1.1;
     let d = Distribution1D::new(&w).unwrap();
     let dw = Distribution1D::new(&wrong).unwrap();
-    let r = chi2::discrete_test(w.len(), |u| Some(d.sample(u.x).0), |i| dw.pmf_f64(i), &cfg(92));
+    let r = chi2::test(&Discrete(w.len()), |u| Some(d.sample(u.x).0), |i| dw.pmf_f64(i), &cfg(92));
     assert!(!r.passed, "{r}");
 }
 
 #[test]
 fn rejects_dropped_samples_and_samples_where_pdf_is_zero() {
     // Weight-zero samples that the pdf does not account for.
-    let r = chi2::sphere_test(
+    let r = chi2::test(
+        &SphereCap::FULL,
         |u| (u.x > 0.02).then(|| square_to_cosine_hemisphere(uv(u))),
         cosine_hemisphere_pdf,
         &cfg(93),
     );
     assert!(!r.passed, "{r}");
     // Samples below the horizon where the pdf is 0.
-    let r = chi2::sphere_test(|u| Some(square_to_uniform_sphere(uv(u))), uniform_hemisphere_pdf, &cfg(94));
+    let r = chi2::test(&SphereCap::FULL, |u| Some(square_to_uniform_sphere(uv(u))), uniform_hemisphere_pdf, &cfg(94));
     assert!(!r.passed && r.reason.is_some(), "{r}");
     // Non-finite samples.
-    let r = chi2::interval_test(|u| Some(if u.x < 1e-3 { f32::NAN } else { u.x }), |_| 1.0, &cfg(95));
+    let r = chi2::test(&Interval, |u| Some(if u.x < 1e-3 { f32::NAN } else { u.x }), |_| 1.0, &cfg(95));
     assert!(!r.passed && r.reason.is_some(), "{r}");
 }

@@ -1,12 +1,12 @@
 //! Variance reduction measured against theory: control variates, importance sampling,
 //! stratification; rejection sampling's efficiency; the transformation-method densities.
 
-use embrace::sampling::chi2::{self, ChiSquareConfig};
-use embrace::sampling::estimator::RunningStats;
-use embrace::sampling::estimator::{
+use embrace::sampling::chi2::{self, ChiSquareConfig, Interval, Square};
+use embrace::sampling::study::estimator::RunningStats;
+use embrace::sampling::study::estimator::{
     control_variate, control_variate_optimal, importance_sampled, plain_mc, stratified,
 };
-use embrace::sampling::*;
+use embrace::sampling::study::*;
 use glam::Vec2;
 use rand_pcg::Pcg32;
 use std::f64::consts::E;
@@ -122,12 +122,12 @@ fn rejection_efficiency_matches_area_ratio() {
 #[test]
 fn rejection_samples_fit_their_pdf() {
     let mut r = rng(23);
-    let res = chi2::interval_test(
+    let res = chi2::test(
+        &Interval,
         |_| {
             let (x, _) = rejection_sample(|x| x.sin(), 0.0, std::f32::consts::PI, 1.25, &mut r).unwrap();
             Some(x / std::f32::consts::PI)
-        },
-        // Density of y = x/π: π·sin(πy)/2.
+        }, // Density of y = x/π: π·sin(πy)/2.
         |y| std::f32::consts::FRAC_PI_2 * (std::f32::consts::PI * y).sin(),
         &ChiSquareConfig { samples: 200_000, resolution: (50, 1), seed: 24, ..Default::default() },
     );
@@ -142,13 +142,13 @@ fn transformation_method_densities_fit() {
     // hide errors; instead test x/4 on [0,1) with the density 4λe^(−4λy), mass beyond 4
     // unbinned (expected e^(−4λ)).
     let ex = Exponential::new(0.7).unwrap();
-    let r = chi2::interval_test(|u| Some(ex.sample(u.x).0 / 4.0), |y| 4.0 * ex.pdf(4.0 * y), &cfg(30));
+    let r = chi2::test(&Interval, |u| Some(ex.sample(u.x).0 / 4.0), |y| 4.0 * ex.pdf(4.0 * y), &cfg(30));
     assert!(r.passed && r.unbinned > 0, "exponential: {r}");
     let pw = PowerDensity::new(2.5, 0.0, 1.0).unwrap();
-    let r = chi2::interval_test(|u| Some(pw.sample(u.x).0), |x| pw.pdf(x), &cfg(31));
+    let r = chi2::test(&Interval, |u| Some(pw.sample(u.x).0), |x| pw.pdf(x), &cfg(31));
     assert!(r.passed, "power: {r}");
     let lin = LinearDensity::new(0.0, 1.0, 3.0, 0.5).unwrap();
-    let r = chi2::interval_test(|u| Some(lin.sample(u.x).0), |x| lin.pdf(x), &cfg(32));
+    let r = chi2::test(&Interval, |u| Some(lin.sample(u.x).0), |x| lin.pdf(x), &cfg(32));
     assert!(r.passed, "linear: {r}");
     for k in 0..100 {
         let u = k as f32 / 100.0;
@@ -160,15 +160,16 @@ fn transformation_method_densities_fit() {
             assert!((p - q).abs() <= 1e-5 * q.max(1.0), "x={x}: {p} vs {q}");
         }
     }
-    assert!((chi2::integrate_interval(|x| pw.pdf(x), 64) - 1.0).abs() < 1e-4);
-    assert!((chi2::integrate_interval(|x| lin.pdf(x), 8) - 1.0).abs() < 1e-6);
+    assert!((chi2::integrate(&Interval, |x| pw.pdf(x), (64, 1)) - 1.0).abs() < 1e-4);
+    assert!((chi2::integrate(&Interval, |x| lin.pdf(x), (8, 1)) - 1.0).abs() < 1e-6);
 }
 
 #[test]
 fn tabulated_2d_density_fits() {
     let vals: Vec<f32> = (0..6 * 4).map(|k| ((k * 7) % 5) as f32).collect();
     let t = Tabulated2D::new(&vals, 6, 4, Vec2::new(-1.0, 2.0), Vec2::new(2.0, 3.0)).unwrap();
-    let r = chi2::square_test(
+    let r = chi2::test(
+        &Square,
         |u| {
             let (p, _) = t.sample(Vec2::new(u.y, u.z));
             Some((p - Vec2::new(-1.0, 2.0)) / Vec2::new(3.0, 1.0))
@@ -177,4 +178,66 @@ fn tabulated_2d_density_fits() {
         &ChiSquareConfig { samples: 200_000, resolution: (12, 8), seed: 40, ..Default::default() },
     );
     assert!(r.passed, "{r}");
+}
+
+/// t = cos α of a cos^n Phong lobe, p(t) = (n+1) tⁿ on [0,1], by the three methods the lecture
+/// compares: the transformation method, plain rejection in [0,1]×[0,n+1] and the Ziggurat
+/// method. Each fits the pdf; rejection takes n+1 proposals per sample (within its standard
+/// error), the ziggurat of 128 layers fewer than 1.1.
+#[test]
+fn cos_power_by_inverse_rejection_and_ziggurat_fits_its_pdf() {
+    let cfg =
+        |seed| ChiSquareConfig { samples: 200_000, resolution: (256, 1), seed, num_tests: 9, ..Default::default() };
+    // A t within 2⁻²⁵ of 1 rounds to 1 in f32; it belongs to the last bin.
+    let last = |t: f32| t.min(embrace::sampling::ONE_MINUS_EPSILON);
+    for (k, n) in [1.0f32, 10.0, 100.0].into_iter().enumerate() {
+        let k = k as u64;
+        let pdf = move |t: f32| (n + 1.0) * t.powf(n);
+        let inverse = PowerDensity::new(n, 0.0, 1.0).unwrap();
+        let r = chi2::test(&Interval, |u| Some(last(inverse.sample(u.x).0)), pdf, &cfg(70 + k));
+        assert!(r.passed, "inverse, n = {n}: {r}");
+
+        let mut proposals = RunningStats::default();
+        let mut rej = rng(80 + k);
+        let r = chi2::test(
+            &Interval,
+            |_| {
+                let (t, tries) = rejection_sample(pdf, 0.0, 1.0, n + 1.0, &mut rej).unwrap();
+                proposals.push(tries as f64);
+                Some(last(t))
+            },
+            pdf,
+            &cfg(90 + k),
+        );
+        assert!(r.passed, "rejection, n = {n}: {r}");
+        // Proposals per sample are geometric with p = 1/(n+1): mean n+1, variance (1−p)/p².
+        let p = 1.0 / (n as f64 + 1.0);
+        let se = ((1.0 - p) / (p * p) / proposals.count() as f64).sqrt();
+        assert!(
+            (proposals.mean() - 1.0 / p).abs() < 4.0 * se,
+            "rejection, n = {n}: {} proposals per sample",
+            proposals.mean()
+        );
+
+        let z = Ziggurat::new(OneMinusPower::new(n as f64).unwrap(), 128).unwrap();
+        let mut zig_proposals = RunningStats::default();
+        let mut zr = rng(100 + k);
+        let r = chi2::test(
+            &Interval,
+            |_| {
+                let (x, tries) = z.sample(&mut zr);
+                zig_proposals.push(tries as f64);
+                Some(last((1.0 - x) as f32))
+            },
+            pdf,
+            &cfg(110 + k),
+        );
+        assert!(r.passed, "ziggurat, n = {n}: {r}");
+        eprintln!(
+            "n = {n}: rejection {:.3}, ziggurat {:.4} proposals per sample",
+            proposals.mean(),
+            zig_proposals.mean()
+        );
+        assert!(zig_proposals.mean() < 1.1, "ziggurat, n = {n}: {} proposals per sample", zig_proposals.mean());
+    }
 }

@@ -1,7 +1,7 @@
 //! Sample generators: convergence rates, the curse of dimension for pairwise stratification,
 //! per-pixel scrambling and order-independent determinism.
 
-use embrace::sampling::convergence::{
+use embrace::sampling::study::convergence::{
     disk_2d, estimate_pixel, log_log_slope, product, rmse_curve, smooth_2d, ConvergencePoint, DISK_2D_INTEGRAL,
     SMOOTH_2D_INTEGRAL,
 };

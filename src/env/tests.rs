@@ -4,7 +4,7 @@
 use super::*;
 use crate::env::cube::Face;
 use crate::env::disk::{self, ClippedTexel};
-use crate::sampling::chi2::{self, ChiSquareConfig, ChiSquareResult};
+use crate::sampling::chi2::{self, ChiSquareConfig, ChiSquareResult, SphereCap};
 use crate::sampling::xorshift::XorShift64;
 
 const ALL: [Mapping; 3] = [Mapping::LatLong, Mapping::Angular, Mapping::Cube];
@@ -133,7 +133,7 @@ fn uv_chi2(e: &Environment, (nx, ny): (usize, usize), m: usize, c: &ChiSquareCon
 }
 
 fn sphere_chi2(e: &Environment, c: &ChiSquareConfig) -> ChiSquareResult {
-    chi2::sphere_test(|u| e.sample(Vec2::new(u.y, u.z)).map(|s| s.dir), |d| e.pdf(d), c)
+    chi2::test(&SphereCap::FULL, |u| e.sample(Vec2::new(u.y, u.z)).map(|s| s.dir), |d| e.pdf(d), c)
 }
 
 #[test]

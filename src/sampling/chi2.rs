@@ -10,10 +10,16 @@
 //! fewer than `min_expected` samples are pooled. The test passes when the p-value exceeds the
 //! Šidák-corrected level 1 − (1 − α)^(1/num_tests).
 //!
+//! As Mitsuba's `ChiSquareTest` takes a domain, [`test`] takes a [`Domain`]: [`Interval`] [0,1),
+//! [`Square`] [0,1)², a [`SphereCap`] (the whole sphere [`SphereCap::FULL`], the upper
+//! hemisphere [`SphereCap::HEMISPHERE`], or a cap zoomed onto a narrow lobe) and [`Discrete`]
+//! 0..n; a domain says how a sample is binned and integrates a density over each bin.
+//!
 //! Samplers receive three uniforms as a [`Vec3`]: `u.x` for a discrete choice (a BSDF lobe),
 //! `(u.y, u.z)` as the 2D point. For example, for a BSDF:
 //! ```ignore
-//! let r = chi2::sphere_test(
+//! let r = chi2::test(
+//!     &SphereCap::FULL,
 //!     |u| bsdf.sample(wo, u.x, Vec2::new(u.y, u.z)).map(|s| s.wi),
 //!     |wi| bsdf.pdf(wo, wi),
 //!     &ChiSquareConfig { seed: 7, num_tests: 12, ..Default::default() },
@@ -36,7 +42,7 @@ pub struct ChiSquareConfig {
     pub samples: usize,
     /// Seed of the PCG32 stream that feeds the sampler its uniforms.
     pub seed: u64,
-    /// Bins: (φ, 1 − cos θ) on the sphere, (x, y) on [0,1)², (x, unused) on [0,1).
+    /// Bins: (φ, 1 − cos θ) on a sphere cap, (x, y) on [0,1)², (x, unused) on [0,1).
     pub resolution: (usize, usize),
     /// Family-wise significance level α.
     pub alpha: f64,
@@ -76,6 +82,34 @@ pub struct SphereCap {
 impl SphereCap {
     /// The whole sphere around +Z.
     pub const FULL: SphereCap = SphereCap { pole: Vec3::Z, max_one_minus_cos: 2.0 };
+    /// The hemisphere about +Z (z ≥ 0); samples below it are unbinned.
+    pub const HEMISPHERE: SphereCap = SphereCap { pole: Vec3::Z, max_one_minus_cos: 1.0 };
+}
+
+/// The unit interval [0,1), binned in `resolution.0` equal bins.
+#[derive(Clone, Copy, Debug)]
+pub struct Interval;
+
+/// The unit square [0,1)², binned in `resolution` = (x, y) equal bins.
+#[derive(Clone, Copy, Debug)]
+pub struct Square;
+
+/// The indices 0..n, one bin each; an index ≥ n is an invalid sample.
+#[derive(Clone, Copy, Debug)]
+pub struct Discrete(pub usize);
+
+/// A domain of samples: how one is binned and how a density integrates over each bin.
+pub trait Domain {
+    /// A sample.
+    type Point: Copy;
+    /// The number of bins at `resolution`.
+    fn bins(&self, resolution: (usize, usize)) -> usize;
+    /// The bin of `p`: Ok(Some(bin)), Ok(None) outside the binned region (a cap's outside),
+    /// or Err(why) for an invalid sample (not finite, out of range).
+    fn bin(&self, p: Self::Point, resolution: (usize, usize)) -> Result<Option<usize>, String>;
+    /// ∫ pdf over each bin, in bin order, by composite Gauss–Legendre with `q` sub-intervals
+    /// per bin and axis (a discrete domain: the pmf itself).
+    fn bin_integrals(&self, pdf: &dyn Fn(Self::Point) -> f64, resolution: (usize, usize), q: usize) -> Vec<f64>;
 }
 
 /// Outcome of a test; `Display` prints a one-line summary for assertion messages.
@@ -196,66 +230,132 @@ fn cap_coords(frame: &Frame, v: Vec3) -> Option<(f64, f64)> {
     Some((phi.min(2.0 * PI * (1.0 - 1e-16)), t))
 }
 
-/// Expected counts per bin of a cap (row-major: t rows, φ columns), before scaling by N.
-fn cap_bin_integrals(pdf: &impl Fn(Vec3) -> f32, cap: SphereCap, res: (usize, usize), q: usize) -> Vec<f64> {
-    let frame = Frame::from_z(cap.pole.normalize());
-    let (nphi, nt) = (res.0.max(1), res.1.max(1));
-    let tmax = cap.max_one_minus_cos.clamp(1e-300, 2.0);
-    let mut out = Vec::with_capacity(nphi * nt);
-    let mut f = |phi: f64, t: f64| pdf(cap_direction(&frame, phi, t)) as f64;
-    for j in 0..nt {
-        let t = (tmax * j as f64 / nt as f64, tmax * (j + 1) as f64 / nt as f64);
-        for i in 0..nphi {
-            let p = (2.0 * PI * i as f64 / nphi as f64, 2.0 * PI * (i + 1) as f64 / nphi as f64);
-            out.push(quad_2d(&mut f, p, t, q));
+impl Domain for SphereCap {
+    type Point = Vec3;
+
+    fn bins(&self, res: (usize, usize)) -> usize {
+        res.0.max(1) * res.1.max(1)
+    }
+
+    fn bin(&self, v: Vec3, res: (usize, usize)) -> Result<Option<usize>, String> {
+        let (nphi, nt) = (res.0.max(1), res.1.max(1));
+        let frame = Frame::from_z(self.pole.normalize());
+        let tmax = self.max_one_minus_cos.clamp(1e-300, 2.0);
+        let (phi, t) = cap_coords(&frame, v).ok_or_else(|| format!("direction {v:?}"))?;
+        if t > tmax || (t == tmax && tmax < 2.0) {
+            return Ok(None);
+        }
+        let i = ((phi / (2.0 * PI) * nphi as f64) as usize).min(nphi - 1);
+        let j = ((t / tmax * nt as f64) as usize).min(nt - 1);
+        Ok(Some(j * nphi + i))
+    }
+
+    /// Bins in (φ, 1 − cos θ) about the pole, row-major (t rows, φ columns), of equal solid angle.
+    fn bin_integrals(&self, pdf: &dyn Fn(Vec3) -> f64, res: (usize, usize), q: usize) -> Vec<f64> {
+        let frame = Frame::from_z(self.pole.normalize());
+        let (nphi, nt) = (res.0.max(1), res.1.max(1));
+        let tmax = self.max_one_minus_cos.clamp(1e-300, 2.0);
+        let mut out = Vec::with_capacity(nphi * nt);
+        let mut f = |phi: f64, t: f64| pdf(cap_direction(&frame, phi, t));
+        for j in 0..nt {
+            let t = (tmax * j as f64 / nt as f64, tmax * (j + 1) as f64 / nt as f64);
+            for i in 0..nphi {
+                let p = (2.0 * PI * i as f64 / nphi as f64, 2.0 * PI * (i + 1) as f64 / nphi as f64);
+                out.push(quad_2d(&mut f, p, t, q));
+            }
+        }
+        out
+    }
+}
+
+impl Domain for Interval {
+    type Point = f32;
+
+    fn bins(&self, res: (usize, usize)) -> usize {
+        res.0.max(1)
+    }
+
+    fn bin(&self, x: f32, res: (usize, usize)) -> Result<Option<usize>, String> {
+        let n = res.0.max(1);
+        if !x.is_finite() {
+            return Err(format!("x = {x}"));
+        }
+        if !(0.0..1.0).contains(&x) {
+            return Ok(None);
+        }
+        Ok(Some(((x as f64 * n as f64) as usize).min(n - 1)))
+    }
+
+    fn bin_integrals(&self, pdf: &dyn Fn(f32) -> f64, res: (usize, usize), q: usize) -> Vec<f64> {
+        let n = res.0.max(1);
+        (0..n)
+            .map(|i| {
+                let (a, b) = (i as f64 / n as f64, (i + 1) as f64 / n as f64);
+                gauss_rule(a, b, q).map(|(x, w)| w * pdf(x as f32)).sum::<f64>()
+            })
+            .collect()
+    }
+}
+
+impl Domain for Square {
+    type Point = Vec2;
+
+    fn bins(&self, res: (usize, usize)) -> usize {
+        res.0.max(1) * res.1.max(1)
+    }
+
+    fn bin(&self, p: Vec2, res: (usize, usize)) -> Result<Option<usize>, String> {
+        let (nx, ny) = (res.0.max(1), res.1.max(1));
+        if !p.is_finite() {
+            return Err(format!("point {p:?}"));
+        }
+        if !(0.0..1.0).contains(&p.x) || !(0.0..1.0).contains(&p.y) {
+            return Ok(None);
+        }
+        let i = ((p.x as f64 * nx as f64) as usize).min(nx - 1);
+        let j = ((p.y as f64 * ny as f64) as usize).min(ny - 1);
+        Ok(Some(j * nx + i))
+    }
+
+    fn bin_integrals(&self, pdf: &dyn Fn(Vec2) -> f64, res: (usize, usize), q: usize) -> Vec<f64> {
+        let (nx, ny) = (res.0.max(1), res.1.max(1));
+        let mut f = |x: f64, y: f64| pdf(Vec2::new(x as f32, y as f32));
+        let mut out = Vec::with_capacity(nx * ny);
+        for j in 0..ny {
+            let y = (j as f64 / ny as f64, (j + 1) as f64 / ny as f64);
+            for i in 0..nx {
+                let x = (i as f64 / nx as f64, (i + 1) as f64 / nx as f64);
+                out.push(quad_2d(&mut f, x, y, q));
+            }
+        }
+        out
+    }
+}
+
+impl Domain for Discrete {
+    type Point = usize;
+
+    fn bins(&self, _: (usize, usize)) -> usize {
+        self.0
+    }
+
+    fn bin(&self, i: usize, _: (usize, usize)) -> Result<Option<usize>, String> {
+        if i < self.0 {
+            Ok(Some(i))
+        } else {
+            Err(format!("index {i} >= {}", self.0))
         }
     }
-    out
-}
 
-/// ∫ pdf dω over the whole sphere by Gauss–Legendre in (φ, cos θ) on `resolution` = (φ, cos θ)
-/// cells of 10×10 nodes each.
-pub fn integrate_sphere(pdf: impl Fn(Vec3) -> f32, resolution: (usize, usize)) -> f64 {
-    integrate_sphere_cap(pdf, SphereCap::FULL, resolution)
-}
-
-/// ∫ pdf dω over a cap by Gauss–Legendre in (φ, 1 − cos θ), as [`integrate_sphere`].
-pub fn integrate_sphere_cap(pdf: impl Fn(Vec3) -> f32, cap: SphereCap, resolution: (usize, usize)) -> f64 {
-    cap_bin_integrals(&pdf, cap, resolution, 2).iter().sum()
-}
-
-/// ∫₀¹ pdf dx by Gauss–Legendre over `cells` cells of 10 nodes.
-pub fn integrate_interval(pdf: impl Fn(f32) -> f32, cells: usize) -> f64 {
-    interval_bin_integrals(&pdf, cells, 2).iter().sum()
-}
-
-/// ∫∫ over [0,1)² of pdf by Gauss–Legendre over `resolution` cells of 10×10 nodes.
-pub fn integrate_square(pdf: impl Fn(Vec2) -> f32, resolution: (usize, usize)) -> f64 {
-    square_bin_integrals(&pdf, resolution, 2).iter().sum()
-}
-
-fn interval_bin_integrals(pdf: &impl Fn(f32) -> f32, n: usize, q: usize) -> Vec<f64> {
-    let n = n.max(1);
-    (0..n)
-        .map(|i| {
-            let (a, b) = (i as f64 / n as f64, (i + 1) as f64 / n as f64);
-            gauss_rule(a, b, q).map(|(x, w)| w * pdf(x as f32) as f64).sum::<f64>()
-        })
-        .collect()
-}
-
-fn square_bin_integrals(pdf: &impl Fn(Vec2) -> f32, res: (usize, usize), q: usize) -> Vec<f64> {
-    let (nx, ny) = (res.0.max(1), res.1.max(1));
-    let mut f = |x: f64, y: f64| pdf(Vec2::new(x as f32, y as f32)) as f64;
-    let mut out = Vec::with_capacity(nx * ny);
-    for j in 0..ny {
-        let y = (j as f64 / ny as f64, (j + 1) as f64 / ny as f64);
-        for i in 0..nx {
-            let x = (i as f64 / nx as f64, (i + 1) as f64 / nx as f64);
-            out.push(quad_2d(&mut f, x, y, q));
-        }
+    fn bin_integrals(&self, pmf: &dyn Fn(usize) -> f64, _: (usize, usize), _: usize) -> Vec<f64> {
+        (0..self.0).map(pmf).collect()
     }
-    out
+}
+
+/// ∫ pdf over `domain` (Σ over its bins at `resolution`, 2×5 Gauss–Legendre nodes per bin and
+/// axis): 1 for a normalised density.
+pub fn integrate<D: Domain, R: Into<f64>>(domain: &D, pdf: impl Fn(D::Point) -> R, resolution: (usize, usize)) -> f64 {
+    domain.bin_integrals(&|p| pdf(p).into(), resolution, 2).iter().sum()
 }
 
 /// Draws N samples into `bins` categories; `bin_of` maps a sample to Some(bin), None (no bin),
@@ -288,96 +388,19 @@ fn histogram<T>(
     (counts, unbinned, reason)
 }
 
-/// Chi-square test of the sphere sampler `sample` (three uniforms → direction, or None for a
-/// sample of weight zero) against `pdf` (per unit solid angle), binned in (φ, cos θ) around +Z
-/// with `cfg.resolution` bins of equal solid angle.
-pub fn sphere_test(
-    sample: impl FnMut(Vec3) -> Option<Vec3>,
-    pdf: impl Fn(Vec3) -> f32,
+/// Chi-square test of `sample` (three uniforms → a point of `domain`, or None for a sample of
+/// weight zero) against `pdf` (per unit measure of the domain: solid angle, length, area, or
+/// the pmf), with `cfg.resolution` bins. Samples outside a zoomed domain join the unbinned
+/// category, whose expected count is N(1 − ∫_domain pdf).
+pub fn test<D: Domain, R: Into<f64>>(
+    domain: &D,
+    sample: impl FnMut(Vec3) -> Option<D::Point>,
+    pdf: impl Fn(D::Point) -> R,
     cfg: &ChiSquareConfig,
 ) -> ChiSquareResult {
-    sphere_cap_test(sample, pdf, SphereCap::FULL, cfg)
-}
-
-/// [`sphere_test`] restricted to a cap (for narrow lobes): bins in (φ, 1 − cos θ) about
-/// `cap.pole`; samples outside the cap join the unbinned category, expected N(1 − ∫_cap pdf).
-pub fn sphere_cap_test(
-    sample: impl FnMut(Vec3) -> Option<Vec3>,
-    pdf: impl Fn(Vec3) -> f32,
-    cap: SphereCap,
-    cfg: &ChiSquareConfig,
-) -> ChiSquareResult {
-    let (nphi, nt) = (cfg.resolution.0.max(1), cfg.resolution.1.max(1));
-    let frame = Frame::from_z(cap.pole.normalize());
-    let tmax = cap.max_one_minus_cos.clamp(1e-300, 2.0);
-    let (counts, unbinned, reason) = histogram(cfg, nphi * nt, sample, |v: Vec3| {
-        let (phi, t) = cap_coords(&frame, v).ok_or_else(|| format!("direction {v:?}"))?;
-        if t > tmax || (t == tmax && tmax < 2.0) {
-            return Ok(None);
-        }
-        let i = ((phi / (2.0 * PI) * nphi as f64) as usize).min(nphi - 1);
-        let j = ((t / tmax * nt as f64) as usize).min(nt - 1);
-        Ok(Some(j * nphi + i))
-    });
-    let expected = cap_bin_integrals(&pdf, cap, (nphi, nt), cfg.quadrature);
-    test_counts(&counts, &expected, unbinned, reason, cfg)
-}
-
-/// Chi-square test of a sampler of [0,1) (three uniforms → x, or None) against `pdf`, with
-/// `cfg.resolution.0` equal bins.
-pub fn interval_test(
-    sample: impl FnMut(Vec3) -> Option<f32>,
-    pdf: impl Fn(f32) -> f32,
-    cfg: &ChiSquareConfig,
-) -> ChiSquareResult {
-    let n = cfg.resolution.0.max(1);
-    let (counts, unbinned, reason) = histogram(cfg, n, sample, |x: f32| {
-        if !x.is_finite() {
-            return Err(format!("x = {x}"));
-        }
-        if !(0.0..1.0).contains(&x) {
-            return Ok(None);
-        }
-        Ok(Some(((x as f64 * n as f64) as usize).min(n - 1)))
-    });
-    let expected = interval_bin_integrals(&pdf, n, cfg.quadrature);
-    test_counts(&counts, &expected, unbinned, reason, cfg)
-}
-
-/// Chi-square test of a sampler of [0,1)² (three uniforms → point, or None) against `pdf`
-/// (per unit area), with `cfg.resolution` = (x, y) equal bins.
-pub fn square_test(
-    sample: impl FnMut(Vec3) -> Option<Vec2>,
-    pdf: impl Fn(Vec2) -> f32,
-    cfg: &ChiSquareConfig,
-) -> ChiSquareResult {
-    let (nx, ny) = (cfg.resolution.0.max(1), cfg.resolution.1.max(1));
-    let (counts, unbinned, reason) = histogram(cfg, nx * ny, sample, |p: Vec2| {
-        if !p.is_finite() {
-            return Err(format!("point {p:?}"));
-        }
-        if !(0.0..1.0).contains(&p.x) || !(0.0..1.0).contains(&p.y) {
-            return Ok(None);
-        }
-        let i = ((p.x as f64 * nx as f64) as usize).min(nx - 1);
-        let j = ((p.y as f64 * ny as f64) as usize).min(ny - 1);
-        Ok(Some(j * nx + i))
-    });
-    let expected = square_bin_integrals(&pdf, (nx, ny), cfg.quadrature);
-    test_counts(&counts, &expected, unbinned, reason, cfg)
-}
-
-/// Chi-square test of a sampler of 0..n (three uniforms → index, or None) against `pmf`.
-/// An index ≥ n is an invalid sample.
-pub fn discrete_test(
-    n: usize,
-    sample: impl FnMut(Vec3) -> Option<usize>,
-    pmf: impl Fn(usize) -> f64,
-    cfg: &ChiSquareConfig,
-) -> ChiSquareResult {
-    let (counts, unbinned, reason) =
-        histogram(cfg, n, sample, |i: usize| if i < n { Ok(Some(i)) } else { Err(format!("index {i} >= {n}")) });
-    let expected: Vec<f64> = (0..n).map(&pmf).collect();
+    let res = cfg.resolution;
+    let (counts, unbinned, reason) = histogram(cfg, domain.bins(res), sample, |p| domain.bin(p, res));
+    let expected = domain.bin_integrals(&|p| pdf(p).into(), res, cfg.quadrature);
     test_counts(&counts, &expected, unbinned, reason, cfg)
 }
 

@@ -1,12 +1,13 @@
-//! 2D discrete and piecewise-constant distributions over a W×H table of weights (row y,
-//! column x, row-major), as the lecture's two options: marginal-then-conditional
-//! ([`Distribution2D`], option 2) and the flattened 1D pmf ([`FlatDistribution2D`], option 1).
+//! The 2D discrete and piecewise-constant distribution over a W×H table of weights (row y,
+//! column x, row-major) that the renderer samples environment maps with: the lecture's option 2,
+//! marginal then conditional ([`Distribution2D`]). Option 1, the flattened 1D pmf, is kept for
+//! comparison in [`super::study::FlatDistribution2D`].
 
 use super::distribution::{check_weights, clamp_unit, point_in_cell, Distribution1D, ONE_MINUS_EPSILON};
 use crate::error::{Error, Result};
 use glam::Vec2;
 
-fn check_shape(weights: &[f32], width: usize, height: usize) -> Result<()> {
+pub(crate) fn check_shape(weights: &[f32], width: usize, height: usize) -> Result<()> {
     if width == 0 || height == 0 {
         return Err(Error::input(format!("2D sampling distribution: size {width}x{height} is empty")));
     }
@@ -115,64 +116,8 @@ impl Distribution2D {
     }
 }
 
-/// The lecture's option 1: the W×H pmf as one 1D vector (index y·W + x) inverted by bisection.
-/// Same distribution as [`Distribution2D`]; with one f32 uniform it resolves only 2⁻²⁴ of the
-/// CDF, so it is meant for comparison, not for large maps.
-#[derive(Clone, Debug)]
-pub struct FlatDistribution2D {
-    width: usize,
-    height: usize,
-    dist: Distribution1D,
-}
-
-impl FlatDistribution2D {
-    /// Flattened CDF of the row-major `weights`; errors as [`Distribution2D::new`].
-    pub fn new(weights: &[f32], width: usize, height: usize) -> Result<Self> {
-        check_shape(weights, width, height)?;
-        Ok(FlatDistribution2D { width, height, dist: Distribution1D::new(weights)? })
-    }
-
-    /// Columns W.
-    pub fn width(&self) -> usize {
-        self.width
-    }
-
-    /// Rows H.
-    pub fn height(&self) -> usize {
-        self.height
-    }
-
-    /// P(x, y) = w(x,y)/Σw (0 out of range).
-    pub fn pmf(&self, x: usize, y: usize) -> f32 {
-        if x >= self.width || y >= self.height {
-            return 0.0;
-        }
-        self.dist.pmf(y * self.width + x)
-    }
-
-    /// Index k = y·W + x from u.x by bisection; re-scaled u is (u.x within bin k, u.y), u.y
-    /// being independent of the choice and so uniform within the texel.
-    pub fn sample_discrete(&self, u: Vec2) -> ((usize, usize), f32, Vec2) {
-        let (k, p, ur) = self.dist.sample(u.x);
-        ((k % self.width, k / self.width), p, Vec2::new(ur, clamp_unit(u.y)))
-    }
-
-    /// Continuous version on [0,1)², density W·H·P(x, y), as [`Distribution2D::sample`].
-    pub fn sample(&self, u: Vec2) -> (Vec2, f32) {
-        let ((x, y), p, ur) = self.sample_discrete(u);
-        let uv = Vec2::new(point_in_cell(x, ur.x, self.width), point_in_cell(y, ur.y, self.height));
-        (uv, (p as f64 * area(self.width, self.height)) as f32)
-    }
-
-    /// Density W·H·P(⌊u W⌋, ⌊v H⌋) in [0,1)², 0 outside.
-    pub fn pdf(&self, uv: Vec2) -> f32 {
-        cell_of(uv, self.width, self.height)
-            .map_or(0.0, |(x, y)| (self.pmf(x, y) as f64 * area(self.width, self.height)) as f32)
-    }
-}
-
 /// The cell (⌊u W⌋, ⌊v H⌋) of a point of [0,1)² (rounding kept inside the grid); None outside.
-fn cell_of(uv: Vec2, width: usize, height: usize) -> Option<(usize, usize)> {
+pub(crate) fn cell_of(uv: Vec2, width: usize, height: usize) -> Option<(usize, usize)> {
     if !(0.0..1.0).contains(&uv.x) || !(0.0..1.0).contains(&uv.y) {
         return None;
     }
@@ -182,7 +127,7 @@ fn cell_of(uv: Vec2, width: usize, height: usize) -> Option<(usize, usize)> {
 }
 
 /// W·H: the density of a cell per unit of its probability (cells have area 1/(W·H)).
-fn area(width: usize, height: usize) -> f64 {
+pub(crate) fn area(width: usize, height: usize) -> f64 {
     width as f64 * height as f64
 }
 
@@ -196,7 +141,7 @@ mod tests {
         assert!(Distribution2D::new(&[], 0, 0).is_err());
         assert!(Distribution2D::new(&[0.0; 4], 2, 2).is_err());
         assert!(Distribution2D::new(&[1.0, f32::NAN, 1.0, 1.0], 2, 2).is_err());
-        assert!(FlatDistribution2D::new(&[1.0; 3], 2, 2).is_err());
+        assert!(crate::sampling::study::FlatDistribution2D::new(&[1.0; 3], 2, 2).is_err());
         assert!(Distribution2D::new(&[1.0; 4], usize::MAX, 2).is_err());
     }
 

@@ -1,26 +1,22 @@
-//! The sampling toolkit: warps, discrete and continuous distributions, sample generators,
-//! estimators and a chi-square goodness-of-fit harness that other modules test against.
+//! Sampling: what the renderer draws its samples with, and apart from it ([`study`]) the
+//! lecture's other methods, kept for study and comparison.
+//!
+//! The renderer's part: the per-pixel sample generators of `--sampler` ([`sampler`]), the
+//! discrete distributions that importance-sample environment maps ([`distribution`]: a CDF
+//! inverted by bisection; [`distribution2d`]: marginal then conditional), the warps to the
+//! sphere, hemisphere, Phong lobe and disk with their pdfs ([`warp`]); and for tests, the
+//! chi-square goodness-of-fit harness every sampling routine is checked with ([`chi2`]) and a
+//! tiny deterministic generator for test inputs ([`xorshift`]).
 
 pub mod chi2;
-pub mod continuous;
-pub mod convergence;
 pub mod distribution;
 pub mod distribution2d;
-pub mod estimator;
 pub mod sampler;
+pub mod study;
 pub mod warp;
 pub mod xorshift;
 
-pub use continuous::{
-    measure_rejection_efficiency, rejection_sample, Exponential, LinearDensity, PowerDensity, RejectionEfficiency,
-    Tabulated2D,
-};
-pub use distribution::{AliasTable, Distribution1D, PiecewiseConstant1D, ONE_MINUS_EPSILON};
-pub use distribution2d::{Distribution2D, FlatDistribution2D};
-pub use estimator::Estimate;
+pub use distribution::{Distribution1D, ONE_MINUS_EPSILON};
+pub use distribution2d::Distribution2D;
 pub use sampler::{PixelSampler, Sampler, SamplerKind};
-pub use warp::{
-    concentric_disk_pdf, cos_lobe_pdf, cosine_hemisphere_pdf, square_to_concentric_disk, square_to_cos_lobe,
-    square_to_cosine_hemisphere, square_to_uniform_hemisphere, square_to_uniform_sphere, uniform_hemisphere_pdf,
-    uniform_sphere_pdf, Frame,
-};
+pub use warp::Frame;

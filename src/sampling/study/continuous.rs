@@ -2,9 +2,9 @@
 //! rejection sampling with its measured efficiency, and a tabulated 2D density sampled
 //! marginal-then-conditional.
 
-use super::distribution::{clamp_unit, ONE_MINUS_EPSILON};
-use super::distribution2d::Distribution2D;
 use crate::error::{Error, Result};
+use crate::sampling::distribution::{clamp_unit, ONE_MINUS_EPSILON};
+use crate::sampling::distribution2d::Distribution2D;
 use glam::Vec2;
 use rand_core::RngCore;
 

@@ -1,7 +1,7 @@
 //! Convergence measurements of the sample generators: RMSE of per-pixel estimates of a known
 //! integral against the sample count, and the log-log slope of that curve.
 
-use super::sampler::{PixelSampler, Sampler, SamplerKind};
+use crate::sampling::sampler::{PixelSampler, Sampler, SamplerKind};
 
 /// Most dimensions [`estimate_pixel`] draws per sample point.
 pub const MAX_DIMS: usize = 64;
