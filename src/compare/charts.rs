@@ -57,6 +57,50 @@ fn write_png(path: &Path, w: u32, h: u32, rgb: Vec<u8>) -> Result<()> {
     film::write_bytes(path, &bytes)
 }
 
+/// What a chart's x axis measures.
+impl Axis {
+    fn of_row(self, r: &super::Row) -> f64 {
+        match self {
+            Axis::Seconds => r.seconds,
+            Axis::Spp => r.spp as f64,
+        }
+    }
+
+    /// The x of a mean point (budget, mean spp, mean seconds, mean errors).
+    fn of_mean(self, spp: f64, seconds: f64) -> f64 {
+        match self {
+            Axis::Seconds => seconds,
+            Axis::Spp => spp,
+        }
+    }
+}
+
+/// The two panels of a chart: RMSE, whose ideal slope is N^−1/2, and relative MSE (N^−1).
+#[derive(Clone, Copy)]
+enum Panel {
+    Rmse,
+    RelMse,
+}
+
+impl Panel {
+    fn of(self, e: &super::Errors) -> f64 {
+        match self {
+            Panel::Rmse => e.rmse,
+            Panel::RelMse => e.rel_mse,
+        }
+    }
+
+    /// (ideal slope, its label, the y axis's name).
+    fn labels(self) -> (f64, &'static str, &'static str) {
+        match self {
+            Panel::Rmse => (-0.5, "ideal N^-1/2", "RMSE"),
+            Panel::RelMse => (-1.0, "ideal N^-1 (MSE)", "relative MSE"),
+        }
+    }
+}
+
+type LogChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<LogCoord<f64>, LogCoord<f64>>>;
+
 fn draw_chart<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, o: &Outcome, axis: Axis) -> Result<()>
 where
     DB::ErrorType: 'static,
@@ -73,91 +117,112 @@ where
     // The legend gets its own column so that it never hides a curve.
     let (plots, legend) = root.split_horizontally(root.dim_in_pixel().0.saturating_sub(LEGEND_W));
     draw_legend(&legend, o)?;
-    let panels = plots.split_evenly((1, 2));
-    let x_of = |r: &super::Row| match axis {
-        Axis::Seconds => r.seconds,
-        Axis::Spp => r.spp as f64,
-    };
-    for (pi, area) in panels.iter().enumerate() {
-        let y_of = |e: &super::Errors| if pi == 0 { e.rmse } else { e.rel_mse };
-        let (slope, slope_name, yname) =
-            if pi == 0 { (-0.5, "ideal N^-1/2", "RMSE") } else { (-1.0, "ideal N^-1 (MSE)", "relative MSE") };
-        let xs: Vec<f64> = o.rows.iter().map(x_of).filter(|v| *v > 0.0).collect();
-        let ys: Vec<f64> = o.rows.iter().map(|r| y_of(&r.errors)).filter(|v| *v > 0.0).collect();
-        let (x0, x1) = padded_range(&xs);
-        let (y0, y1) = padded_range(&ys);
-        let mut chart = ChartBuilder::on(area)
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(64)
-            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
-            .map_err(draw_err)?;
-        chart
-            .configure_mesh()
-            .x_desc(xname)
-            .y_desc(yname)
-            .x_label_formatter(&|x| short_number(*x))
-            .y_label_formatter(&|y| format!("{y:.0e}"))
-            .x_labels(8)
-            .y_labels(8)
-            .light_line_style(RGBColor(0xee, 0xee, 0xee))
-            .label_style((FAMILY, 13))
-            .axis_desc_style((FAMILY, 14))
-            .draw()
-            .map_err(draw_err)?;
-        // The ideal slope through the first method's cheapest mean point: how an unbiased
-        // estimator with a constant cost per sample converges.
-        if let Some(&(_, spp, secs, e)) = o.means(0).first() {
-            let xa = match axis {
-                Axis::Seconds => secs,
-                Axis::Spp => spp,
-            };
-            let ya = y_of(&e);
-            if xa > 0.0 && ya > 0.0 {
-                chart
-                    .draw_series(LineSeries::new(
-                        [x0, x1].map(|x| (x, ya * (x / xa).powf(slope))),
-                        BLACK.mix(0.6).stroke_width(1),
-                    ))
-                    .map_err(draw_err)?;
-                chart
-                    .draw_series(std::iter::once(Text::new(
-                        slope_name,
-                        (x0 * 1.1, ya * (x0 * 1.1 / xa).powf(slope) * 1.15),
-                        (FAMILY, 12).into_font().color(&BLACK.mix(0.7)),
-                    )))
-                    .map_err(draw_err)?;
-            }
-        }
-        for mi in 0..o.methods.len() {
-            let c = PALETTE[mi % PALETTE.len()];
-            let seeds: Vec<(f64, f64)> = o
-                .rows
-                .iter()
-                .filter(|r| r.method == mi)
-                .map(|r| (x_of(r), y_of(&r.errors)))
-                .filter(|p| p.0 > 0.0 && p.1 > 0.0)
-                .collect();
-            chart.draw_series(seeds.into_iter().map(|p| Circle::new(p, 2, c.mix(0.45).filled()))).map_err(draw_err)?;
-            let line: Vec<(f64, f64)> = o
-                .means(mi)
-                .iter()
-                .map(|&(_, spp, secs, e)| {
-                    (
-                        match axis {
-                            Axis::Seconds => secs,
-                            Axis::Spp => spp,
-                        },
-                        y_of(&e),
-                    )
-                })
-                .filter(|p| p.0 > 0.0 && p.1 > 0.0)
-                .collect();
-            chart.draw_series(LineSeries::new(line.clone(), c.stroke_width(2))).map_err(draw_err)?;
-            chart.draw_series(line.into_iter().map(|p| Circle::new(p, 3, c.filled()))).map_err(draw_err)?;
-        }
+    for (area, panel) in plots.split_evenly((1, 2)).iter().zip([Panel::Rmse, Panel::RelMse]) {
+        draw_panel(area, o, axis, panel, xname)?;
     }
     root.present().map_err(draw_err)?;
+    Ok(())
+}
+
+/// One log-log panel: every seed's point, each method's mean curve and the ideal slope.
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    o: &Outcome,
+    axis: Axis,
+    panel: Panel,
+    xname: &str,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let xs: Vec<f64> = o.rows.iter().map(|r| axis.of_row(r)).filter(|v| *v > 0.0).collect();
+    let ys: Vec<f64> = o.rows.iter().map(|r| panel.of(&r.errors)).filter(|v| *v > 0.0).collect();
+    let (x0, x1) = padded_range(&xs);
+    let (y0, y1) = padded_range(&ys);
+    let mut chart = ChartBuilder::on(area)
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(64)
+        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+        .map_err(draw_err)?;
+    chart
+        .configure_mesh()
+        .x_desc(xname)
+        .y_desc(panel.labels().2)
+        .x_label_formatter(&|x| short_number(*x))
+        .y_label_formatter(&|y| format!("{y:.0e}"))
+        .x_labels(8)
+        .y_labels(8)
+        .light_line_style(RGBColor(0xee, 0xee, 0xee))
+        .label_style((FAMILY, 13))
+        .axis_desc_style((FAMILY, 14))
+        .draw()
+        .map_err(draw_err)?;
+    draw_ideal_slope(&mut chart, o, axis, panel, (x0, x1))?;
+    for mi in 0..o.methods.len() {
+        draw_method(&mut chart, o, axis, panel, mi)?;
+    }
+    Ok(())
+}
+
+/// The ideal slope through the first method's cheapest mean point: how an unbiased estimator
+/// with a constant cost per sample converges.
+fn draw_ideal_slope<DB: DrawingBackend>(
+    chart: &mut LogChart<'_, DB>,
+    o: &Outcome,
+    axis: Axis,
+    panel: Panel,
+    (x0, x1): (f64, f64),
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let Some(&(_, spp, secs, e)) = o.means(0).first() else { return Ok(()) };
+    let (slope, slope_name, _) = panel.labels();
+    let (xa, ya) = (axis.of_mean(spp, secs), panel.of(&e));
+    if !(xa > 0.0 && ya > 0.0) {
+        return Ok(());
+    }
+    chart
+        .draw_series(LineSeries::new([x0, x1].map(|x| (x, ya * (x / xa).powf(slope))), BLACK.mix(0.6).stroke_width(1)))
+        .map_err(draw_err)?;
+    chart
+        .draw_series(std::iter::once(Text::new(
+            slope_name,
+            (x0 * 1.1, ya * (x0 * 1.1 / xa).powf(slope) * 1.15),
+            (FAMILY, 12).into_font().color(&BLACK.mix(0.7)),
+        )))
+        .map_err(draw_err)?;
+    Ok(())
+}
+
+/// Method `mi`'s single seeds (faint dots) and its mean over seeds (a line with dots).
+fn draw_method<DB: DrawingBackend>(
+    chart: &mut LogChart<'_, DB>,
+    o: &Outcome,
+    axis: Axis,
+    panel: Panel,
+    mi: usize,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let c = PALETTE[mi % PALETTE.len()];
+    let seeds = o
+        .rows
+        .iter()
+        .filter(|r| r.method == mi)
+        .map(|r| (axis.of_row(r), panel.of(&r.errors)))
+        .filter(|p| p.0 > 0.0 && p.1 > 0.0);
+    chart.draw_series(seeds.map(|p| Circle::new(p, 2, c.mix(0.45).filled()))).map_err(draw_err)?;
+    let line: Vec<(f64, f64)> = o
+        .means(mi)
+        .iter()
+        .map(|&(_, spp, secs, e)| (axis.of_mean(spp, secs), panel.of(&e)))
+        .filter(|p| p.0 > 0.0 && p.1 > 0.0)
+        .collect();
+    chart.draw_series(LineSeries::new(line.clone(), c.stroke_width(2))).map_err(draw_err)?;
+    chart.draw_series(line.into_iter().map(|p| Circle::new(p, 3, c.filled()))).map_err(draw_err)?;
     Ok(())
 }
 
