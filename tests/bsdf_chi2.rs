@@ -2,7 +2,7 @@
 //! viewing angles, plus negative controls that must be rejected.
 //!
 //! The statistic, pooling and Šidák-corrected p-value come from the sampling module's harness
-//! (`chi2::test_counts`); the domain is our own. The harness's `sphere_test` integrates each bin by
+//! (`chi2::test_counts`); the domain is our own. The harness's `SphereCap` domain integrates each bin by
 //! Simpson's rule on (φ, cos θ) about +Z, which is exact for smooth densities but not for this one:
 //! the pdf jumps to 0 at the horizon (a Simpson node, evaluated as 0 for the bin above it too), the
 //! horizon cuts through bins about R, and for n ≥ 100 the lobe is narrower than a bin. So:

@@ -53,7 +53,7 @@ pub struct CompareArgs {
     #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = parse_spp, conflicts_with = "times")]
     pub spp: Vec<u32>,
     /// Comma-separated time budgets in seconds (progressive renders), e.g. 0.25,0.5,1,2.
-    #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = parse_seconds)]
+    #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = parse_seconds, allow_hyphen_values = true)]
     pub times: Vec<f64>,
     /// Seeds per budget in the lower half of the budget range (larger budgets get one).
     #[arg(long, default_value_t = 4)]

@@ -105,14 +105,24 @@ pub enum Budget {
 }
 
 impl Budget {
-    /// `--spp` unless `--time` is given; refuses a time that is not a positive number.
+    /// `--spp` unless `--time` is given, checked ([`Budget::validate`]).
     pub fn new(spp: u32, time: Option<f64>) -> Result<Self> {
-        match time {
-            Some(t) if !(t.is_finite() && t > 0.0) => {
+        let budget = match time {
+            Some(t) => Budget::Seconds(t),
+            None => Budget::Spp(spp),
+        };
+        budget.validate()?;
+        Ok(budget)
+    }
+
+    /// Refuses no samples and a time that is not a positive number of seconds.
+    pub fn validate(self) -> Result<()> {
+        match self {
+            Budget::Spp(0) => Err(Error::input("--spp 0: need at least one sample per pixel")),
+            Budget::Seconds(t) if !(t.is_finite() && t > 0.0) => {
                 Err(Error::input(format!("--time {t}: need a positive number of seconds")))
             }
-            Some(t) => Ok(Budget::Seconds(t)),
-            None => Ok(Budget::Spp(spp)),
+            _ => Ok(()),
         }
     }
 

@@ -73,6 +73,7 @@ impl<'a> Tiles<'a> {
 
     /// Renders within `budget`; `progress` is called after each tile (spp budget) or pass (time).
     pub fn render(&self, budget: Budget, progress: &(dyn Fn(Progress) + Sync)) -> Result<Progressive> {
+        budget.validate()?;
         match budget {
             Budget::Spp(n) => self.render_spp(n, progress),
             Budget::Seconds(t) => self.render_time(t, progress),
