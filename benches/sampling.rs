@@ -116,5 +116,34 @@ fn cos_power(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, discrete, two_d, cos_power);
+/// An environment map's light samples, 1024×512 texels of skewed luminance: one at a time
+/// (`sample_from`) against a batch of 1024 at once (`sample_many`, the integrator's), for both
+/// distributions (luminance; compensated, max(0, Y − Ȳ)).
+fn env_samples(c: &mut Criterion) {
+    use embrace::env::{Environment, Importance, Mapping};
+    let us = uniforms();
+    let pairs: Vec<Vec2> = us.iter().zip(us.iter().rev()).map(|(&a, &b)| Vec2::new(a, b)).collect();
+    let (w, h) = (1024, 512);
+    let texels = weights(w * h).into_iter().map(|y| glam::Vec3::splat(y * 10.0)).collect();
+    let env = Environment::from_texels(w, h, texels, Mapping::LatLong, 1.0, 0.0).unwrap();
+    let mut g = c.benchmark_group("env_sample");
+    g.throughput(Throughput::Elements(pairs.len() as u64));
+    for (name, imp) in [("luminance", Importance::Luminance), ("compensated", Importance::Compensated)] {
+        g.bench_function(BenchmarkId::new("one_at_a_time", name), |b| {
+            b.iter(|| pairs.iter().filter(|&&u| env.sample_from(imp, black_box(u)).is_some()).count())
+        });
+        let (mut cells, mut out) = (Vec::new(), Vec::new());
+        g.bench_function(BenchmarkId::new("batch_1024", name), |b| {
+            b.iter(|| {
+                pairs.chunks(1024).map(|p| {
+                    env.sample_many(imp, black_box(p), &mut cells, &mut out);
+                    out.iter().filter(|s| s.is_some()).count()
+                }).sum::<usize>()
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, discrete, two_d, cos_power, env_samples);
 criterion_main!(benches);

@@ -239,7 +239,7 @@ fn print_notes(job: &RenderJob) {
         eprintln!("embrace: {}: --env-sanitize zeroed {n} texel(s)", p.display());
     }
     let s = &job.settings;
-    if Gathering::new(s.strategy, s.heuristic, &job.environment).fell_back() {
+    if Gathering::new(s.strategy, s.heuristic, s.compensate, &job.environment).fell_back() {
         eprintln!(
             "embrace: note: the environment has zero total luminance, so --strategy {} falls back to BRDF sampling",
             job.settings.strategy
@@ -272,6 +272,7 @@ impl Run<'_> {
             "strategy": s.strategy.name(),
             "strategy_used": strategy_used.name(),
             "mis": s.heuristic.name(),
+            "mis_compensation": s.compensate,
             "sampler": s.sampler.name(),
             "scramble": s.scramble,
             "max_depth": s.max_depth,

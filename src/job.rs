@@ -78,6 +78,10 @@ pub struct MethodOptions {
     /// Sample generator.
     #[arg(long, value_enum, default_value_t)]
     pub sampler: SamplerKind,
+    /// Under `mis`, draw light samples by the map's luminance rather than by its compensated
+    /// luminance max(0, Y − mean) (Karlík et al. 2019), to see what compensation gains.
+    #[arg(long)]
+    pub no_mis_compensation: bool,
     /// Use the same sample sequence in every pixel (shows the artefact decorrelation removes).
     #[arg(long)]
     pub no_scramble: bool,
@@ -156,6 +160,7 @@ impl RenderJob {
             max_depth: render.trace.max_depth,
             strategy: method.strategy,
             heuristic: method.heuristic,
+            compensate: !method.no_mis_compensation,
             sampler: method.sampler,
             scramble: !method.no_scramble,
             seed: render.seed,

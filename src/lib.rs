@@ -11,6 +11,7 @@ pub mod cli;
 pub mod compare;
 pub mod env;
 pub mod error;
+pub mod fastmath;
 pub mod film;
 pub mod integrator;
 pub mod job;

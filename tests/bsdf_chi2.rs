@@ -284,6 +284,29 @@ fn sample_matches_pdf_chi_square() {
     assert!(failures.is_empty(), "{} of {num_tests} tests failed:\n{}", failures.len(), failures.join("\n"));
 }
 
+/// `Phong::sample_2d` (the component chosen by u.x, which is then rescaled) against the same
+/// pdf, over the same grid: the integrator draws its BRDF samples this way.
+#[test]
+fn sample_2d_matches_pdf_chi_square() {
+    let configs = grid();
+    let num_tests = configs.len();
+    let mut failures = Vec::new();
+    for (k, (label, p, wo)) in configs.iter().enumerate() {
+        let wo = *wo;
+        let r = lobe_test(
+            wo,
+            p.exponent(),
+            |u| p.sample_2d(wo, Vec2::new(u.x, u.y)).map(|s| s.wi),
+            |w| p.pdf(wo, w),
+            &config(num_tests, 5000 + k as u64),
+        );
+        if !r.passed {
+            failures.push(format!("{label}: {r}"));
+        }
+    }
+    assert!(failures.is_empty(), "{} of {num_tests} tests failed:\n{}", failures.len(), failures.join("\n"));
+}
+
 /// Cross-check with the harness's own sphere tests where their Simpson quadrature is valid:
 /// pure diffuse (continuous at the horizon) on the whole sphere, and a lobe cap that the horizon
 /// does not cut (n = 100 at wo = 45°: the 99.9 % cap reaches 21° from R, R is 45° up).

@@ -204,10 +204,8 @@ fn sample_weights_are_finite_and_consistent() {
             for wo in grazing {
                 for i in 0..m * m {
                     let u = Vec2::new(((i % m) as f32 + 0.5) / m as f32, ((i / m) as f32 + 0.5) / m as f32);
-                    for uc in [0.1, 0.9] {
-                        let Some(smp) = p.sample(wo, uc, u) else {
-                            continue;
-                        };
+                    // Both ways of choosing the component: a third uniform, or folded into u.x.
+                    for smp in [p.sample(wo, 0.1, u), p.sample(wo, 0.9, u), p.sample_2d(wo, u)].into_iter().flatten() {
                         assert!(smp.wi.z > 0.0 && smp.wi.is_finite());
                         assert!((smp.wi.length() - 1.0).abs() < 1e-5);
                         assert!(smp.pdf > 0.0 && smp.pdf.is_finite());

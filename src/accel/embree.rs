@@ -218,6 +218,22 @@ impl<'a> EmbreeAccel<'a> {
     }
 }
 
+fn exp() -> u32 {
+    static E: OnceLock<u32> = OnceLock::new();
+    *E.get_or_init(|| std::env::var("EMBRACE_EXP").ok().and_then(|v| v.parse().ok()).unwrap_or(0))
+}
+
+/// Embree's answer for one ray before the hit is refined.
+#[derive(Clone, Copy, Default)]
+struct RawHit {
+    geom: u32,
+    prim: u32,
+    t: f32,
+    u: f32,
+    v: f32,
+    ng: [f32; 3],
+}
+
 /// The validity mask of a 16-wide packet, aligned as `rtcIntersect16` requires.
 #[repr(C, align(64))]
 struct Valid16([i32; 16]);
@@ -236,6 +252,38 @@ impl EmbreeAccel<'_> {
             let ng = if own.dot(ng) < 0.0 { -ng } else { ng };
             Some(Hit { t, geom, prim, u, v, ng: ng.normalize_or_zero() })
         })
+    }
+
+    fn occluded16(&self, rays: &[Ray], out: &mut [bool]) {
+        let n = rays.len().min(16);
+        let mut valid = Valid16([0; 16]);
+        let mut r16 = sys::RTCRay16::default();
+        for (i, r) in rays.iter().take(n).enumerate() {
+            valid.0[i] = -1;
+            r16.org_x[i] = r.org.x;
+            r16.org_y[i] = r.org.y;
+            r16.org_z[i] = r.org.z;
+            r16.dir_x[i] = r.dir.x;
+            r16.dir_y[i] = r.dir.y;
+            r16.dir_z[i] = r.dir.z;
+            r16.tnear[i] = r.tnear;
+            r16.tfar[i] = r.tfar;
+            r16.mask[i] = u32::MAX;
+        }
+        // SAFETY: as for packet16: committed scene, 64-byte aligned valid mask and rays.
+        #[cfg(embree3)]
+        unsafe {
+            let mut ctx = Self::context(sys::RTCIntersectContextFlags_RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT);
+            sys::rtcOccluded16(valid.0.as_ptr(), self.scene, &mut ctx, &mut r16);
+        }
+        // SAFETY: as above, with Embree 4's default arguments.
+        #[cfg(embree4)]
+        unsafe {
+            sys::rtcOccluded16(valid.0.as_ptr(), self.scene, &mut r16, ptr::null_mut());
+        }
+        for (i, o) in out.iter_mut().take(n).enumerate() {
+            *o = r16.tfar[i] == f32::NEG_INFINITY;
+        }
     }
 
     fn packet16(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
@@ -295,6 +343,49 @@ impl Accel for EmbreeAccel<'_> {
     fn intersect_packet(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
         for (r, o) in rays.chunks(16).zip(out.chunks_mut(16)) {
             self.packet16(r, o);
+        }
+    }
+
+    fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
+        if exp() & 2 != 0 {
+            for (r, o) in rays.chunks(16).zip(out.chunks_mut(16)) {
+                self.occluded16(r, o);
+            }
+            return;
+        }
+        for (r, o) in rays.iter().zip(out.iter_mut()) {
+            *o = self.occluded(r);
+        }
+    }
+
+    fn intersect_batch(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
+        if exp() & 1 != 0 {
+            for (r, o) in rays.chunks(16).zip(out.chunks_mut(16)) {
+                self.packet16(r, o);
+            }
+            return;
+        }
+        // All of a chunk's traversals first, then all of its hit refinements: each refinement
+        // reads the hit triangle's indices and vertices from the scene's arrays (cache misses
+        // on a large mesh), and apart from the traversals those loads are in flight together.
+        const CHUNK: usize = 64;
+        let mut raw = [RawHit::default(); CHUNK];
+        for (rs, os) in rays.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
+            for (r, h) in rs.iter().zip(raw.iter_mut()) {
+                let mut rh = Self::ray_hit(r);
+                self.raw_intersect(&mut rh);
+                *h = RawHit {
+                    geom: rh.hit.geomID,
+                    prim: rh.hit.primID,
+                    t: rh.ray.tfar,
+                    u: rh.hit.u,
+                    v: rh.hit.v,
+                    ng: [rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z],
+                };
+            }
+            for ((r, h), o) in rs.iter().zip(raw.iter()).zip(os.iter_mut()) {
+                *o = if h.geom == INVALID_ID { None } else { self.finish(r, h.geom, h.prim, h.t, h.u, h.v, h.ng) };
+            }
         }
     }
 

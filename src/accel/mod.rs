@@ -65,6 +65,20 @@ pub trait Accel: Send + Sync {
             *o = self.intersect(r);
         }
     }
+    /// Closest hits of a batch of rays of any coherence (a wavefront's bounce rays): `out[i]` is
+    /// exactly what `intersect(&rays[i])` returns. The default traces them one by one; a
+    /// backend overrides it where batching pays.
+    fn intersect_batch(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
+        for (r, o) in rays.iter().zip(out.iter_mut()) {
+            *o = self.intersect(r);
+        }
+    }
+    /// Occlusion of a batch of segments: `out[i]` = `occluded(&rays[i])` (one by one by default).
+    fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
+        for (r, o) in rays.iter().zip(out.iter_mut()) {
+            *o = self.occluded(r);
+        }
+    }
     /// Whether [`Accel::intersect_packet`] is faster than single rays for coherent rays.
     fn has_packets(&self) -> bool {
         false

@@ -14,6 +14,7 @@
 use glam::{DVec3, Vec2, Vec3};
 
 use crate::sampling::warp::{square_to_cos_lobe, square_to_cosine_hemisphere, Frame};
+use crate::sampling::ONE_MINUS_EPSILON;
 use crate::Rgb;
 
 /// The largest Phong exponent the renderer uses (SPEC section 4: n is clamped to [0, 10⁶]).
@@ -170,6 +171,10 @@ impl Phong {
         if !(positive(wo.z) && positive(wi.z)) {
             return (Rgb::ZERO, 0.0);
         }
+        if self.is_lambertian() {
+            // No lobe: f = ρd/π and pdf = cos θ/π need neither the lobe's exp/ln nor f64.
+            return (self.rho_d * INV_PI as f32, (wi.z * INV_PI as f32) as f64);
+        }
         let n = self.n as f64;
         let lobe = cos_pow(cos_alpha(wo, wi), n);
         let f = self.rho_d * INV_PI as f32 + self.rho_s * ((n + 2.0) * INV_TWO_PI * lobe) as f32;
@@ -186,7 +191,45 @@ impl Phong {
         }
         // `<` (not the seed's `<=`): with pd = 0 the diffuse branch is never taken. `ps == 0`
         // too, so that u_component = 1 (a caller's closed interval) cannot pick an empty lobe.
-        let wi = if u_component < self.pd || self.ps == 0.0 {
+        self.sample_component(wo, u_component < self.pd || self.ps == 0.0, u)
+    }
+
+    /// [`Phong::sample`] from two uniforms: the component is chosen by `u.x` (diffuse when
+    /// u.x < pd), which is then rescaled to [0,1) within the chosen component's share, so a
+    /// stratified `u` stays stratified within each component and no third dimension is drawn.
+    pub fn sample_2d(&self, wo: Vec3, u: Vec2) -> Option<BsdfSample> {
+        if self.is_black() || !positive(wo.z) {
+            return None;
+        }
+        let (diffuse, ux) = if self.ps == 0.0 {
+            (true, u.x)
+        } else if u.x < self.pd {
+            (true, u.x / self.pd)
+        } else {
+            (false, (u.x - self.pd) / self.ps)
+        };
+        self.sample_component(wo, diffuse, Vec2::new(ux.clamp(0.0, ONE_MINUS_EPSILON), u.y))
+    }
+
+    /// True when ρs = 0 and ρd ≠ 0: the BRDF is ρd/π, sampled by the cosine hemisphere alone.
+    #[inline]
+    pub fn is_lambertian(&self) -> bool {
+        self.ps == 0.0 && self.pd > 0.0
+    }
+
+    /// A direction from the diffuse component (`diffuse`) or the lobe, weighed by the mixture.
+    #[inline]
+    fn sample_component(&self, wo: Vec3, diffuse: bool, u: Vec2) -> Option<BsdfSample> {
+        if self.is_lambertian() {
+            // f·cos θ/pdf = (ρd/π)·cos θ/(cos θ/π) = ρd exactly: no lobe, no f64.
+            let wi = square_to_cosine_hemisphere(u);
+            let pdf = wi.z * INV_PI as f32;
+            if !(positive(pdf) && pdf.is_finite()) {
+                return None;
+            }
+            return Some(BsdfSample { wi, f: self.rho_d * INV_PI as f32, pdf, weight: self.rho_d });
+        }
+        let wi = if diffuse {
             square_to_cosine_hemisphere(u)
         } else {
             let r = mirror(wo).normalize_or_zero();

@@ -9,7 +9,8 @@
 use glam::{Vec2, Vec3};
 use std::f64::consts::PI;
 
-use super::mapping::{clamp01, floor_clamp};
+use super::mapping::clamp01;
+use crate::fastmath;
 
 /// The map-frame direction at azimuth φ and polar angle θ (given as cos θ and sin θ).
 #[inline]
@@ -60,10 +61,20 @@ pub(crate) fn jacobian(uv: Vec2) -> f32 {
     (2.0 * PI * PI * (PI * uv.y as f64).sin()) as f32
 }
 
-/// The texel (floor(u·W), floor(v·H)), clamped, of a unit direction.
+/// The texel (floor(u·W), floor(v·H)), clamped, of a unit direction, with u and v from
+/// [`fastmath::atan2`]: within 4·10⁻⁷ rad of the exact angles, far inside the margin that keeps a
+/// sample off its texel's edges, and the one rule every look-up and every sample's texel check
+/// uses, so radiance, pdf and samples agree wherever the rounding puts an edge. Straight-line
+/// f32 code (NaN goes to texel (0, 0)), so that a loop of look-ups has no branch to mispredict.
+#[inline]
 pub(crate) fn texel(d: Vec3, width: usize, height: usize) -> (usize, usize) {
-    let (u, v) = uv64(d);
-    (floor_clamp(u * width as f64, width), floor_clamp(v * height as f64, height))
+    let (x, y, z) = (d.x, d.y, d.z);
+    let u = fastmath::atan2(x, -z) * (0.5 * std::f32::consts::FRAC_1_PI);
+    let u = if u < 0.0 { u + 1.0 } else { u };
+    let v = fastmath::atan2((x * x + z * z).sqrt(), y) * std::f32::consts::FRAC_1_PI;
+    // `max` maps NaN to 0; `as` saturates; for non-negative values truncation is floor.
+    let cell = |t: f32, n: usize| ((t * n as f32).max(0.0) as u32).min(n as u32 - 1) as usize;
+    (cell(u, width), cell(v, height))
 }
 
 /// A W×H lat-long image: the cosines of its row edges and each row's texel solid angle.
@@ -108,6 +119,19 @@ impl LatLong {
         direction(phi, ct, st)
     }
 
+    /// [`LatLong::point_in_texel`] in f32 ([`fastmath::sin_cos`]), for points at least 2 % of the
+    /// texel inside its edges in a row whose cos θ span is at least 10⁻⁴: their f32 rounding
+    /// (a few 10⁻⁷) cannot move them out of the texel.
+    #[inline]
+    pub fn point_in_texel_f32(&self, x: usize, y: usize, s: Vec2) -> Vec3 {
+        let phi = std::f32::consts::TAU * ((x as f32 + s.x) / self.width as f32);
+        let (c0, c1) = (self.row_edge_cos[y] as f32, self.row_edge_cos[y + 1] as f32);
+        let ct = c0 + s.y * (c1 - c0);
+        let st = ((1.0 - ct) * (1.0 + ct)).max(0.0).sqrt();
+        let (sp, cp) = fastmath::sin_cos(phi);
+        Vec3::new(sp * st, ct, -cp * st)
+    }
+
     /// The solid-angle pdf in texel row `y` of a texel chosen with probability `p`: P/Ω.
     #[inline]
     pub fn pdf(&self, p: f64, y: usize) -> f64 {
@@ -117,5 +141,24 @@ impl LatLong {
     /// Bytes of the row tables.
     pub fn memory_bytes(&self) -> usize {
         (self.row_edge_cos.len() + self.row_solid_angle.len()) * 8
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn texels_agree_with_the_exact_angles_away_from_edges() {
+        // Directions at texel centres and a tenth of a texel inside every corner, 64×32.
+        let (w, h) = (64, 32);
+        for y in 0..h {
+            for x in 0..w {
+                for (fx, fy) in [(0.5, 0.5), (0.1, 0.1), (0.9, 0.1), (0.1, 0.9), (0.9, 0.9)] {
+                    let uv = Vec2::new((x as f32 + fx) / w as f32, (y as f32 + fy) / h as f32);
+                    assert_eq!(texel(uv_to_dir(uv), w, h), (x, y), "{uv}");
+                }
+            }
+        }
     }
 }

@@ -80,6 +80,7 @@ impl Mapping {
     ///
     /// latlong and angular: (floor(u·W), floor(v·H)) clamped; cube: found on the direction's own
     /// face, column = (a+1)/2·S, row = (1−b)/2·S clamped into that face.
+    #[inline]
     pub fn texel(self, d: Vec3, width: usize, height: usize) -> (usize, usize) {
         match self {
             Mapping::LatLong => latlong::texel(d, width, height),
@@ -149,11 +150,13 @@ impl Layout {
 }
 
 /// floor(x) as an index clamped to [0, n−1] (n ≥ 1); NaN goes to 0.
+#[inline]
 pub(super) fn floor_clamp(x: f64, n: usize) -> usize {
     if x.is_nan() || x <= 0.0 {
         0
     } else {
-        (x.floor() as usize).min(n.saturating_sub(1))
+        // For x > 0 truncation is floor (and saturates): no libm call on baseline x86-64.
+        (x as usize).min(n.saturating_sub(1))
     }
 }
 

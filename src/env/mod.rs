@@ -20,6 +20,13 @@
 //!
 //! The uniform environment ([`Environment::uniform`], SPEC's furnace default) is a 1×1 lat-long
 //! map, so it is sampled uniformly over the sphere with pdf 1/4π by the same code.
+//!
+//! A map has two sampling distributions ([`Importance`]): the luminance one above, with full
+//! support, for the `env` strategy; and for `mis` the **compensated** one of Karlík et al. 2019
+//! (pbrt-v4's `compensatedDistribution`), weights max(0, Y − Ȳ)·Ω with Ȳ = ΣYΩ/ΣΩ the map's mean
+//! luminance over the sphere. Under MIS the BRDF samples cover the directions it leaves out, so
+//! light samples go where they beat the BRDF. A constant map has no compensated distribution: its
+//! light samples would add nothing, and the BRDF strategy alone is the estimator (unbiased).
 
 pub(crate) mod angular;
 pub(crate) mod cube;
@@ -31,7 +38,7 @@ pub mod mapping;
 pub use mapping::Mapping;
 
 use crate::error::{Error, Result};
-use crate::sampling::Distribution2D;
+use crate::sampling::{CellDraw, Distribution2D};
 use crate::{luminance, Rgb};
 use glam::{Mat3, Vec2, Vec3};
 use load::Image;
@@ -48,6 +55,17 @@ pub struct EnvSample {
     pub radiance: Rgb,
     /// Density of `dir` per unit solid angle (= `Environment::pdf(dir)` > 0).
     pub pdf: f32,
+}
+
+/// Which of a map's two sampling distributions a light sample is drawn from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Importance {
+    /// Luminance × solid angle, Y·Ω per texel: every lit direction can be drawn (`env`).
+    #[default]
+    Luminance,
+    /// max(0, Y − Ȳ)·Ω per texel, Ȳ the mean luminance over the sphere: for MIS only, whose BRDF
+    /// samples cover what it leaves out (Karlík et al. 2019).
+    Compensated,
 }
 
 /// One texel: its radiance and, for latlong maps (whose pdf is constant over a texel), its
@@ -85,6 +103,10 @@ pub struct Environment {
     to_world: Mat3,
     /// Luminance × solid angle per texel; `None` when the map is black.
     dist: Option<Distribution2D>,
+    /// max(0, Y − Ȳ) × solid angle per texel; `None` when no texel is above the mean.
+    compensated: Option<Distribution2D>,
+    /// latlong: the compensated distribution's pdf per texel (row-major; empty without one).
+    compensated_pdf: Vec<f32>,
     /// Σ Y(texel)·Ω(texel) with scale applied: the map's luminance integral over the sphere.
     luminance_integral: f64,
 }
@@ -106,6 +128,8 @@ impl Environment {
             to_map: Mat3::IDENTITY,
             to_world: Mat3::IDENTITY,
             dist: None,
+            compensated: None,
+            compensated_pdf: Vec::new(),
             luminance_integral: 0.0,
         };
         let w = luminance(texel) as f64 * 4.0 * PI;
@@ -113,7 +137,7 @@ impl Environment {
             // A single positive weight cannot be rejected; if it were, the map is merely unsampled.
             env.dist = Distribution2D::new(&[w as f32], 1, 1).ok();
             env.luminance_integral = w;
-            env.texels[0].pdf = env.pdf_in_map_frame(Vec3::Y, 0, 0);
+            env.texels[0].pdf = env.pdf_in_map_frame(Importance::Luminance, Vec3::Y, 0, 0);
         }
         env
     }
@@ -165,19 +189,34 @@ impl Environment {
             to_map,
             to_world: to_map.transpose(),
             dist: None,
+            compensated: None,
+            compensated_pdf: Vec::new(),
             luminance_integral: 0.0,
         };
-        let (weights, total) = env.sampling_weights();
+        let lum = env.texel_luminances();
+        let (weights, total) = env.sampling_weights(&lum, 0.0);
         if total > 0.0 && total.is_finite() {
-            env.dist = Some(
-                Distribution2D::new(&weights, width, height)
-                    .map_err(|e| Error::internal(format!("environment sampling distribution: {e}")))?,
-            );
+            let dist = |w: &[f32]| {
+                Distribution2D::new(w, width, height)
+                    .map_err(|e| Error::internal(format!("environment sampling distribution: {e}")))
+            };
+            env.dist = Some(dist(&weights)?);
             env.luminance_integral = total;
+            let (weights, rest) = env.sampling_weights(&lum, env.mean_luminance(&lum));
+            if rest > 0.0 {
+                env.compensated = Some(dist(&weights)?);
+            }
             if env.mapping == Mapping::LatLong {
+                if env.compensated.is_some() {
+                    env.compensated_pdf = vec![0.0; width * height];
+                }
                 for y in 0..height {
                     for x in 0..width {
-                        env.texels[y * width + x].pdf = env.pdf_in_map_frame(Vec3::Y, x, y);
+                        let i = y * width + x;
+                        env.texels[i].pdf = env.pdf_in_map_frame(Importance::Luminance, Vec3::Y, x, y);
+                        if i < env.compensated_pdf.len() {
+                            env.compensated_pdf[i] = env.pdf_in_map_frame(Importance::Compensated, Vec3::Y, x, y);
+                        }
                     }
                 }
             }
@@ -185,23 +224,65 @@ impl Environment {
         Ok(env)
     }
 
-    /// Each texel's weight, luminance × the solid angle of its valid part (row-major), and their
-    /// sum as the f32 weights add up.
-    fn sampling_weights(&self) -> (Vec<f32>, f64) {
+    /// Each texel's luminance as the sampling distributions weigh it (row-major): Y of its radiance.
+    fn texel_luminances(&self) -> Vec<f64> {
+        self.texels.iter().map(|t| luminance(t.radiance) as f64).collect()
+    }
+
+    /// The mean luminance over the sphere, Ȳ = Σ Y·Ω / Σ Ω over the texels' valid parts.
+    fn mean_luminance(&self, lum: &[f64]) -> f64 {
+        let (mut sum, mut area) = (0.0f64, 0.0f64);
+        for y in 0..self.height {
+            for x in 0..self.width {
+                let omega = self.layout.texel_solid_angle(x, y);
+                sum += lum[y * self.width + x] * omega;
+                area += omega;
+            }
+        }
+        if area > 0.0 {
+            sum / area
+        } else {
+            0.0
+        }
+    }
+
+    /// Each texel's weight, max(0, Y − `offset`) × the solid angle of its valid part
+    /// (row-major), and their sum as the f32 weights add up. Offsets within rounding of Y
+    /// (10⁻⁶ of it) count as equal, so that a constant map compensates to nothing rather than
+    /// to rounding noise.
+    fn sampling_weights(&self, lum: &[f64], offset: f64) -> (Vec<f32>, f64) {
         let mut weights = vec![0f32; self.width * self.height];
         let mut total = 0.0f64;
         for y in 0..self.height {
             for x in 0..self.width {
                 let i = y * self.width + x;
-                let lum = luminance(self.texels[i].radiance) as f64;
-                if lum <= 0.0 {
+                let above = lum[i] - offset;
+                if lum[i] <= 0.0 || above <= 1e-6 * offset {
                     continue;
                 }
-                weights[i] = (lum * self.layout.texel_solid_angle(x, y)) as f32;
+                weights[i] = (above * self.layout.texel_solid_angle(x, y)) as f32;
                 total += weights[i] as f64;
             }
         }
         (weights, total)
+    }
+
+    /// The distribution of `importance`, if the map has it.
+    #[inline]
+    fn distribution(&self, importance: Importance) -> Option<&Distribution2D> {
+        match importance {
+            Importance::Luminance => self.dist.as_ref(),
+            Importance::Compensated => self.compensated.as_ref(),
+        }
+    }
+
+    /// The latlong pdf of `importance` of texel `i` (stored per texel).
+    #[inline]
+    fn texel_pdf(&self, importance: Importance, i: usize) -> f32 {
+        match importance {
+            Importance::Luminance => self.texels[i].pdf,
+            Importance::Compensated => self.compensated_pdf.get(i).copied().unwrap_or(0.0),
+        }
     }
 
     /// Radiance from world direction `dir`: the texel it falls in after d_map = R_y(rotate)·dir,
@@ -218,23 +299,115 @@ impl Environment {
     /// Draws a direction with density [`Environment::pdf`] from two uniforms in [0,1)²;
     /// `None` if the map has no distribution or the sample has weight zero (measure-zero edges).
     pub fn sample(&self, u: Vec2) -> Option<EnvSample> {
-        let dist = self.dist.as_ref()?;
+        self.sample_from(Importance::Luminance, u)
+    }
+
+    /// Draws a direction from the distribution of `importance`, with density
+    /// [`Environment::pdf_of`]; `None` as for [`Environment::sample`].
+    pub fn sample_from(&self, importance: Importance, u: Vec2) -> Option<EnvSample> {
+        let dist = self.distribution(importance)?;
         let ((x, y), _, s) = dist.sample_discrete(u);
+        self.sample_in_texel(importance, x, y, s)
+    }
+
+    /// [`Environment::sample_from`] of every `u` (`out[i]` for `u[i]`), the same samples drawn
+    /// stage by stage over all of them (rows, then columns, then points in the texels, then
+    /// their radiances), so that the table look-ups of many samples are in flight together;
+    /// `cells` is scratch space.
+    pub fn sample_many(
+        &self,
+        importance: Importance,
+        u: &[Vec2],
+        cells: &mut Vec<CellDraw>,
+        out: &mut Vec<Option<EnvSample>>,
+    ) {
+        out.clear();
+        let Some(dist) = self.distribution(importance) else {
+            out.resize(u.len(), None);
+            return;
+        };
+        dist.sample_discrete_many(u, cells);
+        let Layout::LatLong(rows) = &self.layout else {
+            out.extend(cells.iter().map(|c| self.sample_in_texel(importance, c.x as usize, c.y as usize, c.s)));
+            return;
+        };
+        // Lat-long points well inside their texel (the fast path of `sample_in_texel`): the
+        // direction, and the pdf from the probability the draw found (bit for bit the texel's
+        // stored pdf, without reading it); their radiances are gathered in a pass of their own.
+        let mut pending = false;
+        for c in cells.iter_mut() {
+            let (x, y) = (c.x as usize, c.y as usize);
+            if !Self::well_inside(rows, y, c.s) {
+                out.push(self.sample_in_texel(importance, x, y, c.s));
+                c.x = u32::MAX;
+                continue;
+            }
+            let pdf = rows.pdf(c.p, y) as f32;
+            let dir = (self.to_world * rows.point_in_texel_f32(x, y, c.s)).normalize();
+            out.push((pdf > 0.0 && pdf.is_finite()).then_some(EnvSample { dir, radiance: Rgb::ZERO, pdf }));
+            pending = true;
+        }
+        if pending {
+            for (c, o) in cells.iter().zip(out.iter_mut()) {
+                if let (Some(s), true) = (o.as_mut(), c.x != u32::MAX) {
+                    s.radiance = self.texels[c.y as usize * self.width + c.x as usize].radiance;
+                }
+            }
+        }
+    }
+
+    /// Whether in-texel coordinates `s` in row `y` are far enough from the texel's edges that
+    /// the rounded direction cannot land in a neighbour: then the texel's look-up needs no check.
+    /// The margin covers f32 rounding of the direction (and of [`latlong::atan2_f32`]): the
+    /// row's cos θ span must dwarf one ulp.
+    #[inline]
+    fn well_inside(rows: &latlong::LatLong, y: usize, s: Vec2) -> bool {
+        const MARGIN: f32 = 0.02;
+        let inside = |t: f32| (MARGIN..=1.0 - MARGIN).contains(&t);
+        inside(s.x) && inside(s.y) && rows.row_span(y) >= 1e-4
+    }
+
+    /// (`radiance(d)`, `pdf_of(importance, d)`) of every direction in `dirs` into `out`: the
+    /// texels of all first (straight-line arithmetic), then their values (independent loads, many
+    /// cache misses in flight at once); `texels` is scratch space.
+    pub fn radiance_pdf_many(
+        &self,
+        importance: Importance,
+        dirs: &[Vec3],
+        texels: &mut Vec<u32>,
+        out: &mut Vec<(Rgb, f32)>,
+    ) {
+        out.clear();
+        if self.constant().is_some() || self.mapping != Mapping::LatLong || self.texels.len() > u32::MAX as usize {
+            out.extend(dirs.iter().map(|&d| self.radiance_pdf_of(importance, d)));
+            return;
+        }
+        texels.clear();
+        texels.extend(dirs.iter().map(|&d| {
+            let (x, y) = latlong::texel(self.to_map * d, self.width, self.height);
+            (y * self.width + x) as u32
+        }));
+        let sampled = self.distribution(importance).is_some();
+        out.extend(texels.iter().map(|&i| {
+            let i = i as usize;
+            (self.texels[i].radiance, if sampled { self.texel_pdf(importance, i) } else { 0.0 })
+        }));
+    }
+
+    /// The direction at in-texel coordinates `s` of texel (x, y), chosen from the distribution
+    /// of `importance`, with its radiance and pdf.
+    #[inline]
+    fn sample_in_texel(&self, importance: Importance, x: usize, y: usize, s: Vec2) -> Option<EnvSample> {
         // Fast path (lat-long): a point well inside its texel cannot round into a neighbour, so
         // the look-up below would only confirm (x, y); its pdf depends on the texel alone. The
         // margin covers f32 rounding of the direction: the row's cos θ span must dwarf one ulp.
         if let Layout::LatLong(rows) = &self.layout {
-            const MARGIN: f32 = 0.02;
-            let inside = |t: f32| (MARGIN..=1.0 - MARGIN).contains(&t);
-            if inside(s.x) && inside(s.y) && rows.row_span(y) >= 1e-4 {
+            if Self::well_inside(rows, y, s) {
                 // The texel first: its cache miss then overlaps with the direction's trigonometry.
-                let t = self.texels[y * self.width + x];
-                let dir = (self.to_world * rows.point_in_texel(x, y, s)).normalize();
-                return (t.pdf > 0.0 && t.pdf.is_finite()).then_some(EnvSample {
-                    dir,
-                    radiance: t.radiance,
-                    pdf: t.pdf,
-                });
+                let i = y * self.width + x;
+                let (radiance, pdf) = (self.texels[i].radiance, self.texel_pdf(importance, i));
+                let dir = (self.to_world * rows.point_in_texel_f32(x, y, s)).normalize();
+                return (pdf > 0.0 && pdf.is_finite()).then_some(EnvSample { dir, radiance, pdf });
             }
         }
         // A point within ~1 ulp of a texel edge can land in the neighbouring texel once it is a
@@ -255,7 +428,7 @@ impl Environment {
         let (dir, d_map, (tx, ty)) = found?;
         // The pdf and radiance come from the same lookup as for any other direction, so that
         // pdf(sample.dir) == sample.pdf holds bit for bit.
-        let pdf = self.pdf_in_map_frame(d_map, tx, ty);
+        let pdf = self.pdf_in_map_frame(importance, d_map, tx, ty);
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
         }
@@ -265,28 +438,41 @@ impl Environment {
     /// Density of [`Environment::sample`] per unit solid angle at world direction `dir`:
     /// p(u,v)/|dω/d(u,v)| (latlong: P(texel)/Ω(texel)); 0 without a distribution.
     pub fn pdf(&self, dir: Vec3) -> f32 {
-        if self.dist.is_none() {
+        self.pdf_of(Importance::Luminance, dir)
+    }
+
+    /// Density of [`Environment::sample_from`] with `importance` at world direction `dir`.
+    pub fn pdf_of(&self, importance: Importance, dir: Vec3) -> f32 {
+        if self.distribution(importance).is_none() {
             return 0.0;
         }
-        self.radiance_pdf(dir).1
+        self.radiance_pdf_of(importance, dir).1
     }
 
     /// (`radiance(dir)`, `pdf(dir)`) from one texel lookup: what an escaping BRDF-sampled ray
     /// needs for its MIS weight.
     #[inline]
     pub fn radiance_pdf(&self, dir: Vec3) -> (Rgb, f32) {
+        self.radiance_pdf_of(Importance::Luminance, dir)
+    }
+
+    /// (`radiance(dir)`, `pdf_of(importance, dir)`) from one texel lookup.
+    #[inline]
+    pub fn radiance_pdf_of(&self, importance: Importance, dir: Vec3) -> (Rgb, f32) {
+        let sampled = self.distribution(importance).is_some();
         if let Some(t) = self.constant() {
-            return (t.radiance, if self.dist.is_none() { 0.0 } else { t.pdf });
+            return (t.radiance, if sampled { self.texel_pdf(importance, 0) } else { 0.0 });
         }
         let d = self.to_map * dir;
         let (x, y) = self.mapping.texel(d, self.width, self.height);
-        let t = self.texels[y * self.width + x];
-        if self.dist.is_none() {
-            (t.radiance, 0.0)
+        let i = y * self.width + x;
+        let radiance = self.texels[i].radiance;
+        if !sampled {
+            (radiance, 0.0)
         } else if self.mapping == Mapping::LatLong {
-            (t.radiance, t.pdf)
+            (radiance, self.texel_pdf(importance, i))
         } else {
-            (t.radiance, self.pdf_in_map_frame(d, x, y))
+            (radiance, self.pdf_in_map_frame(importance, d, x, y))
         }
     }
 
@@ -297,9 +483,9 @@ impl Environment {
         (self.texels.len() == 1 && self.mapping == Mapping::LatLong).then(|| self.texels[0])
     }
 
-    /// The pdf at map-frame direction `d`, which lies in texel (x, y).
-    fn pdf_in_map_frame(&self, d: Vec3, x: usize, y: usize) -> f32 {
-        let Some(dist) = self.dist.as_ref() else {
+    /// The pdf of `importance` at map-frame direction `d`, which lies in texel (x, y).
+    fn pdf_in_map_frame(&self, importance: Importance, d: Vec3, x: usize, y: usize) -> f32 {
+        let Some(dist) = self.distribution(importance) else {
             return 0.0;
         };
         let p = dist.pmf_f64(x, y);
@@ -312,6 +498,12 @@ impl Environment {
     /// Whether the map can be importance sampled (its total luminance is > 0).
     pub fn has_distribution(&self) -> bool {
         self.dist.is_some()
+    }
+
+    /// Whether the map has the distribution of `importance` (the compensated one needs a texel
+    /// above the mean luminance: a constant map has none).
+    pub fn has(&self, importance: Importance) -> bool {
+        self.distribution(importance).is_some()
     }
 
     /// Image width in texels (1 for a uniform environment).
@@ -335,14 +527,12 @@ impl Environment {
         self.luminance_integral
     }
 
-    /// Bytes held: texels (16 each: radiance and pdf) plus the distribution's f64 CDFs ((W+1)·H + H + 1 entries).
+    /// Bytes held: texels (16 each: radiance and pdf), the compensated pdfs (4 each), plus each
+    /// distribution's f64 CDFs ((W+1)·H + H + 1 entries).
     pub fn memory_bytes(&self) -> usize {
-        let texels = self.texels.len() * std::mem::size_of::<Texel>();
-        let dist = if self.dist.is_some() {
-            ((self.width + 1) * self.height + self.height + 1) * 8 + self.height * 4 * std::mem::size_of::<usize>()
-        } else {
-            0
-        };
+        let texels = self.texels.len() * std::mem::size_of::<Texel>() + self.compensated_pdf.len() * 4;
+        let one = ((self.width + 1) * self.height + self.height + 1) * 8 + self.height * 4 * std::mem::size_of::<usize>();
+        let dist = one * (self.dist.is_some() as usize + self.compensated.is_some() as usize);
         std::mem::size_of::<Self>() + texels + self.layout.memory_bytes() + dist
     }
 }

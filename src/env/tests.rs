@@ -71,13 +71,24 @@ fn cfg(samples: usize, seed: u64) -> ChiSquareConfig {
 /// they divide W and H). A sample's bin is that of its map-frame uv; a bin's expected mass is
 /// ∫ pdf(d(uv)) |dω/d(uv)| duv by an m×m midpoint rule, so a texel's edges are never straddled.
 fn uv_chi2(e: &Environment, (nx, ny): (usize, usize), m: usize, c: &ChiSquareConfig) -> ChiSquareResult {
+    uv_chi2_of(e, Importance::Luminance, (nx, ny), m, c)
+}
+
+/// [`uv_chi2`] of the distribution of `imp`.
+fn uv_chi2_of(
+    e: &Environment,
+    imp: Importance,
+    (nx, ny): (usize, usize),
+    m: usize,
+    c: &ChiSquareConfig,
+) -> ChiSquareResult {
     let map = e.mapping();
     let mut counts = vec![0.0; nx * ny];
     let mut unbinned = 0;
     let mut rng = Rng::new(c.seed | 1);
     let mut reason = None;
     for _ in 0..c.samples {
-        match e.sample(rng.vec2()) {
+        match e.sample_from(imp, rng.vec2()) {
             None => unbinned += 1,
             Some(s) => {
                 if !(s.dir.is_finite() && (s.dir.length() - 1.0).abs() < 1e-4) {
@@ -94,7 +105,7 @@ fn uv_chi2(e: &Environment, (nx, ny): (usize, usize), m: usize, c: &ChiSquareCon
     let mut expected = vec![0.0; nx * ny];
     let (w, h) = (e.width() as f64, e.height() as f64);
     let mass = |uv: Vec2| match map.uv_to_dir(uv) {
-        Some(d) => e.pdf(e.to_world * d) as f64 * map.jacobian(uv) as f64,
+        Some(d) => e.pdf_of(imp, e.to_world * d) as f64 * map.jacobian(uv) as f64,
         None => 0.0,
     };
     for j in 0..ny {
@@ -397,7 +408,7 @@ fn black_and_uniform_environments() {
         // The one-texel shortcut of the look-ups agrees with the pdf computed from the
         // distribution, and with the sample's.
         let d = s.dir * -1.0;
-        assert_eq!(u.radiance_pdf(d), (Rgb::ONE, u.pdf_in_map_frame(d, 0, 0)));
+        assert_eq!(u.radiance_pdf(d), (Rgb::ONE, u.pdf_in_map_frame(Importance::Luminance, d, 0, 0)));
         assert_eq!(u.radiance_pdf(d).1, s.pdf);
     }
     assert_eq!(u.radiance(Vec3::new(0.3, -0.2, 0.9).normalize()), Rgb::ONE);
@@ -455,10 +466,106 @@ fn one_lookup_gives_the_radiance_and_pdf_of_separate_lookups() {
                 let (tx, ty) = m.texel(d, w, h);
                 let (l, pdf) = e.radiance_pdf(d);
                 assert_eq!(l, e.radiance(d));
-                assert_eq!(pdf.to_bits(), e.pdf_in_map_frame(d, tx, ty).to_bits(), "{m} ({x}, {y})");
+                assert_eq!(pdf.to_bits(), e.pdf_in_map_frame(Importance::Luminance, d, tx, ty).to_bits(), "{m} ({x}, {y})");
                 checked += (pdf > 0.0) as usize;
             }
         }
         assert!(checked > w * h / 3, "{m}: {checked}");
     }
+}
+
+/// Random maps in every mapping, and ones whose bright texels sit on a dim constant sky.
+fn compensated_maps() -> Vec<Environment> {
+    let mut maps: Vec<Environment> = ALL.iter().map(|&m| random(m, size(m, 12), 31)).collect();
+    for m in ALL {
+        let (w, h) = size(m, 12);
+        let mut t = vec![Rgb::splat(0.5); w * h];
+        t[(h / 3) * w + w / 2] = Rgb::splat(400.0);
+        t[(h / 2) * w + w / 4] = Rgb::splat(40.0);
+        maps.push(env(m, (w, h), t));
+    }
+    maps
+}
+
+#[test]
+fn compensated_chi2_texel_aligned() {
+    let maps = compensated_maps();
+    let n = maps.len();
+    for (k, e) in maps.iter().enumerate() {
+        assert!(e.has(Importance::Compensated), "{}", e.mapping());
+        let mut c = cfg(100_000, 301 + k as u64);
+        c.num_tests = n;
+        let r = uv_chi2_of(e, Importance::Compensated, (2 * e.width(), 2 * e.height()), 12, &c);
+        assert!(r.passed, "{} {}×{}: {r}", e.mapping(), e.width(), e.height());
+        assert!((r.pdf_integral - 1.0).abs() < 2e-3, "{r}");
+    }
+}
+
+#[test]
+fn compensated_pdf_is_the_luminance_above_the_mean() {
+    // P(texel) ∝ max(0, Y − Ȳ)·Ω, Ȳ = ΣYΩ/ΣΩ: zero at or below the mean; and a sample's pdf and
+    // radiance are those of a look-up of its direction.
+    for e in compensated_maps() {
+        let m = e.mapping();
+        let lum = e.texel_luminances();
+        let mean = e.mean_luminance(&lum);
+        let (w, h) = (e.width(), e.height());
+        let mut norm = 0.0;
+        for y in 0..h {
+            for x in 0..w {
+                norm += (lum[y * w + x] - mean).max(0.0) * e.layout.texel_solid_angle(x, y);
+            }
+        }
+        let mut checked = 0;
+        for y in 0..h {
+            for x in 0..w {
+                let Some(d) = e.layout.point_in_texel(x, y, Vec2::splat(0.5)) else {
+                    continue;
+                };
+                // Layout::pdf is linear in the texel's probability: divide it out.
+                let p_texel = e.pdf_of(Importance::Compensated, e.to_world * d) as f64 / e.layout.pdf(1.0, d, x, y);
+                let want = (lum[y * w + x] - mean).max(0.0) * e.layout.texel_solid_angle(x, y) / norm;
+                assert!((p_texel - want).abs() <= 1e-5 * want + 1e-12, "{m} ({x},{y}): P {p_texel} vs {want}");
+                checked += 1;
+            }
+        }
+        assert!(checked >= w * h / 2, "{m}: {checked} texels checked");
+        let mut rng = Rng::new(5);
+        for _ in 0..5000 {
+            let s = e.sample_from(Importance::Compensated, rng.vec2()).expect("a sample");
+            let (l, p) = e.radiance_pdf_of(Importance::Compensated, s.dir);
+            assert_eq!((l, p.to_bits()), (s.radiance, s.pdf.to_bits()), "{m}");
+            assert!(luminance(s.radiance) as f64 > mean, "{m}: sampled a texel at or below the mean");
+        }
+    }
+}
+
+#[test]
+fn many_samples_at_once_equal_one_at_a_time() {
+    for e in compensated_maps() {
+        let mut rng = Rng::new(8);
+        let u: Vec<Vec2> = (0..3000).map(|_| rng.vec2()).collect();
+        for imp in [Importance::Luminance, Importance::Compensated] {
+            let (mut rows, mut out) = (Vec::new(), Vec::new());
+            e.sample_many(imp, &u, &mut rows, &mut out);
+            assert_eq!(out.len(), u.len());
+            for (u, s) in u.iter().zip(&out) {
+                assert_eq!(*s, e.sample_from(imp, *u), "{} {imp:?}", e.mapping());
+            }
+        }
+    }
+}
+
+#[test]
+fn a_constant_map_has_no_compensated_distribution() {
+    for m in ALL {
+        let e = constant(m, size(m, 12), Rgb::new(0.3, 0.6, 0.9));
+        assert!(e.has_distribution() && !e.has(Importance::Compensated), "{m}");
+        assert!(e.sample_from(Importance::Compensated, Vec2::splat(0.4)).is_none());
+        assert_eq!(e.pdf_of(Importance::Compensated, Vec3::Y), 0.0);
+        assert_eq!(e.radiance_pdf_of(Importance::Compensated, Vec3::X).1, 0.0);
+    }
+    let u = Environment::uniform(Rgb::ONE);
+    assert!(u.has_distribution() && !u.has(Importance::Compensated));
+    assert_eq!(u.radiance_pdf_of(Importance::Compensated, Vec3::Z), (Rgb::ONE, 0.0));
 }

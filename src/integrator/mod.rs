@@ -20,7 +20,7 @@ mod shading;
 mod strategy;
 mod tiles;
 
-pub use path::WorkItem;
+pub use path::{WorkItem, BYTES_PER_PATH};
 pub use rendered::{Progressive, RayCounts, Rendered};
 pub use settings::{all_cores, Budget, Settings, DEFAULT_MAX_DEPTH, MAX_PIXELS, PROGRESSIVE_STRATA};
 pub use strategy::{Gathering, Heuristic, Strategy};
@@ -44,7 +44,7 @@ impl<'a> Integrator<'a> {
     /// `bsdf` when the map has no sampling distribution.
     pub fn new(scene: &'a Scene, accel: &'a dyn Accel, env: &'a Environment, settings: Settings) -> Result<Self> {
         settings.validate()?;
-        let gather = Gathering::new(settings.strategy, settings.heuristic, env);
+        let gather = Gathering::new(settings.strategy, settings.heuristic, settings.compensate, env);
         Ok(Integrator { paths: Paths::new(scene, accel, env, gather, settings.clone()), settings })
     }
 

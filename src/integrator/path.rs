@@ -1,13 +1,31 @@
-//! The path layer: the radiance of a list of work items, each one path through one pixel sample.
+//! The path layer: the radiance of a list of work items, each one path through one pixel sample,
+//! advanced together as a batch (a wavefront), stage by stage.
 //!
 //! The seam the tile layer (`tiles.rs`) calls is [`Paths::radiance`]: an ordered slice of
 //! (pixel, sample index) items in, one radiance per item out, plus the rays traced. Every value
 //! is a function of (seed, pixel, sample index) alone, so how the tile layer orders, splits or
-//! batches its items never changes a bit of them. This implementation traces one path at a time;
-//! where the backend has packets, runs of [`PACKET`] consecutive items trace their camera rays
-//! together (same hits as one by one).
+//! batches its items never changes a bit of them.
+//!
+//! All paths of a batch are at the same depth; each bounce runs one stage after another over
+//! the structure-of-arrays state of the paths still alive ([`Live`]):
+//! 1. trace: the rays of every live path (camera rays in packets of [`PACKET`] consecutive items,
+//!    the same hits as one by one; later rays through [`Accel::intersect_batch`]);
+//! 2. escapes: a path whose ray left the scene adds the map's radiance, weighted as the strategy
+//!    says, and ends; the others are compacted to the front;
+//! 3. samples: each path's next four sample dimensions (light sample, BRDF sample);
+//! 4. light samples: one environment sample per path;
+//! 5. shading points: position, normals, frame and BRDF of every hit;
+//! 6. light and continuation: each path's light sample through its BRDF (a shadow ray when it
+//!    can contribute), its BRDF sample, Russian roulette, and the continuing paths compacted;
+//! 7. shadow rays of the whole batch through [`Accel::occluded_batch`], and the unblocked light
+//!    samples added.
+//!
+//! A stage is a loop over the batch rather than one path's chain of dependent steps, so the
+//! cache misses of many paths (the environment's tables, the hit triangles' normals) are in
+//! flight at once. Each path still does exactly the arithmetic, in the same order, that it
+//! would do alone: the batch's size and composition change no bit of its radiance.
 
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
 use super::rendered::RayCounts;
 use super::settings::Settings;
@@ -15,7 +33,7 @@ use super::shading::{ShadingPoint, Surfaces};
 use super::strategy::Gathering;
 use crate::accel::{Accel, Hit, Ray, PACKET};
 use crate::env::{EnvSample, Environment};
-use crate::sampling::{PixelSampler, Sampler};
+use crate::sampling::{CellDraw, SampleState, Sequence};
 use crate::scene::Scene;
 use crate::Rgb;
 
@@ -40,6 +58,8 @@ pub(crate) struct Paths<'a> {
     env: &'a Environment,
     gather: Gathering,
     settings: Settings,
+    /// The sample sequence every path draws from (its per-path state is a [`SampleState`]).
+    seq: Sequence,
     /// Ray-origin offset along the geometric normal, proportional to the scene's size so that a
     /// continuation ray clears its own surface's rounding error without skipping real contacts.
     eps: f32,
@@ -47,6 +67,116 @@ pub(crate) struct Paths<'a> {
     packets: bool,
     /// The camera's tan(yfov/2), computed once rather than per ray.
     half_tan: f32,
+}
+
+/// The state of the paths in flight, one entry per live path, in work-item order.
+#[derive(Default)]
+struct Live {
+    /// Index of the path's work item (and of its radiance in the output).
+    slot: Vec<u32>,
+    /// Where the path stands in its pixel sample's sequence.
+    sample: Vec<SampleState>,
+    /// The ray being traced.
+    ray: Vec<Ray>,
+    /// Throughput β: the product of f·cos/pdf (and 1/survival) along the path.
+    beta: Vec<Rgb>,
+    /// BRDF pdf of the direction `ray` was sampled in (for the MIS weight of an escape).
+    pdf: Vec<f32>,
+    /// The closest hit of `ray`.
+    hit: Vec<Option<Hit>>,
+}
+
+thread_local! {
+    /// Each rendering thread's batch state, reused from call to call.
+    static BATCH: std::cell::RefCell<(Live, Scratch)> = std::cell::RefCell::default();
+}
+
+impl Live {
+    fn clear(&mut self) {
+        self.truncate(0);
+    }
+
+    fn len(&self) -> usize {
+        self.slot.len()
+    }
+
+    /// Moves path `from` to position `to` ≤ `from` (compaction in place, order kept).
+    #[inline]
+    fn keep(&mut self, from: usize, to: usize) {
+        if from != to {
+            self.slot[to] = self.slot[from];
+            self.sample.swap(to, from);
+            self.ray[to] = self.ray[from];
+            self.beta[to] = self.beta[from];
+            self.pdf[to] = self.pdf[from];
+            self.hit[to] = self.hit[from];
+        }
+    }
+
+    /// Keeps the first `n` paths.
+    fn truncate(&mut self, n: usize) {
+        self.slot.truncate(n);
+        self.sample.truncate(n);
+        self.ray.truncate(n);
+        self.beta.truncate(n);
+        self.pdf.truncate(n);
+        self.hit.truncate(n);
+    }
+}
+
+/// Per-bounce values of the live paths, the batch's escapes and its shadow rays.
+#[derive(Default)]
+struct Scratch {
+    /// Escaped paths: slot, throughput, direction, BRDF pdf; their texels and what they add.
+    esc_slot: Vec<u32>,
+    esc_beta: Vec<Rgb>,
+    esc_dir: Vec<Vec3>,
+    esc_pdf: Vec<f32>,
+    texels: Vec<u32>,
+    looked: Vec<(Rgb, f32)>,
+    /// The bounce's four sample dimensions: light sample (0, 1), BRDF sample (2, 3).
+    u: Vec<[f32; 4]>,
+    /// The light samples' uniforms, and the texels drawn for them (scratch of the map's sampling).
+    light_u: Vec<Vec2>,
+    cells: Vec<CellDraw>,
+    light: Vec<Option<EnvSample>>,
+    shading: Vec<Option<ShadingPoint>>,
+    /// Shadow rays towards light samples that can contribute, with the path's slot and the
+    /// radiance it adds when the ray is not blocked.
+    shadow: Vec<Ray>,
+    shadow_slot: Vec<u32>,
+    shadow_radiance: Vec<Rgb>,
+    blocked: Vec<bool>,
+}
+
+/// Bytes of batch state per path in flight: the live paths' arrays and the per-bounce scratch.
+pub const BYTES_PER_PATH: usize = std::mem::size_of::<u32>()
+    + std::mem::size_of::<Rgb>()
+    + std::mem::size_of::<Vec3>()
+    + std::mem::size_of::<f32>()
+    + std::mem::size_of::<u32>()
+    + std::mem::size_of::<(Rgb, f32)>()
+    + std::mem::size_of::<u32>()
+    + std::mem::size_of::<SampleState>()
+    + std::mem::size_of::<Ray>()
+    + std::mem::size_of::<Rgb>()
+    + std::mem::size_of::<f32>()
+    + std::mem::size_of::<Option<Hit>>()
+    + std::mem::size_of::<[f32; 4]>()
+    + std::mem::size_of::<Vec2>()
+    + std::mem::size_of::<CellDraw>()
+    + std::mem::size_of::<Option<EnvSample>>()
+    + std::mem::size_of::<Option<ShadingPoint>>()
+    + std::mem::size_of::<Ray>()
+    + std::mem::size_of::<u32>()
+    + std::mem::size_of::<Rgb>()
+    + std::mem::size_of::<bool>();
+
+/// A ray from data that may be broken (a camera or mesh with non-finite values): None unless
+/// every component is finite, so that no non-finite ray reaches a backend (Embree aborts on one).
+#[inline]
+fn finite_ray(org: Vec3, dir: Vec3) -> Option<Ray> {
+    (org.is_finite() && dir.is_finite()).then(|| Ray::new(org, dir))
 }
 
 impl<'a> Paths<'a> {
@@ -67,6 +197,7 @@ impl<'a> Paths<'a> {
             eps: scene.ray_offset(),
             packets: accel.has_packets(),
             half_tan,
+            seq: Sequence::new(settings.sampler, settings.seed, settings.spp, settings.scramble),
             settings,
         }
     }
@@ -82,130 +213,204 @@ impl<'a> Paths<'a> {
     }
 
     /// `out[i]` = the radiance of one path through `items[i]` (`out` as long as `items`); the
-    /// rays traced are added to `rays`. Non-finite values are returned as they are.
+    /// rays traced are added to `rays`. Non-finite values are returned as they are (a path
+    /// whose camera ray is not finite returns NaN, so that the tile layer counts it).
     pub fn radiance(&self, items: &[WorkItem], out: &mut [Rgb], rays: &mut RayCounts) {
         self.accel.prepare_thread();
-        let s = &self.settings;
-        let mut sampler = PixelSampler::new(s.sampler, s.seed, s.spp, s.scramble);
-        if !self.packets {
-            for (item, l) in items.iter().zip(out.iter_mut()) {
-                sampler.start(item.y * s.width + item.x, item.sample);
-                let ray = self.camera_ray(item.x, item.y, &mut sampler);
-                *l = self.trace(ray, None, &mut sampler, rays);
+        out.fill(Rgb::ZERO);
+        // The batch state lives on with its thread: allocating it per call (hundreds of KiB)
+        // cost the page faults of fresh memory on every batch.
+        BATCH.with(|b| {
+            let mut b = b.borrow_mut();
+            let (live, scratch) = &mut *b;
+            live.clear();
+            self.radiance_with(items, out, rays, live, scratch);
+        });
+    }
+
+    /// [`Paths::radiance`] with the thread's batch state.
+    fn radiance_with(&self, items: &[WorkItem], out: &mut [Rgb], rays: &mut RayCounts, live: &mut Live, scratch: &mut Scratch) {
+        self.camera_rays(items, live, out);
+        rays.camera += live.len() as u64;
+        self.trace_camera(live);
+        let mut depth = 0;
+        loop {
+            self.escapes(live, scratch, depth, out);
+            depth += 1;
+            if live.len() == 0 || depth > self.settings.max_depth {
+                break;
             }
+            self.bounce(live, scratch, depth, out, rays);
+            if live.len() == 0 {
+                break;
+            }
+            rays.bounce += live.len() as u64;
+            self.accel.intersect_batch(&live.ray, &mut live.hit);
+        }
+    }
+
+    /// Stage 0: every item's sample state and camera ray through a jittered point of its pixel
+    /// (the sequence's first set of dimensions; 0 and 1 jitter the point).
+    fn camera_rays(&self, items: &[WorkItem], live: &mut Live, out: &mut [Rgb]) {
+        let s = &self.settings;
+        for (i, item) in items.iter().enumerate() {
+            let mut sample = self.seq.start(item.y * s.width + item.x, item.sample);
+            let u = self.seq.next_4d(&mut sample);
+            let dir = s.camera.direction_with(
+                self.half_tan,
+                item.x as f32 + u[0],
+                item.y as f32 + u[1],
+                s.width,
+                s.height,
+            );
+            let Some(ray) = finite_ray(s.camera.position, dir) else {
+                out[i] = Rgb::NAN;
+                continue;
+            };
+            live.slot.push(i as u32);
+            live.sample.push(sample);
+            live.ray.push(ray);
+            live.beta.push(Rgb::ONE);
+            live.pdf.push(0.0);
+            live.hit.push(None);
+        }
+    }
+
+    /// Stage 1 for camera rays: packets of [`PACKET`] consecutive items where the backend has
+    /// them (a run is the same whatever the batch, as long as the items are whole runs).
+    fn trace_camera(&self, live: &mut Live) {
+        if !self.packets {
+            self.accel.intersect_batch(&live.ray, &mut live.hit);
             return;
         }
-        // Each packet ray's sampler, saved after its camera dimensions were drawn, so that its
-        // path continues from the same state as when traced alone (no value is drawn twice).
-        let mut samplers: [PixelSampler; PACKET] = std::array::from_fn(|_| sampler.clone());
-        let mut cam = [Ray::new(Vec3::ZERO, Vec3::Z); PACKET];
-        let mut cam_hits = [None; PACKET];
-        for (run, ls) in items.chunks(PACKET).zip(out.chunks_mut(PACKET)) {
-            let n = run.len();
-            for ((item, r), sp) in run.iter().zip(cam.iter_mut()).zip(samplers.iter_mut()) {
-                sampler.start(item.y * s.width + item.x, item.sample);
-                *r = self.camera_ray(item.x, item.y, &mut sampler);
-                sp.clone_from(&sampler);
+        for (r, h) in live.ray.chunks(PACKET).zip(live.hit.chunks_mut(PACKET)) {
+            self.accel.intersect_packet(r, h);
+        }
+    }
+
+    /// Stage 2: paths whose ray escaped add the map's radiance as the strategy weighs it (after
+    /// `depth` surface hits) and end; the paths with a hit are compacted to the front. The
+    /// escapes' look-ups of the whole batch go to the map together.
+    fn escapes(&self, live: &mut Live, scratch: &mut Scratch, depth: u32, out: &mut [Rgb]) {
+        let Scratch { esc_slot, esc_beta, esc_dir, esc_pdf, texels, looked, .. } = scratch;
+        esc_slot.clear();
+        esc_beta.clear();
+        esc_dir.clear();
+        esc_pdf.clear();
+        let mut kept = 0;
+        for i in 0..live.len() {
+            if live.hit[i].is_some() {
+                live.keep(i, kept);
+                kept += 1;
+                continue;
             }
-            self.accel.intersect_packet(&cam[..n], &mut cam_hits[..n]);
-            for (j, l) in ls.iter_mut().enumerate() {
-                *l = self.trace(cam[j], Some(cam_hits[j]), &mut samplers[j], rays);
+            esc_slot.push(live.slot[i]);
+            esc_beta.push(live.beta[i]);
+            esc_dir.push(live.ray[i].dir);
+            esc_pdf.push(live.pdf[i]);
+        }
+        live.truncate(kept);
+        if esc_slot.is_empty() {
+            return;
+        }
+        self.gather.on_escapes(self.env, depth, esc_dir, esc_pdf, texels, looked);
+        for ((&slot, &beta), &(le, w)) in esc_slot.iter().zip(esc_beta.iter()).zip(looked.iter()) {
+            if w != 0.0 {
+                out[slot as usize] += beta * le * w;
             }
         }
     }
 
-    /// The camera ray through a jittered point of pixel (x, y) (the sampler's first 2D value).
-    #[inline]
-    fn camera_ray(&self, x: u32, y: u32, sampler: &mut impl Sampler) -> Ray {
-        let s = &self.settings;
-        let jitter = sampler.next_2d();
-        let dir = s.camera.direction_with(self.half_tan, x as f32 + jitter.x, y as f32 + jitter.y, s.width, s.height);
-        Ray::new(s.camera.position, dir)
-    }
-
-    /// Radiance along one path starting with `ray`; `first_hit` is the camera ray's hit when it
-    /// was already traced (in a packet).
-    fn trace(
-        &self,
-        mut ray: Ray,
-        first_hit: Option<Option<Hit>>,
-        sampler: &mut impl Sampler,
-        rays: &mut RayCounts,
-    ) -> Rgb {
-        rays.camera += 1;
-        let mut beta = Rgb::ONE;
-        let mut radiance = Rgb::ZERO;
-        let mut depth = 0;
-        let mut bsdf_pdf = 0.0f32;
-        let mut pending = first_hit;
-        loop {
-            let found = match pending.take() {
-                Some(h) => h,
-                None => self.accel.intersect(&ray),
-            };
-            let Some(hit) = found else {
-                if let Some((le, w)) = self.gather.on_escape(self.env, ray.dir, depth, bsdf_pdf) {
-                    radiance += beta * le * w;
+    /// Stages 3–7 for the live paths (all with a hit, at surface hit number `depth`).
+    fn bounce(&self, live: &mut Live, scratch: &mut Scratch, depth: u32, out: &mut [Rgb], rays: &mut RayCounts) {
+        let n = live.len();
+        let Scratch { u, light_u, cells, light, shading, shadow, shadow_slot, shadow_radiance, blocked, .. } = scratch;
+        // 3. Every hit draws the same dimensions, used or not, so that a sample's values never
+        // depend on the strategy's choices.
+        u.clear();
+        u.extend(live.sample.iter_mut().map(|s| self.seq.next_4d(s)));
+        // 4. Light samples need only their uniforms: drawn for the whole batch before any
+        // shading data is read, their table look-ups are in flight together.
+        if self.gather.samples_light() {
+            light_u.clear();
+            light_u.extend(u.iter().map(|u| Vec2::new(u[0], u[1])));
+            self.gather.light_samples(self.env, light_u, cells, light);
+        } else {
+            light.clear();
+            light.resize(n, None);
+        }
+        // 5. Shading points, the vertex-normal fetches of the whole batch together.
+        shading.clear();
+        shading.extend(live.hit.iter().zip(&live.ray).map(|(h, r)| h.as_ref().and_then(|h| self.surfaces.at(h, r.dir))));
+        // 6. Light samples through the BRDF, BRDF samples, roulette; continuing paths compacted.
+        shadow.clear();
+        shadow_slot.clear();
+        shadow_radiance.clear();
+        let mut kept = 0;
+        for i in 0..n {
+            let Some(sh) = &shading[i] else { continue };
+            let dir = live.ray[i].dir;
+            let wo = sh.frame.to_local(-dir);
+            let beta = live.beta[i];
+            if let Some(es) = &light[i] {
+                if let Some((ray, l)) = self.direct(sh, wo, es) {
+                    shadow.push(ray);
+                    shadow_slot.push(live.slot[i]);
+                    shadow_radiance.push(beta * l);
                 }
-                break;
-            };
-            depth += 1;
-            if depth > self.settings.max_depth {
-                break;
             }
-            // Every hit draws the same dimensions, used or not, so that a sample's values never
-            // depend on the strategy's choices.
-            let u_light = sampler.next_2d();
-            let u_comp = sampler.next_1d();
-            let u_bsdf = sampler.next_2d();
-            let u_rr = sampler.next_1d();
-            // The light sample needs only u_light: drawn before the hit's shading data is read,
-            // its environment-table cache misses overlap with those of the vertex fetches.
-            let light = if self.gather.samples_light() { self.env.sample(u_light) } else { None };
-            let Some(sh) = self.surfaces.at(&hit, ray.dir) else { break };
-            let wo = sh.frame.to_local(-ray.dir);
-
-            if let Some(es) = light {
-                radiance += beta * self.direct(&sh, wo, es, rays);
-            }
-
-            let Some(bs) = sh.phong.sample(wo, u_comp, u_bsdf) else { break };
+            let Some(bs) = sh.phong.sample_2d(wo, Vec2::new(u[i][2], u[i][3])) else { continue };
             let wi = sh.frame.to_world(bs.wi);
             // A direction on the shading normal's side but below the true surface would leak
             // light through it: such a sample gets weight zero.
             if wi.dot(sh.ng) <= 0.0 {
-                break;
+                continue;
             }
-            beta *= bs.weight;
-            bsdf_pdf = bs.pdf;
+            let mut beta = beta * bs.weight;
             if depth >= RR_DEPTH {
                 let survive = beta.max_element().min(1.0);
-                if u_rr >= survive {
-                    break;
+                if self.seq.decision(&live.sample[i], depth) >= survive {
+                    continue;
                 }
                 beta /= survive;
             }
-            ray = Ray::new(sh.p + sh.ng * self.eps, wi);
-            rays.bounce += 1;
+            let Some(ray) = finite_ray(sh.p + sh.ng * self.eps, wi) else { continue };
+            live.keep(i, kept);
+            live.ray[kept] = ray;
+            live.beta[kept] = beta;
+            live.pdf[kept] = bs.pdf;
+            kept += 1;
         }
-        radiance
+        live.truncate(kept);
+        // 7. The batch's shadow rays together; unblocked light samples add their radiance.
+        rays.shadow += shadow.len() as u64;
+        blocked.clear();
+        blocked.resize(shadow.len(), false);
+        self.accel.occluded_batch(shadow, blocked);
+        for ((&slot, &l), &b) in shadow_slot.iter().zip(shadow_radiance.iter()).zip(blocked.iter()) {
+            if !b {
+                out[slot as usize] += l;
+            }
+        }
     }
 
-    /// The environment sample's contribution through a shadow ray, weighted for the strategy.
-    fn direct(&self, sh: &ShadingPoint, wo: Vec3, es: EnvSample, rays: &mut RayCounts) -> Rgb {
+    /// The light sample's shadow ray and the radiance it brings (before β) when unblocked,
+    /// weighted for the strategy; None when it cannot contribute.
+    #[inline]
+    fn direct(&self, sh: &ShadingPoint, wo: Vec3, es: &EnvSample) -> Option<(Ray, Rgb)> {
         if es.pdf <= 0.0 || es.dir.dot(sh.ng) <= 0.0 {
-            return Rgb::ZERO;
+            return None;
         }
         let wi = sh.frame.to_local(es.dir);
         let (f, bsdf_pdf) = sh.phong.eval_pdf(wo, wi);
         if f == Rgb::ZERO || es.radiance == Rgb::ZERO {
-            return Rgb::ZERO;
-        }
-        rays.shadow += 1;
-        if self.accel.occluded(&Ray::new(sh.p + sh.ng * self.eps, es.dir)) {
-            return Rgb::ZERO;
+            return None;
         }
         let w = self.gather.light_weight(es.pdf, bsdf_pdf);
-        f * wi.z * es.radiance * (w / es.pdf)
+        let ray = finite_ray(sh.p + sh.ng * self.eps, es.dir)?;
+        Some((ray, f * wi.z * es.radiance * (w / es.pdf)))
     }
 }
+
+#[cfg(test)]
+mod oracle;

@@ -34,6 +34,9 @@ pub struct Settings {
     pub strategy: Strategy,
     /// MIS heuristic (used by [`Strategy::Mis`]).
     pub heuristic: Heuristic,
+    /// `mis` draws its light samples from the map's compensated distribution (max(0, Y − Ȳ)),
+    /// not its luminance (`--no-mis-compensation` turns it off).
+    pub compensate: bool,
     /// Sample generator.
     pub sampler: SamplerKind,
     /// Per-pixel decorrelation of the sample sequence.
@@ -48,7 +51,8 @@ pub struct Settings {
 
 impl Settings {
     /// `width`×`height` at `spp` through `camera`, everything else the command line's defaults:
-    /// depth 8, `mis` with the power heuristic, scrambled `sobol`, seed 0, all cores.
+    /// depth 8, `mis` with the power heuristic and the compensated map distribution, scrambled
+    /// `sobol`, seed 0, all cores.
     pub fn new(camera: Camera, width: u32, height: u32, spp: u32) -> Self {
         Settings {
             width,
@@ -57,6 +61,7 @@ impl Settings {
             max_depth: DEFAULT_MAX_DEPTH,
             strategy: Strategy::default(),
             heuristic: Heuristic::default(),
+            compensate: true,
             sampler: SamplerKind::default(),
             scramble: true,
             seed: 0,

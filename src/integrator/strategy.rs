@@ -2,7 +2,8 @@
 //! samples a surface hit draws, what a path adds where it escapes to the environment, and how a
 //! light sample is weighted. The path loop asks; it never looks at the strategy itself.
 
-use crate::env::Environment;
+use crate::env::{EnvSample, Environment, Importance};
+use crate::sampling::CellDraw;
 use crate::Rgb;
 
 /// Which estimator gathers light from the environment (`--strategy`).
@@ -51,24 +52,40 @@ impl Heuristic {
 }
 
 /// The strategy a render uses: the requested one, or `bsdf` when the map has no sampling
-/// distribution (zero total luminance), with the heuristic that `mis` weights by.
+/// distribution (zero total luminance), with the heuristic that `mis` weights by and the map
+/// distribution its light samples come from: under `mis` the compensated one (unless switched
+/// off), whose BRDF samples cover what it leaves out; under `env` the luminance one, which must
+/// reach every lit direction.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Gathering {
     requested: Strategy,
     used: Strategy,
     heuristic: Heuristic,
+    /// The distribution light samples are drawn from (and escapes weighted by, under `mis`).
+    light: Importance,
+    /// Whether hits draw light samples: not under `bsdf`, nor under compensated `mis` of a map
+    /// with no texel above its mean (a constant map), where they would all have weight zero.
+    draws: bool,
 }
 
 impl Gathering {
-    /// `requested` over `env`: `env` and `mis` fall back to `bsdf` where the map cannot be sampled.
-    pub fn new(requested: Strategy, heuristic: Heuristic, env: &Environment) -> Self {
+    /// `requested` over `env`: `env` and `mis` fall back to `bsdf` where the map cannot be
+    /// sampled; `compensate` makes `mis` sample the compensated distribution.
+    pub fn new(requested: Strategy, heuristic: Heuristic, compensate: bool, env: &Environment) -> Self {
         let used = if env.has_distribution() { requested } else { Strategy::Bsdf };
-        Gathering { requested, used, heuristic }
+        let light = if used == Strategy::Mis && compensate { Importance::Compensated } else { Importance::Luminance };
+        let draws = used != Strategy::Bsdf && env.has(light);
+        Gathering { requested, used, heuristic, light, draws }
     }
 
     /// The strategy in use (after any fallback).
     pub fn strategy(&self) -> Strategy {
         self.used
+    }
+
+    /// The map distribution light samples come from.
+    pub fn light_distribution(&self) -> Importance {
+        self.light
     }
 
     /// True when the requested strategy could not be used (the map has no distribution).
@@ -79,7 +96,33 @@ impl Gathering {
     /// Whether a surface hit draws a light sample from the map (and so may trace a shadow ray).
     #[inline]
     pub fn samples_light(&self) -> bool {
-        self.used != Strategy::Bsdf
+        self.draws
+    }
+
+    /// [`Gathering::light_sample`] of every `u` into `out` (`cells` is scratch space).
+    pub fn light_samples(
+        &self,
+        env: &Environment,
+        u: &[glam::Vec2],
+        cells: &mut Vec<CellDraw>,
+        out: &mut Vec<Option<EnvSample>>,
+    ) {
+        if self.draws {
+            env.sample_many(self.light, u, cells, out);
+        } else {
+            out.clear();
+            out.resize(u.len(), None);
+        }
+    }
+
+    /// The light sample of a hit from the uniforms `u`, if the strategy draws one.
+    #[inline]
+    pub fn light_sample(&self, env: &Environment, u: glam::Vec2) -> Option<EnvSample> {
+        if self.draws {
+            env.sample_from(self.light, u)
+        } else {
+            None
+        }
     }
 
     /// What a path adds where it escapes in direction `dir` after `depth` surface hits, the last
@@ -93,14 +136,47 @@ impl Gathering {
             Strategy::Bsdf => Some((env.radiance(dir), 1.0)),
             Strategy::Env => None,
             Strategy::Mis => {
-                let (le, env_pdf) = env.radiance_pdf(dir);
+                let (le, env_pdf) = env.radiance_pdf_of(self.light, dir);
                 Some((le, self.heuristic.weight(bsdf_pdf, env_pdf)))
             }
         }
     }
 
-    /// The weight of a light sample of density `light_pdf` that the BRDF would draw with
-    /// density `bsdf_pdf`: the heuristic's under `mis`, else 1.
+    /// [`Gathering::on_escape`] of a batch of paths, all after `depth` surface hits, escaping in
+    /// `dirs` with BRDF densities `bsdf_pdf`: `out[i]` = (radiance, weight), weight 0 where the
+    /// escape adds nothing. The map's look-ups go through [`Environment::radiance_pdf_many`]
+    /// (`texels` is its scratch space), their cache misses in flight together.
+    pub fn on_escapes(
+        &self,
+        env: &Environment,
+        depth: u32,
+        dirs: &[glam::Vec3],
+        bsdf_pdf: &[f32],
+        texels: &mut Vec<u32>,
+        out: &mut Vec<(Rgb, f32)>,
+    ) {
+        match self.used {
+            Strategy::Env if depth > 0 => {
+                out.clear();
+                out.resize(dirs.len(), (Rgb::ZERO, 0.0));
+            }
+            Strategy::Mis if depth > 0 => {
+                env.radiance_pdf_many(self.light, dirs, texels, out);
+                for (o, &p) in out.iter_mut().zip(bsdf_pdf) {
+                    o.1 = self.heuristic.weight(p, o.1);
+                }
+            }
+            _ => {
+                env.radiance_pdf_many(self.light, dirs, texels, out);
+                for o in out.iter_mut() {
+                    o.1 = 1.0;
+                }
+            }
+        }
+    }
+
+    /// The weight of a light sample of density `light_pdf` (of [`Gathering::light_distribution`])
+    /// that the BRDF would draw with density `bsdf_pdf`: the heuristic's under `mis`, else 1.
     #[inline]
     pub fn light_weight(&self, light_pdf: f32, bsdf_pdf: f32) -> f32 {
         match self.used {

@@ -76,6 +76,9 @@ pub struct Distribution1D {
     cdf: Vec<f64>,
     /// guide[k] = the largest i in 0..n with cdf[i] ≤ k/G, for k in 0..=G.
     guide: Vec<u32>,
+    /// Bisection steps that finish every guide bracket (widened by two): a fixed count, so the
+    /// loop's exit is always predicted right.
+    steps: u32,
     total: f64,
 }
 
@@ -119,7 +122,9 @@ impl Distribution1D {
             }
             guide.push(i as u32);
         }
-        Distribution1D { cdf, guide, total }
+        let widest = guide.windows(2).map(|g| (g[1] - g[0]) as usize + 3).max().unwrap_or(1);
+        let steps = usize::BITS - (widest - 1).leading_zeros();
+        Distribution1D { cdf, guide, total, steps }
     }
 
     /// Number of entries n.
@@ -165,12 +170,36 @@ impl Distribution1D {
 
     /// [`Distribution1D::sample`] for an f64 uniform u ∈ [0,1).
     pub fn sample_f64(&self, u: f64) -> (usize, f64, f64) {
+        let u = Self::clamp_f64(u);
+        let (mut lo, mut len) = self.bracket(u);
+        for _ in 0..self.steps {
+            (lo, len) = self.step(lo, len, u);
+        }
+        // Only for a bracket widened more than the count allows for (never seen).
+        while len > 1 {
+            (lo, len) = self.step(lo, len, u);
+        }
+        self.finish(lo, u)
+    }
+
+    /// u clamped into [0, 1] (NaN → 0), as [`Distribution1D::sample_f64`] takes it.
+    #[inline]
+    pub(crate) fn clamp_f64(u: f64) -> f64 {
+        if u >= 0.0 {
+            u.min(1.0)
+        } else {
+            0.0
+        }
+    }
+
+    /// The bisection's start for a clamped u: (lo, len) with cdf[lo] ≤ u < cdf[lo + len] (or
+    /// lo + len = n), from the guide table. The answer, the largest i in 0..n with cdf[i] ≤ u,
+    /// lies in lo..lo + len; because cdf[n] = 1 > u, equal neighbours (zero-weight bins) are
+    /// always skipped to the last of the run. u·G may round into the next guide cell, so the
+    /// bracket is widened until the bounds provably hold (at most a step or two).
+    #[inline]
+    pub(crate) fn bracket(&self, u: f64) -> (usize, usize) {
         let n = self.len();
-        let u = if u >= 0.0 { u.min(1.0) } else { 0.0 };
-        // Largest i in 0..n with cdf[i] <= u: bisection over cdf[lo..hi]. Because cdf[n] = 1 > u,
-        // equal neighbours (zero-weight bins) are always skipped to the last of the run.
-        // The guide table brackets the answer; u·G may round into the next cell, so the bracket
-        // is widened until cdf[lo] <= u < cdf[hi] provably holds (at most a step or two).
         let cells = self.guide.len() - 1;
         let g = ((u * cells as f64) as usize).min(cells - 1);
         let (mut lo, mut hi) = (self.guide[g] as usize, self.guide[g + 1] as usize + 1);
@@ -180,14 +209,22 @@ impl Distribution1D {
         while hi < n && self.cdf[hi] <= u {
             hi += 1;
         }
-        while hi - lo > 1 {
-            let mid = lo + (hi - lo) / 2;
-            if self.cdf[mid] <= u {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
+        (lo, hi - lo)
+    }
+
+    /// One bisection step of the bracket (lo, len): the answer stays in lo..lo + len. It is a
+    /// select, not a branch (so a coin-flip comparison never flushes the pipeline), and at len
+    /// = 1 it changes nothing, so a batch can step all its samples the same number of times.
+    #[inline]
+    pub(crate) fn step(&self, lo: usize, len: usize, u: f64) -> (usize, usize) {
+        let half = len / 2;
+        let mid = lo + half;
+        (if self.cdf[mid] <= u { mid } else { lo }, len - half)
+    }
+
+    /// The sample of the bisection's answer `lo` for u: (i, P(i), u re-scaled within bin i).
+    #[inline]
+    pub(crate) fn finish(&self, lo: usize, u: f64) -> (usize, f64, f64) {
         let mut i = lo;
         let mut p = self.cdf[i + 1] - self.cdf[i];
         if p <= 0.0 {

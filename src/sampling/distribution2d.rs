@@ -20,6 +20,22 @@ pub(crate) fn check_shape(weights: &[f32], width: usize, height: usize) -> Resul
     }
 }
 
+/// One cell drawn by [`Distribution2D::sample_discrete_many`]: (x, y), u re-scaled to [0,1)²
+/// within it, and its probability P(x, y) in f64 (= [`Distribution2D::pmf_f64`], bit for bit).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CellDraw {
+    /// Column.
+    pub x: u32,
+    /// Row.
+    pub y: u32,
+    /// The uniforms re-scaled within the cell.
+    pub s: Vec2,
+    /// P(x, y).
+    pub p: f64,
+    /// The bisection's bracket length while the draw is under way.
+    len: u32,
+}
+
 /// p(x, y) = p(y)·p(x | y): the marginal over rows p(y) = Σₓ w(x,y)/Σw, then the conditional
 /// within the row p(x | y) = w(x,y)/Σₓ w(x,y); each a [`Distribution1D`] inverted by bisection.
 /// Build O(W·H), sampling O(log W + log H).
@@ -101,6 +117,40 @@ impl Distribution2D {
         ((x, y), (py * px) as f32, Vec2::new(ux as f32, uy as f32).min(Vec2::splat(ONE_MINUS_EPSILON)))
     }
 
+    /// [`Distribution2D::sample_discrete`] of every `u` into `out[i]`. The rows of all are
+    /// drawn first, then the columns: each pass's look-ups are independent of one another, so
+    /// their cache misses overlap instead of each sample's marginal → conditional chain
+    /// waiting on the one before.
+    pub fn sample_discrete_many(&self, u: &[Vec2], out: &mut Vec<CellDraw>) {
+        out.clear();
+        out.extend(u.iter().map(|u| {
+            let (y, py, uy) = self.marginal.sample_f64(clamp_unit(u.y) as f64);
+            CellDraw { x: 0, y: y as u32, s: Vec2::new(u.x, uy as f32), p: py, len: 0 }
+        }));
+        // The conditionals, whose rows do not all fit in cache, level by level: every sample's
+        // bracket, then one bisection step of every sample at a time, so that each pass has a
+        // load per sample in flight instead of one sample's chain of dependent loads.
+        let ux = |c: &CellDraw| clamp_unit(c.s.x) as f64;
+        let mut steps = 0;
+        for c in out.iter_mut() {
+            let (lo, len) = self.conditional[c.y as usize].bracket(ux(c));
+            (c.x, c.len) = (lo as u32, len as u32);
+            steps = steps.max(usize::BITS - (len.max(1) - 1).leading_zeros());
+        }
+        for _ in 0..steps {
+            for c in out.iter_mut() {
+                let (lo, len) = self.conditional[c.y as usize].step(c.x as usize, c.len as usize, ux(c));
+                (c.x, c.len) = (lo as u32, len as u32);
+            }
+        }
+        for c in out.iter_mut() {
+            let (x, px, ux) = self.conditional[c.y as usize].finish(c.x as usize, ux(c));
+            c.x = x as u32;
+            c.p *= px;
+            c.s = Vec2::new(ux as f32, c.s.y).min(Vec2::splat(ONE_MINUS_EPSILON));
+        }
+    }
+
     /// Continuous version on [0,1)²: uv = ((x + u'.x)/W, (y + u'.y)/H) with density
     /// p(uv) = W·H·P(x, y) with respect to area in uv.
     pub fn sample(&self, u: Vec2) -> (Vec2, f32) {
@@ -143,6 +193,20 @@ mod tests {
         assert!(Distribution2D::new(&[1.0, f32::NAN, 1.0, 1.0], 2, 2).is_err());
         assert!(crate::sampling::study::FlatDistribution2D::new(&[1.0; 3], 2, 2).is_err());
         assert!(Distribution2D::new(&[1.0; 4], usize::MAX, 2).is_err());
+    }
+
+    #[test]
+    fn many_at_once_equals_one_at_a_time() {
+        let w: Vec<f32> = (0..35).map(|i| ((i * 7919) % 13) as f32 * (i % 4) as f32).collect();
+        let d = Distribution2D::new(&w, 7, 5).unwrap();
+        let u: Vec<Vec2> = (0..=900).map(|i| Vec2::new((i % 31) as f32 / 30.0, (i / 31) as f32 / 29.0)).collect();
+        let mut many = Vec::new();
+        d.sample_discrete_many(&u, &mut many);
+        for (u, c) in u.iter().zip(&many) {
+            let ((x1, y1), _, ur1) = d.sample_discrete(*u);
+            assert_eq!((c.x as usize, c.y as usize, c.s), (x1, y1, ur1), "{u}");
+            assert_eq!(c.p.to_bits(), d.pmf_f64(x1, y1).to_bits(), "{u}");
+        }
     }
 
     #[test]

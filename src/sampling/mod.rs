@@ -12,11 +12,12 @@ pub mod chi2;
 pub mod distribution;
 pub mod distribution2d;
 pub mod sampler;
+pub mod sobol;
 pub mod study;
 pub mod warp;
 pub mod xorshift;
 
 pub use distribution::{Distribution1D, ONE_MINUS_EPSILON};
-pub use distribution2d::Distribution2D;
-pub use sampler::{PixelSampler, Sampler, SamplerKind};
+pub use distribution2d::{CellDraw, Distribution2D};
+pub use sampler::{PixelSampler, SampleState, Sampler, SamplerKind, Sequence};
 pub use warp::Frame;

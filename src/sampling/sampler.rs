@@ -6,6 +6,7 @@
 //! the order in which threads visit pixels.
 
 use super::distribution::ONE_MINUS_EPSILON;
+use super::sobol;
 use glam::Vec2;
 use rand_core::RngCore;
 use rand_pcg::Pcg32;
@@ -189,53 +190,45 @@ pub fn strata_2d(spp: u32) -> (u32, u32) {
     (nx, spp / nx)
 }
 
-/// A [`Sampler`] for one rendering thread, reused across pixels: `start` costs a few hashes
-/// and no allocation, and the value of dimension d is a pure function of
-/// (kind, seed, spp, scramble, pixel, sample index, d).
-#[derive(Clone, Debug)]
-pub struct PixelSampler {
+/// What every pixel sample of a render shares: the kind, seed, spp, scrambling and strata.
+/// With a [`SampleState`] per pixel sample it gives the values of that sample's dimensions, so
+/// that a batch of paths keeps 32 bytes of sampler state per path ([`PixelSampler`] bundles one
+/// of each for a caller that walks one sample at a time).
+#[derive(Clone, Copy, Debug)]
+pub struct Sequence {
     kind: SamplerKind,
     seed: u64,
     spp: u32,
     scramble: bool,
     nx: u32,
     ny: u32,
+}
+
+/// Where one pixel sample stands in its sequence: its pixel key, sample index, the next
+/// dimension and (for `random`) its PCG32 stream. Every value is a pure function of
+/// (sequence, pixel, sample index, dimension).
+#[derive(Clone, Debug)]
+pub struct SampleState {
     key: u64,
     index: u32,
     dim: u32,
     rng: Pcg32,
-    /// Sobol' values of dimension set `sobol_set − 1` (0: none yet); sobol_burley computes four
-    /// dimensions at once for the cost of about one.
-    sobol_set: u32,
-    sobol_cache: [f32; 4],
 }
 
 /// Stands in for the pixel in the key when scrambling is off: not a valid u32 pixel, so no
 /// scrambled pixel shares it.
 const UNSCRAMBLED: u64 = 1 << 40;
 
-impl PixelSampler {
-    /// A sampler of `kind` for `spp` samples per pixel (0 is taken as 1); `scramble = false`
+/// Salt of [`Sequence::decision`]'s hash, apart from every dimension's.
+const DECISION_SALT: u64 = 0x5275_7373_6961_6e52;
+
+impl Sequence {
+    /// The sequence of `kind` for `spp` samples per pixel (0 is taken as 1); `scramble = false`
     /// gives every pixel the same sample set (still a function of `seed`).
     pub fn new(kind: SamplerKind, seed: u64, spp: u32, scramble: bool) -> Self {
         let spp = spp.max(1);
         let (nx, ny) = strata_2d(spp);
-        let mut s = PixelSampler {
-            kind,
-            seed,
-            spp,
-            scramble,
-            nx,
-            ny,
-            key: 0,
-            index: 0,
-            dim: 0,
-            rng: Pcg32::new(0, 0),
-            sobol_set: 0,
-            sobol_cache: [0.0; 4],
-        };
-        s.start(0, 0);
-        s
+        Sequence { kind, seed, spp, scramble, nx, ny }
     }
 
     /// The generator kind.
@@ -248,59 +241,214 @@ impl PixelSampler {
         self.spp
     }
 
-    /// Dimensions consumed since `start`.
-    pub fn dimension(&self) -> u32 {
-        self.dim
+    /// Sample `sample_index` of `pixel`, at dimension 0.
+    #[inline]
+    pub fn start(&self, pixel: u32, sample_index: u32) -> SampleState {
+        let p = if self.scramble { pixel as u64 } else { UNSCRAMBLED };
+        let key = hash2(self.seed, p);
+        let rng = if self.kind == SamplerKind::Random {
+            let h = hash2(key, sample_index as u64);
+            Pcg32::new(h, mix64(h ^ 0xda94_2042_e4dd_58b5))
+        } else {
+            Pcg32::new(0, 0)
+        };
+        SampleState { key, index: sample_index, dim: 0, rng }
     }
 
     /// Hashed uniform for dimension d (used where a sequence runs out of dimensions/indices).
     #[inline]
-    fn hashed(&self, d: u32, salt: u64) -> f32 {
-        hash_to_unit(hash3(self.key ^ salt, self.index as u64, d as u64))
+    fn hashed(&self, s: &SampleState, d: u32, salt: u64) -> f32 {
+        hash_to_unit(hash3(s.key ^ salt, s.index as u64, d as u64))
     }
 
-    /// Stratum of the current sample among spp for dimension tag `tag`: permuted per (pixel,
+    /// Stratum of the sample among spp for dimension tag `tag`: permuted per (pixel,
     /// dimension, pass) so that dimensions are decorrelated; sample indices ≥ spp start a new
     /// pass with a new permutation.
     #[inline]
-    fn stratum(&self, tag: u64) -> u32 {
-        let pass = (self.index / self.spp) as u64;
-        let h = hash3(self.key, tag, pass);
-        permute(self.index % self.spp, self.spp, (h >> 32) as u32)
+    fn stratum(&self, s: &SampleState, tag: u64) -> u32 {
+        let pass = (s.index / self.spp) as u64;
+        let h = hash3(s.key, tag, pass);
+        permute(s.index % self.spp, self.spp, (h >> 32) as u32)
     }
 
     #[inline]
-    fn jitter2(&self, d: u32) -> (f32, f32) {
-        let h = hash3(self.key ^ 0x6a09_e667_f3bc_c908, self.index as u64, d as u64);
+    fn jitter2(&self, s: &SampleState, d: u32) -> (f32, f32) {
+        let h = hash3(s.key ^ 0x6a09_e667_f3bc_c908, s.index as u64, d as u64);
         (hash_to_unit(h), hash_to_unit(h << 24))
     }
 
     #[inline]
-    fn pcg_unit(&mut self) -> f32 {
-        (self.rng.next_u32() >> 8) as f32 * (1.0 / 16_777_216.0)
+    fn halton(&self, s: &SampleState, d: u32) -> f32 {
+        match PRIMES.get(d as usize) {
+            Some(&base) => scrambled_radical_inverse(base, s.index as u64, hash2(s.key, d as u64)),
+            None => self.hashed(s, d, 0x4a1d),
+        }
+    }
+
+    /// Whether dimension set `set` (dimensions 4·set..4·set+3) of sample `index` comes from
+    /// the Sobol' table (else from a hash).
+    #[inline]
+    fn in_sobol_table(set: u32, index: u32) -> bool {
+        set < sobol::SETS && index < sobol::MAX_INDEX
+    }
+
+    /// Owen-scrambled Sobol' dimensions 4·set..4·set+3, identical to
+    /// `sobol_burley::sample(index, d, seed)` for each d (clamped below 1).
+    #[inline]
+    fn sobol_set(&self, s: &SampleState, set: u32) -> [f32; 4] {
+        if Self::in_sobol_table(set, s.index) {
+            let seed = (s.key ^ (s.key >> 32)) as u32;
+            sobol::sample_4d(sobol::shuffled_index(s.index, seed), set, seed).map(|v| v.min(ONE_MINUS_EPSILON))
+        } else {
+            std::array::from_fn(|k| self.hashed(s, 4 * set + k as u32, 0x50b0))
+        }
     }
 
     #[inline]
-    fn halton(&self, d: u32) -> f32 {
-        match PRIMES.get(d as usize) {
-            Some(&base) => scrambled_radical_inverse(base, self.index as u64, hash2(self.key, d as u64)),
-            None => self.hashed(d, 0x4a1d),
+    fn pcg_unit(s: &mut SampleState) -> f32 {
+        (s.rng.next_u32() >> 8) as f32 * (1.0 / 16_777_216.0)
+    }
+
+    /// The value of dimension `d` for the kinds that compute one dimension at a time.
+    #[inline]
+    fn value_1d(&self, s: &mut SampleState, d: u32) -> f32 {
+        match self.kind {
+            SamplerKind::Random => Self::pcg_unit(s),
+            SamplerKind::Stratified | SamplerKind::NRooks => {
+                let st = self.stratum(s, d as u64);
+                cell(st, self.jitter2(s, d).0, self.spp)
+            }
+            SamplerKind::Halton => self.halton(s, d),
+            SamplerKind::Sobol => self.sobol_set(s, d / 4)[(d % 4) as usize],
         }
+    }
+
+    /// The values of dimensions `d`, `d` + 1, stratified jointly where the kind allows.
+    #[inline]
+    fn value_2d(&self, s: &mut SampleState, d: u32) -> Vec2 {
+        match self.kind {
+            SamplerKind::Random => {
+                let x = Self::pcg_unit(s);
+                Vec2::new(x, Self::pcg_unit(s))
+            }
+            SamplerKind::Stratified => {
+                let st = self.stratum(s, d as u64);
+                let (jx, jy) = self.jitter2(s, d);
+                Vec2::new(cell(st % self.nx, jx, self.nx), cell(st / self.nx, jy, self.ny))
+            }
+            SamplerKind::NRooks => {
+                // Two independent permutations of the spp strata, one per axis.
+                let sx = self.stratum(s, d as u64);
+                let sy = self.stratum(s, d as u64 | 1 << 40);
+                let (jx, jy) = self.jitter2(s, d);
+                Vec2::new(cell(sx, jx, self.spp), cell(sy, jy, self.spp))
+            }
+            SamplerKind::Halton => Vec2::new(self.halton(s, d), self.halton(s, d + 1)),
+            SamplerKind::Sobol => {
+                let v = self.sobol_set(s, d / 4);
+                let k = (d % 4) as usize;
+                // A pair that straddles two sets (d ≡ 3 mod 4) takes its second value from the next.
+                Vec2::new(v[k], if k < 3 { v[k + 1] } else { self.sobol_set(s, d / 4 + 1)[0] })
+            }
+        }
+    }
+
+    /// The next dimension, in [0,1).
+    #[inline]
+    pub fn next_1d(&self, s: &mut SampleState) -> f32 {
+        let d = s.dim;
+        s.dim += 1;
+        self.value_1d(s, d)
+    }
+
+    /// The next two dimensions as a point of [0,1)², stratified jointly where the kind allows.
+    #[inline]
+    pub fn next_2d(&self, s: &mut SampleState) -> Vec2 {
+        let d = s.dim;
+        s.dim += 2;
+        self.value_2d(s, d)
+    }
+
+    /// The next whole set of four dimensions, 4k..4k+3 with 4k the first multiple of 4 not
+    /// below the dimension counter (the skipped ones are never used): for `sobol` one table
+    /// lookup of the four at once; for the others two [`Sequence::next_2d`] pairs.
+    #[inline]
+    pub fn next_4d(&self, s: &mut SampleState) -> [f32; 4] {
+        let d = s.dim.next_multiple_of(4);
+        s.dim = d + 4;
+        match self.kind {
+            SamplerKind::Sobol => self.sobol_set(s, d / 4),
+            _ => {
+                let a = self.value_2d(s, d);
+                let b = self.value_2d(s, d + 2);
+                [a.x, a.y, b.x, b.y]
+            }
+        }
+    }
+
+    /// A uniform in [0,1) for a decision outside the sequence's dimensions (Russian roulette),
+    /// hashed from (pixel key, sample index, `tag`): independent of every dimension's value.
+    #[inline]
+    pub fn decision(&self, s: &SampleState, tag: u32) -> f32 {
+        self.hashed(s, tag, DECISION_SALT)
+    }
+}
+
+impl SampleState {
+    /// Dimensions consumed since the start.
+    pub fn dimension(&self) -> u32 {
+        self.dim
+    }
+}
+
+/// A [`Sampler`] for one rendering thread, reused across pixels: `start` costs a few hashes
+/// and no allocation, and the value of dimension d is a pure function of
+/// (kind, seed, spp, scramble, pixel, sample index, d).
+#[derive(Clone, Debug)]
+pub struct PixelSampler {
+    seq: Sequence,
+    state: SampleState,
+    /// Sobol' values of dimension set `sobol_set − 1` (0: none yet); sobol_burley computes four
+    /// dimensions at once for the cost of about one.
+    sobol_set: u32,
+    sobol_cache: [f32; 4],
+}
+
+impl PixelSampler {
+    /// A sampler of `kind` for `spp` samples per pixel (0 is taken as 1); `scramble = false`
+    /// gives every pixel the same sample set (still a function of `seed`).
+    pub fn new(kind: SamplerKind, seed: u64, spp: u32, scramble: bool) -> Self {
+        let seq = Sequence::new(kind, seed, spp, scramble);
+        PixelSampler { state: seq.start(0, 0), seq, sobol_set: 0, sobol_cache: [0.0; 4] }
+    }
+
+    /// The generator kind.
+    pub fn kind(&self) -> SamplerKind {
+        self.seq.kind
+    }
+
+    /// Samples per pixel the strata are built for.
+    pub fn spp(&self) -> u32 {
+        self.seq.spp
+    }
+
+    /// Dimensions consumed since `start`.
+    pub fn dimension(&self) -> u32 {
+        self.state.dim
+    }
+
+    /// The sequence it walks.
+    pub fn sequence(&self) -> &Sequence {
+        &self.seq
     }
 
     #[inline]
     fn sobol(&mut self, d: u32) -> f32 {
-        if d < sobol_burley::NUM_DIMENSIONS && self.index < (1 << 16) {
-            // Identical to sobol_burley::sample(index, d, seed), four dimensions at a time.
-            if self.sobol_set != d / 4 + 1 {
-                let seed = (self.key ^ (self.key >> 32)) as u32;
-                self.sobol_cache = sobol_burley::sample_4d(self.index, d / 4, seed);
-                self.sobol_set = d / 4 + 1;
-            }
-            self.sobol_cache[(d % 4) as usize].min(ONE_MINUS_EPSILON)
-        } else {
-            self.hashed(d, 0x50b0)
+        if self.sobol_set != d / 4 + 1 {
+            self.sobol_cache = self.seq.sobol_set(&self.state, d / 4);
+            self.sobol_set = d / 4 + 1;
         }
+        self.sobol_cache[(d % 4) as usize]
     }
 }
 
@@ -311,54 +459,26 @@ fn cell(stratum: u32, jitter: f32, n: u32) -> f32 {
 
 impl Sampler for PixelSampler {
     fn start(&mut self, pixel: u32, sample_index: u32) {
-        self.index = sample_index;
-        self.dim = 0;
+        self.state = self.seq.start(pixel, sample_index);
         self.sobol_set = 0;
-        let p = if self.scramble { pixel as u64 } else { UNSCRAMBLED };
-        self.key = hash2(self.seed, p);
-        if self.kind == SamplerKind::Random {
-            let h = hash2(self.key, sample_index as u64);
-            self.rng = Pcg32::new(h, mix64(h ^ 0xda94_2042_e4dd_58b5));
-        }
     }
 
     fn next_1d(&mut self) -> f32 {
-        let d = self.dim;
-        self.dim += 1;
-        match self.kind {
-            SamplerKind::Random => self.pcg_unit(),
-            SamplerKind::Stratified | SamplerKind::NRooks => {
-                let s = self.stratum(d as u64);
-                cell(s, self.jitter2(d).0, self.spp)
-            }
-            SamplerKind::Halton => self.halton(d),
-            SamplerKind::Sobol => self.sobol(d),
+        if self.seq.kind == SamplerKind::Sobol {
+            let d = self.state.dim;
+            self.state.dim += 1;
+            return self.sobol(d);
         }
+        self.seq.next_1d(&mut self.state)
     }
 
     fn next_2d(&mut self) -> Vec2 {
-        let d = self.dim;
-        self.dim += 2;
-        match self.kind {
-            SamplerKind::Random => {
-                let x = self.pcg_unit();
-                Vec2::new(x, self.pcg_unit())
-            }
-            SamplerKind::Stratified => {
-                let s = self.stratum(d as u64);
-                let (jx, jy) = self.jitter2(d);
-                Vec2::new(cell(s % self.nx, jx, self.nx), cell(s / self.nx, jy, self.ny))
-            }
-            SamplerKind::NRooks => {
-                // Two independent permutations of the spp strata, one per axis.
-                let sx = self.stratum(d as u64);
-                let sy = self.stratum(d as u64 | 1 << 40);
-                let (jx, jy) = self.jitter2(d);
-                Vec2::new(cell(sx, jx, self.spp), cell(sy, jy, self.spp))
-            }
-            SamplerKind::Halton => Vec2::new(self.halton(d), self.halton(d + 1)),
-            SamplerKind::Sobol => Vec2::new(self.sobol(d), self.sobol(d + 1)),
+        if self.seq.kind == SamplerKind::Sobol {
+            let d = self.state.dim;
+            self.state.dim += 2;
+            return Vec2::new(self.sobol(d), self.sobol(d + 1));
         }
+        self.seq.next_2d(&mut self.state)
     }
 }
 
@@ -376,6 +496,33 @@ mod tests {
         assert!(msg.contains("owen") && msg.contains("random|stratified".replace('|', ", ").as_str()));
         assert!(msg.contains("halton") && msg.contains("sobol") && msg.contains("nrooks"));
         assert!(matches!(e, crate::error::Error::Input(_)));
+    }
+
+    #[test]
+    fn sets_of_four_are_the_dimensions_of_the_sequence() {
+        // next_4d gives dimensions 4k..4k+3 (k the next whole set), the same values the
+        // pair-at-a-time walk gives there, for every kind; the decision hash is apart from them.
+        for &kind in SamplerKind::all() {
+            let seq = Sequence::new(kind, 9, 16, true);
+            let mut walk = PixelSampler::new(kind, 9, 16, true);
+            for (pixel, index) in [(0u32, 0u32), (77, 5), (1 << 20, 15), (3, 70_000)] {
+                let mut s = seq.start(pixel, index);
+                seq.next_2d(&mut s);
+                let a = seq.next_4d(&mut s);
+                assert_eq!(s.dimension(), 8, "{kind}");
+                let b = seq.next_4d(&mut s);
+                walk.start(pixel, index);
+                let all: Vec<f32> = (0..6).flat_map(|_| walk.next_2d().to_array()).collect();
+                if kind != SamplerKind::Random {
+                    // (random draws its stream in order, whatever dimension it is asked for)
+                    assert_eq!(a[..], all[4..8], "{kind}");
+                    assert_eq!(b[..], all[8..12], "{kind}");
+                }
+                assert!(a.iter().chain(&b).all(|v| (0.0..1.0).contains(v)), "{kind}");
+                let r = seq.decision(&s, 3);
+                assert!((0.0..1.0).contains(&r) && !all.contains(&r) && r != seq.decision(&s, 4), "{kind}");
+            }
+        }
     }
 
     #[test]
