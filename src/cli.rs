@@ -325,7 +325,7 @@ fn progress_bar(quiet: bool, budget: Budget) -> Option<indicatif::ProgressBar> {
     let bar = indicatif::ProgressBar::new(1);
     let template = match budget {
         Budget::Seconds(_) => "{spinner} rendering [{bar:40}] {msg}, {elapsed} of the time budget",
-        Budget::Spp(_) => "{spinner} rendering [{bar:40}] {pos}/{len} tiles, {elapsed} elapsed, ETA {eta}",
+        Budget::Spp(_) => "{spinner} rendering [{bar:40}] {percent} %, {elapsed} elapsed, ETA {eta}",
     };
     if let Ok(style) = indicatif::ProgressStyle::with_template(template) {
         bar.set_style(style.progress_chars("=> "));
@@ -336,9 +336,9 @@ fn progress_bar(quiet: bool, budget: Budget) -> Option<indicatif::ProgressBar> {
 fn show_progress(bar: Option<&indicatif::ProgressBar>, budget: Budget, p: Progress) {
     let Some(b) = bar else { return };
     match (p, budget) {
-        (Progress::Tiles { done, total }, _) => {
-            b.set_length(total as u64);
-            b.set_position(done as u64);
+        (Progress::Tiles { done, total, .. }, _) => {
+            b.set_length(total);
+            b.set_position(done);
         }
         (Progress::Pass { spp, elapsed }, Budget::Seconds(limit)) => {
             b.set_length((limit * 1000.0) as u64);

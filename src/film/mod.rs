@@ -1,7 +1,12 @@
 //! The image: per-pixel means and variances, written as OpenEXR (RGB f32) and a PNG preview.
 //!
 //! Files are written to a temporary name beside the target and renamed into place, so a failed
-//! write never leaves a partial output file behind.
+//! write never leaves a partial output file behind. The exact per-pixel sums an image is made of
+//! are in [`sums`].
+
+pub mod sums;
+
+pub use sums::{PixelSum, Sums, SQ_BITS, SUM_BITS};
 
 use std::fs::File;
 use std::io::{BufWriter, Write};

@@ -5,13 +5,14 @@
 //! - `settings.rs`: what decides the image and what a render may spend, checked once;
 //! - `strategy.rs`: every strategy and MIS question (which samples a hit draws, what an escape
 //!   adds, how a light sample is weighted);
-//! - `tiles.rs`: tiles, per-pixel sums in a fixed order, passes, the time budget, the threads;
+//! - `tiles.rs`: tiles, exact per-pixel sums, blocks and passes, the time budget, the threads;
 //! - `path.rs`: the radiance of a batch of (pixel, sample) work items, one path each;
 //! - `shading.rs`: a hit's position, normals, frame and BRDF;
 //! - `rendered.rs`: ray counts and results.
 //!
-//! Every pixel's samples depend only on (seed, pixel, sample index), and tiles are gathered in a
-//! fixed order, so the image is bit-identical for any thread count or tile schedule.
+//! Every pixel's samples depend only on (seed, pixel, sample index), and their sums are exact
+//! (fixed point), so the image is bit-identical for any thread count, block or pass schedule,
+//! resume point or split into partial renders.
 
 mod path;
 mod rendered;
@@ -21,14 +22,15 @@ mod strategy;
 mod tiles;
 
 pub use path::WorkItem;
-pub use rendered::{Progressive, RayCounts, Rendered};
+pub use rendered::{Accumulated, Progressive, RayCounts, Rendered};
 pub use settings::{all_cores, Budget, Settings, DEFAULT_MAX_DEPTH, MAX_PIXELS, PROGRESSIVE_STRATA};
 pub use strategy::{Gathering, Heuristic, Strategy};
-pub use tiles::{Progress, TILE};
+pub use tiles::{AfterBlock, BlockEnd, Flow, Progress, Work, BLOCK, BLOCK_SECONDS, TILE};
 
 use crate::accel::Accel;
 use crate::env::Environment;
 use crate::error::Result;
+use crate::film::Sums;
 use crate::scene::Scene;
 use path::Paths;
 use tiles::Tiles;
@@ -70,11 +72,24 @@ impl<'a> Integrator<'a> {
         Tiles::new(&self.paths, &self.settings).render(budget, progress)
     }
 
-    /// Renders `settings.spp` samples per pixel; `progress(done, total)` is called after each tile.
+    /// Adds `work`'s samples to `start` (or to empty sums), calling `after_block` between
+    /// blocks (to checkpoint, or to stop); see [`Work`] and [`Flow`].
+    pub fn run_from(
+        &self,
+        work: Work,
+        start: Option<&Sums>,
+        progress: &(dyn Fn(Progress) + Sync),
+        after_block: &mut AfterBlock,
+    ) -> Result<Accumulated> {
+        Tiles::new(&self.paths, &self.settings).run(work, start, progress, after_block)
+    }
+
+    /// Renders `settings.spp` samples per pixel; `progress(done, total)` is called after each
+    /// tile of each block (in tile-samples).
     pub fn render(&self, progress: &(dyn Fn(usize, usize) + Sync)) -> Result<Rendered> {
         let on_tile = |p: Progress| {
-            if let Progress::Tiles { done, total } = p {
-                progress(done, total)
+            if let Progress::Tiles { done, total, .. } = p {
+                progress(done as usize, total as usize)
             }
         };
         Ok(self.run(Budget::Spp(self.settings.spp), &on_tile)?.rendered)

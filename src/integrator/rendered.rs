@@ -1,6 +1,6 @@
 //! What a render gives back: the image, the rays it traced, its time.
 
-use crate::film::Film;
+use crate::film::{Film, Sums};
 
 /// Counts of traced rays by kind.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -49,4 +49,34 @@ pub struct Progressive {
     pub rendered: Rendered,
     /// Samples per pixel reached (the count itself under an spp budget).
     pub spp: u32,
+}
+
+/// Exact sums of a run of blocks and what it took to make them (a checkpoint's content).
+#[derive(Clone, Debug)]
+pub struct Accumulated {
+    /// Per-pixel exact sums (those a run started from included).
+    pub sums: Sums,
+    /// The sample index after the last one rendered.
+    pub next: u32,
+    /// Rays traced by this run.
+    pub rays: RayCounts,
+    /// Samples of this run whose radiance was not finite (counted as black; should be 0).
+    pub invalid_samples: u64,
+    /// Wall-clock seconds of this run.
+    pub seconds: f64,
+    /// True when the run stopped early because it was asked to ([`super::Flow::Stop`]).
+    pub stopped: bool,
+}
+
+impl Accumulated {
+    /// The image of the sums, as a [`Rendered`] (`fell_back`: see [`Rendered::fell_back`]).
+    pub fn rendered(&self, fell_back: bool) -> Rendered {
+        Rendered {
+            film: self.sums.film(),
+            rays: self.rays,
+            seconds: self.seconds,
+            invalid_samples: self.invalid_samples,
+            fell_back,
+        }
+    }
 }

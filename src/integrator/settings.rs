@@ -8,7 +8,7 @@ use crate::sampling::SamplerKind;
 use crate::scene::Camera;
 
 /// The largest image, in pixels: pixel indices and sample counts then stay well inside u32, and the
-/// film's sums (48 bytes a pixel) inside 13 GiB.
+/// film's exact sums (112 bytes a pixel in memory, 100 in a partial file) inside 30 GiB.
 pub const MAX_PIXELS: u64 = 1 << 28;
 
 /// The default of `--max-depth`.

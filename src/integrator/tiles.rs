@@ -1,23 +1,26 @@
 //! The tile layer: the only place that knows the order in which samples are accumulated, the
-//! passes of a progressive render, its time budget and the thread pool.
+//! blocks and passes of a render, its time budget and the thread pool.
 //!
-//! The image is cut into [`TILE`]-sided square tiles, gathered in a fixed order. A tile's work
+//! The image is cut into [`TILE`]-sided square tiles. A render is a sequence of blocks: a block
+//! adds sample indices `next..next + count` to every pixel of every tile (tiles in parallel), and
+//! between blocks the caller may checkpoint the sums or stop (a signal). A tile's work in a block
 //! is the sequence of (pixel, sample) items — pixels in row order, each pixel's samples in index
-//! order — handed to the path layer (`Paths::radiance`) in batches, whose radiance
-//! is added to per-pixel f64 sums in item order. So any split of a pixel's samples into passes,
-//! and any thread count, gives the same bits.
+//! order — handed to the path layer (`Paths::radiance`) in batches. Radiance goes into exact
+//! fixed-point sums ([`crate::film::sums`]), which do not depend on the order or the split of
+//! the samples, so blocks are sized by time alone: the image is the same bits for any block
+//! sizes, thread count, `--time` pass schedule, resume point or partial split.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use rayon::prelude::*;
 
 use super::path::{Paths, WorkItem};
-use super::rendered::{Progressive, RayCounts, Rendered};
+use super::rendered::{Accumulated, Progressive, RayCounts};
 use super::settings::{Budget, Settings};
 use crate::accel::PACKET;
 use crate::error::{Error, Result};
-use crate::film::Film;
+use crate::film::{PixelSum, Sums};
 use crate::sampling::SamplerKind;
 use crate::Rgb;
 
@@ -28,15 +31,28 @@ pub const TILE: u32 = 16;
 /// the same runs of [`PACKET`] consecutive items of a tile whatever the batch.
 const BATCH: usize = 64 * PACKET;
 
+/// The most samples per pixel in one block: 64 keeps a block of a small image short enough to
+/// answer a signal at once and fills the path layer's batches ([`BATCH`] items are 4 samples
+/// of a full 16×16 tile).
+pub const BLOCK: u32 = 64;
+
+/// A block is sized (from the last block's rate) to take about this long, so that a stop request
+/// (SIGINT, or Slurm's SIGTERM with its 30 s grace) or a checkpoint waits for at most about a
+/// second — or one sample of every pixel, on an image so large that one sample takes longer.
+pub const BLOCK_SECONDS: f64 = 1.0;
+
 /// How far a render has come, for a progress display.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Progress {
-    /// An spp budget: `done` of `total` tiles finished.
+    /// A sample range: `done` of `total` tile-samples (a tile taking one more sample in every
+    /// pixel) of this run; `spp` samples per pixel are complete.
     Tiles {
-        /// Tiles finished.
-        done: usize,
-        /// All tiles.
-        total: usize,
+        /// Tile-samples finished.
+        done: u64,
+        /// All tile-samples of the range.
+        total: u64,
+        /// Samples per pixel of the completed blocks (those of a resumed checkpoint included).
+        spp: u32,
     },
     /// A time budget: a pass finished with `spp` samples per pixel after `elapsed` seconds.
     Pass {
@@ -47,16 +63,65 @@ pub enum Progress {
     },
 }
 
+/// What a render adds to its sums.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Work {
+    /// Sample indices `first..end` of every pixel (none when `first == end`).
+    Samples {
+        /// The first index.
+        first: u32,
+        /// One past the last index.
+        end: u32,
+    },
+    /// Sample indices from `first` on, in passes, until `seconds` are spent (at least one
+    /// pass). A pass that is predicted to end past the budget is not started.
+    Seconds {
+        /// The first index.
+        first: u32,
+        /// The time budget of this run.
+        seconds: f64,
+    },
+}
+
+/// What the caller wants after a block.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Flow {
+    /// Render the next block.
+    Continue,
+    /// Stop now with the blocks done (a signal).
+    Stop,
+}
+
+/// The state between two blocks, for a checkpoint.
+pub struct BlockEnd<'t> {
+    tiles: &'t Tiles<'t>,
+    sums: &'t [TileSums],
+    base_saturated: u64,
+    /// The sample index after the last one rendered.
+    pub next: u32,
+    /// Seconds since this run started.
+    pub elapsed: f64,
+}
+
+impl BlockEnd<'_> {
+    /// The exact sums so far and what they took (gathered into image order: O(pixels)).
+    pub fn accumulated(&self) -> Accumulated {
+        self.tiles.gather(self.sums, self.base_saturated, self.next, self.elapsed, false)
+    }
+}
+
+/// Called between blocks (on the calling thread): may checkpoint, and says whether to go on.
+pub type AfterBlock<'a> = dyn FnMut(&BlockEnd) -> Flow + 'a;
+
 /// Running per-pixel sums of one tile.
 struct TileSums {
     tx: u32,
     ty: u32,
-    /// Σ L per pixel and channel, pixels in row order within the tile.
-    sum: Vec<[f64; 3]>,
-    /// Σ L² per pixel and channel.
-    sq: Vec<[f64; 3]>,
+    /// Exact sums per pixel, pixels in row order within the tile.
+    px: Vec<PixelSum>,
     rays: RayCounts,
     invalid: u64,
+    saturated: u64,
 }
 
 /// The image's tiles, the paths that fill them and the threads that run them.
@@ -71,69 +136,103 @@ impl<'a> Tiles<'a> {
         Tiles { paths, settings }
     }
 
-    /// Renders within `budget`; `progress` is called after each tile (spp budget) or pass (time).
+    /// Renders within `budget` from nothing; `progress` is called after each tile and pass.
     pub fn render(&self, budget: Budget, progress: &(dyn Fn(Progress) + Sync)) -> Result<Progressive> {
         budget.validate()?;
-        match budget {
-            Budget::Spp(n) => self.render_spp(n, progress),
-            Budget::Seconds(t) => self.render_time(t, progress),
-        }
+        let work = match budget {
+            Budget::Spp(n) => Work::Samples { first: 0, end: n },
+            Budget::Seconds(t) => Work::Seconds { first: 0, seconds: t },
+        };
+        let done = self.run(work, None, progress, &mut |_| Flow::Continue)?;
+        let spp = done.sums.uniform_count().unwrap_or(0);
+        Ok(Progressive { rendered: done.rendered(self.paths.gathering().fell_back()), spp })
     }
 
-    /// Samples 0..n of every pixel, each tile in one go.
-    fn render_spp(&self, n: u32, progress: &(dyn Fn(Progress) + Sync)) -> Result<Progressive> {
-        let pool = self.pool()?;
-        let mut tiles = self.tiles();
-        let total = tiles.len();
-        let done = AtomicUsize::new(0);
-        let start = Instant::now();
-        pool.install(|| {
-            tiles.par_iter_mut().for_each(|t| {
-                self.add_samples(t, 0, n);
-                progress(Progress::Tiles { done: done.fetch_add(1, Ordering::Relaxed) + 1, total });
-            })
-        });
-        Ok(Progressive { rendered: self.film_from_sums(&tiles, n, start.elapsed().as_secs_f64()), spp: n })
-    }
-
-    /// Renders progressively until `budget_s` seconds are spent and returns the image of the
-    /// samples reached (at least one pass, so at least one sample per pixel).
+    /// Adds `work`'s samples to `start` (empty sums when `None`) block by block, calling
+    /// `after_block` between blocks, and returns the sums.
     ///
-    /// An image that reached N samples per pixel is bit-identical to a one-shot render of
-    /// `spp = N` for the samplers whose values do not depend on the total count (random,
-    /// halton, sobol). For stratified and nrooks the sampler is built for `settings.spp`
-    /// samples and every pass is a multiple of it ([`Budget::strata`]). A pass that is
-    /// predicted to end past the budget is not started.
-    fn render_time(&self, budget_s: f64, progress: &(dyn Fn(Progress) + Sync)) -> Result<Progressive> {
+    /// Under a time budget the samplers whose values do not depend on the total count (random,
+    /// halton, sobol) take passes of any size; stratified and nrooks, built for `settings.spp`
+    /// samples ([`Budget::strata`]), take passes of whole multiples of it. Either way an image
+    /// that reached N samples per pixel is bit-identical to a render of N samples.
+    pub fn run(
+        &self,
+        work: Work,
+        start: Option<&Sums>,
+        progress: &(dyn Fn(Progress) + Sync),
+        after_block: &mut AfterBlock,
+    ) -> Result<Accumulated> {
         let s = self.settings;
-        let unit = match s.sampler {
-            SamplerKind::Stratified | SamplerKind::NRooks => s.spp.max(1),
+        if let Work::Seconds { seconds, .. } = work {
+            Budget::Seconds(seconds).validate()?;
+        }
+        let unit = match (work, s.sampler) {
+            (Work::Seconds { .. }, SamplerKind::Stratified | SamplerKind::NRooks) => s.spp.max(1),
             _ => 1,
         };
+        let (first, end) = match work {
+            Work::Samples { first, end } if first > end => {
+                return Err(Error::input(format!("--samples {first}..{end}: the range is empty")))
+            }
+            Work::Samples { first, end } => (first, end),
+            Work::Seconds { first, .. } => (first, u32::MAX),
+        };
         let pool = self.pool()?;
-        let mut tiles = self.tiles();
-        let start = Instant::now();
-        let mut spp = 0u32;
-        let mut count = unit;
-        loop {
-            let t_pass = Instant::now();
-            pool.install(|| tiles.par_iter_mut().for_each(|t| self.add_samples(t, spp, count)));
-            spp += count;
-            let pass_s = t_pass.elapsed().as_secs_f64();
-            let elapsed = start.elapsed().as_secs_f64();
-            progress(Progress::Pass { spp, elapsed });
-            // The last pass's rate predicts the next one best (the first also pays for warm-up);
-            // passes at most double the total so that the rate is re-measured often.
-            let per_unit = pass_s / (count / unit) as f64;
-            let affordable = ((budget_s - elapsed) / per_unit.max(1e-12)).floor();
-            let units = affordable.min((spp / unit) as f64 * 2.0).min(((u32::MAX - spp) / unit) as f64);
-            if units < 1.0 {
+        let mut tiles = self.tiles(start)?;
+        let base_saturated = start.map_or(0, |s| s.saturated);
+        let base_spp = start.map_or(0, |s| s.uniform_count().unwrap_or(0));
+        let total = tiles.len() as u64 * u64::from(end - first);
+        let done = AtomicU64::new(0);
+        let t0 = Instant::now();
+        let mut next = first;
+        let mut count = unit.min(end - first);
+        let mut stopped = false;
+        while count > 0 {
+            let t_block = Instant::now();
+            let spp = base_spp + (next - first);
+            pool.install(|| {
+                tiles.par_iter_mut().for_each(|t| {
+                    self.add_samples(t, next, count);
+                    if let Work::Samples { .. } = work {
+                        let done = done.fetch_add(u64::from(count), Ordering::Relaxed) + u64::from(count);
+                        progress(Progress::Tiles { done, total, spp });
+                    }
+                })
+            });
+            next += count;
+            let block_s = t_block.elapsed().as_secs_f64();
+            let elapsed = t0.elapsed().as_secs_f64();
+            let spp = base_spp + (next - first);
+            match work {
+                Work::Samples { .. } => progress(Progress::Tiles { done: done.load(Ordering::Relaxed), total, spp }),
+                Work::Seconds { .. } => progress(Progress::Pass { spp, elapsed }),
+            }
+            let at = BlockEnd { tiles: self, sums: &tiles, base_saturated, next, elapsed };
+            if after_block(&at) == Flow::Stop {
+                stopped = true;
                 break;
             }
-            count = units as u32 * unit;
+            // The last block's rate predicts the next one best (the first also pays for warm-up).
+            let per_unit = (block_s / f64::from(count / unit)).max(1e-12);
+            let units = ((BLOCK_SECONDS / per_unit).floor()).clamp(1.0, f64::from((BLOCK / unit).max(1)));
+            count = match work {
+                Work::Samples { .. } => (units as u32 * unit).min(end - next),
+                Work::Seconds { seconds, .. } => {
+                    // Passes at most double the samples of this run, so that the rate is
+                    // re-measured often, and never run past the budget.
+                    let affordable = ((seconds - elapsed) / per_unit).floor();
+                    let growth = f64::from((next - first) / unit) * 2.0;
+                    let room = f64::from((u32::MAX - next) / unit);
+                    let n = units.min(affordable).min(growth).min(room);
+                    if n < 1.0 {
+                        0
+                    } else {
+                        n as u32 * unit
+                    }
+                }
+            };
         }
-        let seconds = start.elapsed().as_secs_f64();
-        Ok(Progressive { rendered: self.film_from_sums(&tiles, spp, seconds), spp })
+        Ok(self.gather(&tiles, base_saturated, next, t0.elapsed().as_secs_f64(), stopped))
     }
 
     fn pool(&self) -> Result<rayon::ThreadPool> {
@@ -143,24 +242,32 @@ impl<'a> Tiles<'a> {
             .map_err(|e| Error::internal(format!("cannot start worker threads: {e}")))
     }
 
-    /// Empty running sums for every tile, in the fixed order the image is assembled in.
-    fn tiles(&self) -> Vec<TileSums> {
+    /// The running sums of every tile, in the fixed order the image is assembled in, from
+    /// `start` (which must be of this image's size) or empty.
+    fn tiles(&self, start: Option<&Sums>) -> Result<Vec<TileSums>> {
         let s = self.settings;
+        if let Some(st) = start.filter(|st| (st.width, st.height) != (s.width, s.height)) {
+            return Err(Error::internal(format!(
+                "sums of {}×{} cannot continue a {}×{} render",
+                st.width, st.height, s.width, s.height
+            )));
+        }
         let (tiles_x, tiles_y) = (s.width.div_ceil(TILE), s.height.div_ceil(TILE));
-        (0..tiles_y)
+        Ok((0..tiles_y)
             .flat_map(|ty| (0..tiles_x).map(move |tx| (tx, ty)))
             .map(|(tx, ty)| {
-                let n = ((TILE.min(s.width - tx * TILE)) * (TILE.min(s.height - ty * TILE))) as usize;
-                TileSums {
-                    tx,
-                    ty,
-                    sum: vec![[0.0; 3]; n],
-                    sq: vec![[0.0; 3]; n],
-                    rays: RayCounts::default(),
-                    invalid: 0,
-                }
+                let px =
+                    self.tile_pixels(tx, ty).map(|i| start.map_or(PixelSum::default(), |st| st.pixels[i])).collect();
+                TileSums { tx, ty, px, rays: RayCounts::default(), invalid: 0, saturated: 0 }
             })
-            .collect()
+            .collect())
+    }
+
+    /// Row-major image indices of tile (tx, ty)'s pixels, in the tile's own order.
+    fn tile_pixels(&self, tx: u32, ty: u32) -> impl Iterator<Item = usize> {
+        let (w, h) = (self.settings.width, self.settings.height);
+        (ty * TILE..((ty + 1) * TILE).min(h))
+            .flat_map(move |y| (tx * TILE..((tx + 1) * TILE).min(w)).map(move |x| (y * w + x) as usize))
     }
 
     /// Adds samples `first..first + count` of every pixel of a tile to its running sums: the
@@ -168,7 +275,7 @@ impl<'a> Tiles<'a> {
     fn add_samples(&self, t: &mut TileSums, first: u32, count: u32) {
         let tile_w = TILE.min(self.settings.width - t.tx * TILE);
         let per_pixel = count as usize;
-        let total = t.sum.len() * per_pixel;
+        let total = t.px.len() * per_pixel;
         let mut items = Vec::with_capacity(BATCH.min(total));
         let mut out = vec![Rgb::ZERO; BATCH.min(total)];
         for start in (0..total).step_by(BATCH) {
@@ -190,48 +297,26 @@ impl<'a> Tiles<'a> {
                     t.invalid += 1;
                     Rgb::ZERO
                 };
-                let pixel = k / per_pixel;
-                let (sum, sq) = (&mut t.sum[pixel], &mut t.sq[pixel]);
-                for c in 0..3 {
-                    sum[c] += l[c] as f64;
-                    sq[c] += (l[c] as f64) * (l[c] as f64);
-                }
+                t.saturated += u64::from(t.px[k / per_pixel].add(l));
             }
         }
     }
 
-    /// The image of running sums of `spp` samples: means, and variances of the means s²/n.
-    fn film_from_sums(&self, tiles: &[TileSums], spp: u32, seconds: f64) -> Rendered {
+    /// The tiles' sums in image order, with their rays and counts.
+    fn gather(&self, tiles: &[TileSums], base_saturated: u64, next: u32, seconds: f64, stopped: bool) -> Accumulated {
         let s = self.settings;
-        let n = (s.width * s.height) as usize;
-        let mut film =
-            Film { width: s.width, height: s.height, pixels: vec![Rgb::ZERO; n], variance: vec![Rgb::ZERO; n] };
+        let mut sums = Sums::new(s.width, s.height);
+        sums.saturated = base_saturated;
         let mut rays = RayCounts::default();
         let mut invalid = 0;
-        let inv_n = 1.0 / spp as f64;
         for t in tiles {
             rays.add(&t.rays);
             invalid += t.invalid;
-            let mut k = 0;
-            for y in t.ty * TILE..((t.ty + 1) * TILE).min(s.height) {
-                for x in t.tx * TILE..((t.tx + 1) * TILE).min(s.width) {
-                    let (sum, sq) = (t.sum[k], t.sq[k]);
-                    let mean = sum.map(|v| v * inv_n);
-                    let var = if spp > 1 {
-                        let n = spp as f64;
-                        [0, 1, 2].map(|c| ((sq[c] - n * mean[c] * mean[c]) / (n - 1.0)).max(0.0) / n)
-                    } else {
-                        [0.0; 3]
-                    };
-                    // Radiances beyond ~1e19 square past f32's range: saturate rather than store inf.
-                    let var = var.map(|v| v.min(f32::MAX as f64) as f32);
-                    let i = (y * s.width + x) as usize;
-                    film.pixels[i] = Rgb::new(mean[0] as f32, mean[1] as f32, mean[2] as f32);
-                    film.variance[i] = Rgb::new(var[0], var[1], var[2]);
-                    k += 1;
-                }
+            sums.saturated += t.saturated;
+            for (i, p) in self.tile_pixels(t.tx, t.ty).zip(&t.px) {
+                sums.pixels[i] = *p;
             }
         }
-        Rendered { film, rays, seconds, invalid_samples: invalid, fell_back: self.paths.gathering().fell_back() }
+        Accumulated { sums, next, rays, invalid_samples: invalid, seconds, stopped }
     }
 }
