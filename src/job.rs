@@ -125,6 +125,10 @@ pub struct RenderJob {
     pub environment: Environment,
     /// The map file, when a map (not the uniform sky) lights the scene.
     pub environment_file: Option<PathBuf>,
+    /// The map and how it is placed, when a map lights the scene (what a partial's identity names).
+    pub map: Option<MapChoice>,
+    /// `--camera`: the index of the glTF camera, if one was chosen.
+    pub camera_index: Option<usize>,
     /// Texels that `--env-sanitize` zeroed.
     pub texels_zeroed: usize,
     /// Everything that decides the image besides scene and environment, the camera included.
@@ -163,14 +167,25 @@ impl RenderJob {
             ..Settings::new(camera, image.width, image.height, budget.strata(method.sampler))
         };
         settings.validate()?;
-        let (environment_file, environment, texels_zeroed) = match environment.choose(&scene) {
+        let map = environment.choose(&scene);
+        let (environment_file, environment, texels_zeroed) = match &map {
             None => (None, Environment::uniform(Rgb::ONE), 0),
             Some(map) => {
                 let (env, zeroed) = Environment::load(&map.path, map.mapping, map.scale, map.rotate, map.sanitize)?;
-                (Some(map.path), env, zeroed)
+                (Some(map.path.clone()), env, zeroed)
             }
         };
-        Ok(RenderJob { scene, environment, environment_file, texels_zeroed, settings, backend, budget })
+        Ok(RenderJob {
+            scene,
+            environment,
+            environment_file,
+            map,
+            camera_index: image.camera,
+            texels_zeroed,
+            settings,
+            backend,
+            budget,
+        })
     }
 
     /// The backend's BVH over the scene.
@@ -190,13 +205,19 @@ impl RenderJob {
     }
 }
 
-/// A map chosen by the flags and the scene, not yet read.
-struct MapChoice {
-    path: PathBuf,
-    mapping: Mapping,
-    scale: f32,
-    rotate: f32,
-    sanitize: bool,
+/// A map chosen by the flags and the scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MapChoice {
+    /// The map file.
+    pub path: PathBuf,
+    /// How it covers the sphere.
+    pub mapping: Mapping,
+    /// Its radiance scale.
+    pub scale: f32,
+    /// Its rotation about +Y, degrees.
+    pub rotate: f32,
+    /// Whether non-finite or negative texels are zeroed.
+    pub sanitize: bool,
 }
 
 impl EnvironmentOptions {

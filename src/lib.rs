@@ -14,6 +14,7 @@ pub mod error;
 pub mod film;
 pub mod integrator;
 pub mod job;
+pub mod partial;
 pub mod plot;
 pub mod sampling;
 pub mod scene;

@@ -154,6 +154,25 @@ fn atomically(path: &Path, write: impl FnOnce(&Path) -> std::result::Result<(), 
     Ok(())
 }
 
+/// Writes through `write(file)` to a temporary file beside `path`, flushes it to the disk (fsync),
+/// renames it into place and syncs the folder: a crash at any moment leaves either the old file
+/// or the whole new one (checkpoints rely on it).
+pub fn write_durably(path: &Path, write: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>) -> Result<()> {
+    atomically(path, |tmp| {
+        let mut f = BufWriter::new(File::create(tmp).map_err(|e| e.to_string())?);
+        write(&mut f).and_then(|()| f.flush()).map_err(|e| e.to_string())?;
+        f.get_ref().sync_all().map_err(|e| e.to_string())
+    })?;
+    // The rename itself is durable once the folder is synced (best effort: not every file system
+    // lets a folder be opened).
+    if let Some(dir) = path.parent().map(|d| if d.as_os_str().is_empty() { Path::new(".") } else { d }) {
+        if let Ok(d) = File::open(dir) {
+            let _ = d.sync_all();
+        }
+    }
+    Ok(())
+}
+
 /// Writes `value` as pretty JSON to `path` (atomically).
 pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
     atomically(path, |tmp| {

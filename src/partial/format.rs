@@ -1,0 +1,288 @@
+//! The partial file, version 1: little-endian, fixed-width, checked end to end.
+//!
+//! ```text
+//! bytes 0..8     magic "EMBRPART"
+//! 8..12          format version, u32 (1)
+//! 12..16         header length H, u32
+//! 16..16+H       header, UTF-8 JSON (super::Header)
+//! then           width × height pixel records, row-major, PIXEL_BYTES (100) each:
+//!                sum[3] as i128, sum of squares[3] as i128, sample count as u32
+//! last 32        BLAKE3 of every byte before it
+//! ```
+//!
+//! A file whose length does not match its header is truncated (or has something appended); one
+//! whose checksum does not match is corrupt: either is refused naming the file (exit 2).
+
+use std::fs::File;
+use std::io::{BufReader, Read, Write};
+use std::path::Path;
+
+use super::{Header, Partial};
+use crate::error::{Error, Result};
+use crate::film::{self, PixelSum, Sums, SQ_BITS, SUM_BITS};
+use crate::integrator::MAX_PIXELS;
+
+/// The first eight bytes of every partial file.
+pub const MAGIC: &[u8; 8] = b"EMBRPART";
+/// The format version this embrace writes and reads.
+pub const VERSION: u32 = 1;
+/// Bytes of one pixel record.
+pub const PIXEL_BYTES: usize = 100;
+const FIXED: usize = 16;
+const CHECKSUM: usize = 32;
+/// A header longer than this is not one of ours.
+const MAX_HEADER: usize = 1 << 20;
+/// Pixels encoded or decoded per chunk (about 400 kB).
+const CHUNK: usize = 4096;
+
+/// Writes `header` and `sums` to `path` durably ([`film::write_durably`]).
+pub fn write(path: &Path, header: &Header, sums: &Sums) -> Result<()> {
+    let json = serde_json::to_vec(header).map_err(Error::internal)?;
+    film::write_durably(path, |f| {
+        let mut h = blake3::Hasher::new();
+        let mut put = |f: &mut dyn Write, bytes: &[u8]| {
+            h.update(bytes);
+            f.write_all(bytes)
+        };
+        put(f, MAGIC)?;
+        put(f, &VERSION.to_le_bytes())?;
+        put(f, &(json.len() as u32).to_le_bytes())?;
+        put(f, &json)?;
+        let mut buf = Vec::with_capacity(CHUNK * PIXEL_BYTES);
+        for chunk in sums.pixels.chunks(CHUNK) {
+            buf.clear();
+            for p in chunk {
+                encode(p, &mut buf);
+            }
+            put(f, &buf)?;
+        }
+        f.write_all(h.finalize().as_bytes())
+    })
+}
+
+fn encode(p: &PixelSum, out: &mut Vec<u8>) {
+    for v in p.sum.iter().chain(&p.sq) {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+    out.extend_from_slice(&p.count.to_le_bytes());
+}
+
+fn decode(b: &[u8]) -> PixelSum {
+    let word = |i: usize| i128::from_le_bytes(b[16 * i..16 * i + 16].try_into().unwrap_or([0; 16]));
+    PixelSum {
+        sum: [word(0), word(1), word(2)],
+        sq: [word(3), word(4), word(5)],
+        count: u32::from_le_bytes(b[96..100].try_into().unwrap_or([0; 4])),
+    }
+}
+
+/// An open partial file whose header has been read and checked against the file's length.
+pub struct Opened {
+    /// The header.
+    pub header: Header,
+    /// Bytes of the whole file.
+    pub len: u64,
+    reader: BufReader<File>,
+    hasher: blake3::Hasher,
+}
+
+/// Opens `path` and reads its header: refuses a file that is not a partial, of another format
+/// version, another fixed-point scale, a bad header, or whose length does not match it.
+pub fn open(path: &Path) -> Result<Opened> {
+    let bad = |what: String| Error::file(path, what);
+    let file = File::open(path).map_err(|e| bad(format!("cannot read partial file: {e}")))?;
+    let len = file.metadata().map_err(|e| bad(format!("cannot read partial file: {e}")))?.len();
+    let mut reader = BufReader::with_capacity(1 << 20, file);
+    let mut fixed = [0u8; FIXED];
+    read_exact(&mut reader, &mut fixed, path, len)?;
+    if &fixed[..8] != MAGIC {
+        return Err(bad("not an embrace partial file (no EMBRPART magic)".into()));
+    }
+    let version = u32::from_le_bytes([fixed[8], fixed[9], fixed[10], fixed[11]]);
+    if version != VERSION {
+        return Err(bad(format!("partial file format version {version}; this embrace reads version {VERSION}")));
+    }
+    let header_len = u32::from_le_bytes([fixed[12], fixed[13], fixed[14], fixed[15]]) as usize;
+    if header_len > MAX_HEADER {
+        return Err(bad(format!("corrupt partial file: a header of {header_len} bytes")));
+    }
+    let mut json = vec![0u8; header_len];
+    read_exact(&mut reader, &mut json, path, len)?;
+    let header: Header =
+        serde_json::from_slice(&json).map_err(|e| bad(format!("corrupt partial file: its header: {e}")))?;
+    check_header(&header).map_err(bad)?;
+    let pixels = u64::from(header.width) * u64::from(header.height);
+    let expected = (FIXED + header_len + CHECKSUM) as u64 + pixels * PIXEL_BYTES as u64;
+    if len < expected {
+        return Err(bad(format!(
+            "truncated partial file: {len} bytes, a {}×{} partial has {expected}",
+            header.width, header.height
+        )));
+    }
+    if len > expected {
+        return Err(bad(format!(
+            "corrupt partial file: {len} bytes, a {}×{} partial has {expected}",
+            header.width, header.height
+        )));
+    }
+    let mut hasher = blake3::Hasher::new();
+    hasher.update(&fixed);
+    hasher.update(&json);
+    Ok(Opened { header, len, reader, hasher })
+}
+
+/// What a header must say for its pixels to be read.
+fn check_header(h: &Header) -> std::result::Result<(), String> {
+    if h.width == 0 || h.height == 0 || u64::from(h.width) * u64::from(h.height) > MAX_PIXELS {
+        return Err(format!("corrupt partial file: an image of {}×{}", h.width, h.height));
+    }
+    if (h.sum_bits, h.sq_bits) != (SUM_BITS, SQ_BITS) {
+        return Err(format!(
+            "sums at 2^-{} and 2^-{}; this embrace keeps them at 2^-{SUM_BITS} and 2^-{SQ_BITS}",
+            h.sum_bits, h.sq_bits
+        ));
+    }
+    if !h.samples.is_canonical() {
+        return Err(format!("corrupt partial file: sample ranges {:?}", h.samples.0));
+    }
+    if h.identity.hash != h.identity.compute_hash() {
+        return Err("corrupt partial file: its identity does not match its hash".into());
+    }
+    Ok(())
+}
+
+fn read_exact(r: &mut impl Read, buf: &mut [u8], path: &Path, len: u64) -> Result<()> {
+    r.read_exact(buf).map_err(|e| match e.kind() {
+        std::io::ErrorKind::UnexpectedEof => Error::file(path, format!("truncated partial file ({len} bytes)")),
+        _ => Error::file(path, format!("cannot read partial file: {e}")),
+    })
+}
+
+impl Opened {
+    /// Reads every pixel, checks the checksum and hands `each(index, pixel)` the pixels in
+    /// row-major order; `progress(bytes)` is told the bytes read so far. A pixel holding more
+    /// samples than the header's ranges is refused.
+    pub fn pixels(
+        mut self,
+        path: &Path,
+        mut each: impl FnMut(usize, &PixelSum),
+        progress: &mut dyn FnMut(u64),
+    ) -> Result<Header> {
+        let n = self.header.width as usize * self.header.height as usize;
+        let most = self.header.samples.count();
+        let mut buf = vec![0u8; CHUNK * PIXEL_BYTES];
+        let mut read = (self.len as usize - n * PIXEL_BYTES - CHECKSUM) as u64;
+        let mut i = 0;
+        let mut too_many = None;
+        while i < n {
+            let k = CHUNK.min(n - i);
+            let chunk = &mut buf[..k * PIXEL_BYTES];
+            read_exact(&mut self.reader, chunk, path, self.len)?;
+            self.hasher.update(chunk);
+            for rec in chunk.chunks_exact(PIXEL_BYTES) {
+                let p = decode(rec);
+                if u64::from(p.count) > most && too_many.is_none() {
+                    too_many = Some((i, p.count));
+                }
+                each(i, &p);
+                i += 1;
+            }
+            read += chunk.len() as u64;
+            progress(read);
+        }
+        let mut sum = [0u8; CHECKSUM];
+        read_exact(&mut self.reader, &mut sum, path, self.len)?;
+        if self.hasher.finalize().as_bytes() != &sum {
+            return Err(Error::file(path, "corrupt partial file: its checksum does not match its contents"));
+        }
+        if let Some((i, count)) = too_many {
+            return Err(Error::file(path, format!("corrupt partial file: pixel {i} holds {count} samples of {most}")));
+        }
+        Ok(self.header)
+    }
+}
+
+/// Reads and checks a whole partial file.
+pub fn read(path: &Path) -> Result<Partial> {
+    let opened = open(path)?;
+    let mut sums = Sums::new(opened.header.width, opened.header.height);
+    sums.saturated = opened.header.saturated_samples;
+    let header = opened.pixels(path, |i, p| sums.pixels[i] = *p, &mut |_| {})?;
+    Ok(Partial { header, sums })
+}
+
+#[cfg(test)]
+mod tests {
+    use std::collections::BTreeMap;
+
+    use super::super::{Identity, Ranges, Rays, Source};
+    use super::*;
+    use crate::Rgb;
+
+    fn partial(w: u32, h: u32) -> Partial {
+        let id = Identity::new(
+            "test".into(),
+            Source { file: "s.glb".into(), blake3: "00".into() },
+            None,
+            BTreeMap::from([("seed".to_string(), serde_json::json!(1))]),
+        );
+        let mut sums = Sums::new(w, h);
+        for (i, p) in sums.pixels.iter_mut().enumerate() {
+            for k in 0..3 {
+                p.add(Rgb::new(i as f32, k as f32 * 0.5, -1.25e-3));
+            }
+        }
+        let header = Header {
+            identity: id,
+            width: w,
+            height: h,
+            sampler: "sobol".into(),
+            samples: Ranges::one(4, 7),
+            sum_bits: SUM_BITS,
+            sq_bits: SQ_BITS,
+            saturated_samples: 0,
+            invalid_samples: 0,
+            rays: Rays::default(),
+            seconds_render: 0.5,
+            written_by: "render".into(),
+        };
+        Partial { header, sums }
+    }
+
+    #[test]
+    fn round_trips_and_is_100_bytes_a_pixel() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let p = dir.path().join("a.part");
+        let part = partial(5, 3);
+        part.write(&p).expect("write");
+        assert_eq!(Partial::read(&p).expect("read"), part);
+        let len = std::fs::metadata(&p).expect("meta").len() as usize;
+        let json = serde_json::to_vec(&part.header).expect("json").len();
+        assert_eq!(len, FIXED + json + 15 * PIXEL_BYTES + CHECKSUM);
+    }
+
+    #[test]
+    fn every_truncation_and_every_flipped_byte_is_refused() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let p = dir.path().join("a.part");
+        partial(2, 2).write(&p).expect("write");
+        let bytes = std::fs::read(&p).expect("read");
+        let q = dir.path().join("b.part");
+        for cut in 0..bytes.len() {
+            std::fs::write(&q, &bytes[..cut]).expect("write");
+            let e = Partial::read(&q).expect_err("a truncated file must be refused");
+            assert!(matches!(e, Error::Input(_)) && e.to_string().contains("b.part"), "cut {cut}: {e}");
+        }
+        for i in 0..bytes.len() {
+            let mut b = bytes.clone();
+            b[i] ^= 0x10;
+            std::fs::write(&q, &b).expect("write");
+            let e = Partial::read(&q).expect_err("a corrupt file must be refused");
+            assert!(matches!(e, Error::Input(_)), "byte {i}: {e}");
+        }
+        let mut longer = bytes.clone();
+        longer.push(0);
+        std::fs::write(&q, &longer).expect("write");
+        assert!(Partial::read(&q).is_err());
+    }
+}
