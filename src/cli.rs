@@ -10,11 +10,15 @@ use std::time::Instant;
 use clap::{Args, Parser, Subcommand};
 use serde_json::json;
 
+use crate::checkpoint::{self, Outcome, Plan, Target};
 use crate::error::{Error, Result};
 use crate::film::{self, Written};
-use crate::integrator::{Budget, Gathering, Progress, Progressive, Strategy};
+use crate::integrator::{Budget, Gathering, Progress, Rendered, Strategy};
 use crate::job::{EnvironmentOptions, ImageOptions, MethodOptions, RenderJob, RenderOptions};
+use crate::partial::{self, Identity, Ranges};
+use crate::sampling::SamplerKind;
 use crate::scene::Scene;
+use crate::stop::{self, StopRequest};
 
 #[derive(Parser, Debug)]
 #[command(name = "embrace", version, about = "Monte Carlo path tracer for image-based lighting")]
@@ -25,8 +29,10 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Render a glTF scene to OpenEXR.
+    /// Render a glTF scene to OpenEXR (or a range of its samples to a partial file).
     Render(Box<RenderArgs>),
+    /// Add up partial renders of one scene and settings into one image (and partial file).
+    Merge(Box<MergeArgs>),
     /// Describe a scene: triangles, meshes, materials, bounds, camera, memory.
     Info(InfoArgs),
     /// Raw ray rates of each compiled backend, BVH build time and memory per triangle.
@@ -80,12 +86,31 @@ pub struct RenderArgs {
     /// Size and camera.
     #[command(flatten)]
     pub image: ImageOptions,
-    /// Samples per pixel.
-    #[arg(long, default_value_t = 64, conflicts_with = "time")]
-    pub spp: u32,
+    /// Samples per pixel [default: 64]; with --samples, the whole render's count (stratified and
+    /// nrooks need it: their strata depend on it).
+    #[arg(long, conflicts_with = "time")]
+    pub spp: Option<u32>,
     /// Render progressively until this many seconds are spent instead of a fixed --spp.
     #[arg(long, value_name = "SECONDS", allow_hyphen_values = true)]
     pub time: Option<f64>,
+    /// Render sample indices A ≤ i < B of every pixel (--spp N is --samples 0..N).
+    #[arg(long, value_name = "A..B", conflicts_with = "time", value_parser = parse_samples)]
+    pub samples: Option<(u32, u32)>,
+    /// Write the exact per-pixel sums to this partial file, for `embrace merge` or --resume
+    /// (the EXR is then written only when -o names it).
+    #[arg(long, value_name = "FILE")]
+    pub partial: Option<PathBuf>,
+    /// Write the sums to this partial file every --checkpoint-every seconds, on SIGINT/SIGTERM
+    /// and at the end [default with --resume: the resumed file].
+    #[arg(long, value_name = "FILE")]
+    pub checkpoint: Option<PathBuf>,
+    /// Seconds between checkpoints.
+    #[arg(long, value_name = "SECONDS", default_value_t = 60.0, allow_hyphen_values = true)]
+    pub checkpoint_every: f64,
+    /// Continue from this checkpoint (or partial file) of the same render; the image is the one
+    /// an uninterrupted render gives. Under --time, the seconds it already spent count.
+    #[arg(long, value_name = "FILE")]
+    pub resume: Option<PathBuf>,
     /// The `--env*` flags.
     #[command(flatten)]
     pub environment: EnvironmentOptions,
@@ -101,6 +126,43 @@ pub struct RenderArgs {
     /// No progress bar or summary on stderr.
     #[arg(long, short = 'q')]
     pub quiet: bool,
+}
+
+/// Arguments of `embrace merge` (SPEC section 6).
+#[derive(Args, Debug, Clone)]
+pub struct MergeArgs {
+    /// Partial files of one render (same scene, map and settings; disjoint sample ranges).
+    #[arg(required = true, value_name = "PART")]
+    pub parts: Vec<PathBuf>,
+    /// Output OpenEXR file of the merged image.
+    #[arg(short = 'o', long = "output", required_unless_present = "partial")]
+    pub output: Option<PathBuf>,
+    /// Also write a clamped sRGB PNG preview.
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+    /// Write the per-pixel variance of the mean as OpenEXR.
+    #[arg(long)]
+    pub variance: Option<PathBuf>,
+    /// Write the merged sums as a partial file (to merge again, or to --resume).
+    #[arg(long, value_name = "FILE")]
+    pub partial: Option<PathBuf>,
+    /// Write merge statistics as JSON.
+    #[arg(long)]
+    pub stats: Option<PathBuf>,
+    /// No progress bar or summary on stderr.
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
+}
+
+/// `A..B` with A < B, as `--samples` takes it.
+fn parse_samples(text: &str) -> std::result::Result<(u32, u32), String> {
+    let need = || format!("need A..B, two sample indices with A < B (e.g. 0..64), not {text:?}");
+    let (a, b) = text.split_once("..").ok_or_else(need)?;
+    let (a, b) = (a.trim().parse::<u32>().map_err(|_| need())?, b.trim().parse::<u32>().map_err(|_| need())?);
+    if a >= b {
+        return Err(need());
+    }
+    Ok((a, b))
 }
 
 #[derive(Args, Debug)]
@@ -123,13 +185,15 @@ pub fn main() -> i32 {
         Err(e) => return usage_error(e),
     };
     let result = match cli.command {
-        Command::Render(a) => render(&a).map(|_| ()),
-        Command::Info(a) => info(&a.scene, a.json),
-        Command::Compare(a) => crate::compare::run(&a),
-        Command::Bench(a) => bench(*a),
+        // A render stopped by a signal exits as the signal would have ended it: 128 + its number.
+        Command::Render(a) => render(&a).map(|r| r.signal.map_or(0, |s| 128 + s)),
+        Command::Merge(a) => merge(&a).map(|_| 0),
+        Command::Info(a) => info(&a.scene, a.json).map(|_| 0),
+        Command::Compare(a) => crate::compare::run(&a).map(|_| 0),
+        Command::Bench(a) => bench(*a).map(|_| 0),
     };
     match result {
-        Ok(()) => 0,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("embrace: {e}");
             e.exit_code()
@@ -187,47 +251,131 @@ fn bench(a: BenchArgs) -> Result<()> {
 pub struct RenderReport {
     /// The `--stats` JSON.
     pub stats: serde_json::Value,
+    /// The signal that stopped it before its last sample, if one did.
+    pub signal: Option<i32>,
 }
 
-/// `embrace render`: load, build, render, write. Output files appear only on success.
+impl RenderArgs {
+    /// The samples asked for, and the budget the job's settings are made for (the strata).
+    fn target(&self) -> Result<(Target, Budget)> {
+        if let Some(t) = self.time {
+            return Ok((Target::Seconds(t), Budget::new(1, Some(t))?));
+        }
+        let Some((a, b)) = self.samples else {
+            let n = self.spp.unwrap_or(64);
+            return Ok((Target::Samples { start: 0, end: n }, Budget::new(n, None)?));
+        };
+        let stratified = matches!(self.render.method.sampler, SamplerKind::Stratified | SamplerKind::NRooks);
+        match self.spp {
+            Some(n) if b > n => {
+                Err(Error::input(format!("--samples {a}..{b} runs past --spp {n}, the render's total")))
+            }
+            Some(n) => Ok((Target::Samples { start: a, end: b }, Budget::new(n, None)?)),
+            None if stratified => Err(Error::input(format!(
+                "--samples {a}..{b} with --sampler {}: name the render's total with --spp N (its strata depend on it)",
+                self.render.method.sampler
+            ))),
+            None => Ok((Target::Samples { start: a, end: b }, Budget::Spp(b))),
+        }
+    }
+
+    /// Where checkpoints go: `--checkpoint`, else the `--resume` file (unless `--partial` names it).
+    fn checkpoint_file(&self) -> Option<PathBuf> {
+        self.checkpoint.clone().or_else(|| self.resume.clone().filter(|r| Some(r) != self.partial.as_ref()))
+    }
+}
+
+/// `embrace render`: load, build, render (from a checkpoint, with checkpoints, until done or a
+/// signal), write. Output files appear only on success (checkpoints as they are written).
 pub fn render(args: &RenderArgs) -> Result<RenderReport> {
     let t0 = Instant::now();
-    let budget = Budget::new(args.spp, args.time)?;
-    let output = args.output.clone().unwrap_or_else(|| default_output(&args.scene));
-    let outputs = [Some(&output), args.png.as_ref(), args.variance.as_ref(), args.stats.as_ref()];
-    film::check_outputs(&outputs.into_iter().flatten().map(PathBuf::as_path).collect::<Vec<_>>())?;
+    let (target, budget) = args.target()?;
+    if !(args.checkpoint_every.is_finite() && args.checkpoint_every >= 0.0) {
+        return Err(Error::input(format!(
+            "--checkpoint-every {}: need a number of seconds ≥ 0",
+            args.checkpoint_every
+        )));
+    }
+    // With --partial alone, the sums are the output; otherwise the EXR (by default SCENE-stem.exr).
+    let output = match (&args.output, &args.partial) {
+        (None, Some(_)) => None,
+        (o, _) => Some(o.clone().unwrap_or_else(|| default_output(&args.scene))),
+    };
+    let checkpoint_file = args.checkpoint_file();
+    let outputs =
+        [output.as_ref(), args.png.as_ref(), args.variance.as_ref(), args.stats.as_ref(), args.partial.as_ref()];
+    let mut check: Vec<&Path> = outputs.into_iter().flatten().map(PathBuf::as_path).collect();
+    check.extend(checkpoint_file.as_deref());
+    film::check_outputs(&check)?;
+    if let Some(r) = args.resume.as_ref().filter(|r| !r.is_file()) {
+        return Err(Error::file(r, "cannot resume: no such checkpoint file"));
+    }
     let job = RenderJob::load(&args.scene, &args.image, &args.environment, &args.render, budget)?;
     if !args.quiet {
         print_notes(&job);
     }
+    let needs_identity = args.partial.is_some() || checkpoint_file.is_some() || args.resume.is_some();
+    let identity = if needs_identity { Some(Identity::of(&job)?) } else { None };
 
     let tb = Instant::now();
     let accel = job.accel()?;
     let seconds_build = tb.elapsed().as_secs_f64();
-    let bar = progress_bar(args.quiet, budget);
-    let done = job.render(accel.as_ref(), &|p| show_progress(bar.as_ref(), budget, p))?;
+    let integrator = job.integrator(accel.as_ref(), job.settings.clone())?;
+    let stop = StopRequest::install()?;
+    let bar = progress_bar(args.quiet, target);
+    let plan = Plan {
+        target,
+        identity: identity.as_ref(),
+        resume: args.resume.as_deref(),
+        checkpoint: checkpoint_file.as_deref().map(|p| (p, args.checkpoint_every)),
+        stop: &stop,
+    };
+    let outcome = checkpoint::run(&integrator, &plan, &|p| show_progress(bar.as_ref(), target, p))?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }
+    let rendered = outcome.done.rendered(integrator.fell_back());
 
     let mut written = Written::default();
-    written.add(&output, done.rendered.film.write_exr(&output))?;
+    if let Some(o) = &output {
+        written.add(o, rendered.film.write_exr(o))?;
+    }
     if let Some(p) = &args.png {
-        written.add(p, done.rendered.film.write_png(p))?;
+        written.add(p, rendered.film.write_png(p))?;
     }
     if let Some(p) = &args.variance {
-        written.add(p, done.rendered.film.write_variance_exr(p))?;
+        written.add(p, rendered.film.write_variance_exr(p))?;
     }
-    let run = Run { job: &job, accel: accel.as_ref(), done: &done, output: &output, seconds_build };
+    if let (Some(p), Some(id)) = (&args.partial, &identity) {
+        written.add(p, outcome.partial(id, &integrator, "render").write(p))?;
+    }
+    let run = Run {
+        job: &job,
+        accel: accel.as_ref(),
+        rendered: &rendered,
+        outcome: &outcome,
+        outputs: [output.as_deref(), args.partial.as_deref()],
+        checkpoint: checkpoint_file.as_deref(),
+        seconds_build,
+    };
     let stats = run.stats(t0.elapsed().as_secs_f64());
     if let Some(p) = &args.stats {
         written.add(p, film::write_json(p, &stats))?;
     }
     written.keep();
     if !args.quiet {
+        warn_saturated(outcome.done.sums.saturated);
         eprintln!("{}", run.summary());
     }
-    Ok(RenderReport { stats })
+    Ok(RenderReport { stats, signal: outcome.signal })
+}
+
+fn warn_saturated(n: u64) {
+    if n > 0 {
+        eprintln!(
+            "embrace: warning: {n} sample(s) saturated the exact sums (a radiance past about 1e13, or a pixel's total past 9.2e18); those pixels are clamped"
+        );
+    }
 }
 
 /// The scene's warnings, what sanitising did, and a strategy that fell back.
@@ -251,15 +399,30 @@ fn print_notes(job: &RenderJob) {
 struct Run<'a> {
     job: &'a RenderJob,
     accel: &'a dyn crate::accel::Accel,
-    done: &'a Progressive,
-    output: &'a Path,
+    rendered: &'a Rendered,
+    outcome: &'a Outcome,
+    /// The EXR and the partial file written, where they are.
+    outputs: [Option<&'a Path>; 2],
+    checkpoint: Option<&'a Path>,
     seconds_build: f64,
 }
 
+fn ranges_json(r: &Ranges) -> serde_json::Value {
+    json!(r.0.iter().map(|&(a, b)| [a, b]).collect::<Vec<_>>())
+}
+
+fn path_json(p: Option<&Path>) -> serde_json::Value {
+    json!(p.map(|p| p.display().to_string()))
+}
+
 impl Run<'_> {
+    fn spp(&self) -> u32 {
+        self.outcome.done.sums.uniform_count().unwrap_or(0)
+    }
+
     /// The `--stats` JSON (SPEC section 6's keys and more).
     fn stats(&self, seconds_total: f64) -> serde_json::Value {
-        let (job, r, s) = (self.job, &self.done.rendered, &self.job.settings);
+        let (job, r, s, o) = (self.job, self.rendered, &self.job.settings, self.outcome);
         let rays = r.rays.total();
         let strategy_used = if r.fell_back { Strategy::Bsdf } else { s.strategy };
         json!({
@@ -267,7 +430,8 @@ impl Run<'_> {
             "embree_version": self.accel.version(),
             "width": s.width,
             "height": s.height,
-            "spp": self.done.spp,
+            "spp": self.spp(),
+            "samples": ranges_json(&o.samples),
             "time_budget": job.budget.seconds(),
             "strategy": s.strategy.name(),
             "strategy_used": strategy_used.name(),
@@ -279,6 +443,7 @@ impl Run<'_> {
             "seconds_total": seconds_total,
             "seconds_build": self.seconds_build,
             "seconds_render": r.seconds,
+            "seconds_render_all_sessions": o.seconds_total,
             "rays_traced": rays,
             "rays_camera": r.rays.camera,
             "rays_bounce": r.rays.bounce,
@@ -291,26 +456,141 @@ impl Run<'_> {
             "env": job.environment_file.as_ref().map(|p| p.display().to_string()),
             "env_texels_zeroed": job.texels_zeroed,
             "invalid_samples": r.invalid_samples,
-            "output": self.output.display().to_string(),
+            "saturated_samples": o.done.sums.saturated,
+            "output": path_json(self.outputs[0]),
+            "partial": path_json(self.outputs[1]),
+            "checkpoint": path_json(self.checkpoint),
+            "checkpoints_written": o.checkpoints,
+            "resumed_from": o.resumed.as_ref().map(|r| json!({
+                "file": r.file.display().to_string(),
+                "samples": ranges_json(&r.samples),
+                "seconds_render": r.seconds_render,
+            })),
+            "interrupted_by": o.signal.map(stop::name),
         })
     }
 
     /// The line on stderr after a render.
     fn summary(&self) -> String {
-        let (r, s) = (&self.done.rendered, &self.job.settings);
+        let (r, s, o) = (self.rendered, &self.job.settings, self.outcome);
+        let mut notes = String::new();
+        if o.samples.0.first().is_some_and(|&(a, _)| a > 0) {
+            let _ = write!(notes, " (samples {})", o.samples.describe());
+        }
+        if let Some(t) = self.job.budget.seconds() {
+            let _ = write!(notes, " (reached within --time {t})");
+        }
+        if let Some(res) = &o.resumed {
+            let _ = write!(notes, " (resumed from {} at {} spp)", res.file.display(), res.samples.count());
+        }
+        let stopped = o.signal.map(|sig| format!("stopped by {}: ", stop::name(sig))).unwrap_or_default();
+        let mut to: Vec<String> = self.outputs.iter().flatten().map(|p| p.display().to_string()).collect();
+        if let Some(c) = self.checkpoint {
+            to.push(format!("checkpoint {}", c.display()));
+        }
         format!(
-            "embrace: {}×{} at {} spp{} in {:.2} s ({:.2} Mrays/s, {}, {} thread(s)) → {}",
+            "embrace: {stopped}{}×{} at {} spp{notes} in {:.2} s ({:.2} Mrays/s, {}, {} thread(s)) → {}",
             s.width,
             s.height,
-            self.done.spp,
-            self.job.budget.seconds().map(|t| format!(" (reached within --time {t})")).unwrap_or_default(),
+            self.spp(),
             r.seconds,
             r.rays.total() as f64 / r.seconds.max(1e-9) / 1e6,
             self.accel.name(),
             s.threads,
-            self.output.display()
+            to.join(", ")
         )
     }
+}
+
+/// `embrace merge`: the parts' sums added up, written as an image (and a partial file).
+pub fn merge(args: &MergeArgs) -> Result<serde_json::Value> {
+    let t0 = Instant::now();
+    let outputs =
+        [args.output.as_ref(), args.png.as_ref(), args.variance.as_ref(), args.partial.as_ref(), args.stats.as_ref()];
+    film::check_outputs(&outputs.into_iter().flatten().map(PathBuf::as_path).collect::<Vec<_>>())?;
+    let bar = bytes_bar(args.quiet);
+    let merged = partial::merge(&args.parts, &mut |done, total| {
+        if let Some(b) = &bar {
+            b.set_length(total);
+            b.set_position(done);
+        }
+    })?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let (h, sums) = (&merged.partial.header, &merged.partial.sums);
+    let spp = h.samples.count();
+    let gaps = h.samples.gaps();
+    if !args.quiet && !gaps.0.is_empty() {
+        eprintln!(
+            "embrace: merge: the parts hold samples {} ({spp} spp); missing: {} — the image is the mean of the samples present",
+            h.samples.describe(),
+            gaps.describe()
+        );
+    }
+    let film = sums.film();
+    let mut written = Written::default();
+    if let Some(o) = &args.output {
+        written.add(o, film.write_exr(o))?;
+    }
+    if let Some(p) = &args.png {
+        written.add(p, film.write_png(p))?;
+    }
+    if let Some(p) = &args.variance {
+        written.add(p, film.write_variance_exr(p))?;
+    }
+    if let Some(p) = &args.partial {
+        written.add(p, merged.partial.write(p))?;
+    }
+    let id = &h.identity;
+    let stats = json!({
+        "command": "merge",
+        "width": h.width,
+        "height": h.height,
+        "spp": spp,
+        "samples": ranges_json(&h.samples),
+        "gaps": ranges_json(&gaps),
+        "parts": merged.parts.iter().map(|(p, r)| json!({
+            "file": p.display().to_string(), "samples": ranges_json(r), "spp": r.count()
+        })).collect::<Vec<_>>(),
+        "sampler": h.sampler,
+        "strategy": id.settings.get("strategy"),
+        "seed": id.settings.get("seed"),
+        "backend": id.settings.get("backend"),
+        "settings": id.settings,
+        "scene": id.scene,
+        "environment": id.environment,
+        "embrace": id.embrace,
+        "seconds_total": t0.elapsed().as_secs_f64(),
+        "seconds_render_parts": h.seconds_render,
+        "rays_traced": h.rays.total(),
+        "rays_camera": h.rays.camera,
+        "rays_bounce": h.rays.bounce,
+        "rays_shadow": h.rays.shadow,
+        "invalid_samples": h.invalid_samples,
+        "saturated_samples": h.saturated_samples,
+        "output": path_json(args.output.as_deref()),
+        "partial": path_json(args.partial.as_deref()),
+    });
+    if let Some(p) = &args.stats {
+        written.add(p, film::write_json(p, &stats))?;
+    }
+    written.keep();
+    if !args.quiet {
+        warn_saturated(h.saturated_samples);
+        let to: Vec<String> =
+            [&args.output, &args.partial].into_iter().flatten().map(|p| p.display().to_string()).collect();
+        eprintln!(
+            "embrace: merged {} part(s): {}×{}, samples {} ({spp} spp) in {:.2} s → {}",
+            merged.parts.len(),
+            h.width,
+            h.height,
+            h.samples.describe(),
+            t0.elapsed().as_secs_f64(),
+            to.join(", ")
+        );
+    }
+    Ok(stats)
 }
 
 fn default_output(scene: &Path) -> PathBuf {
@@ -318,14 +598,14 @@ fn default_output(scene: &Path) -> PathBuf {
     PathBuf::from(format!("{stem}.exr"))
 }
 
-fn progress_bar(quiet: bool, budget: Budget) -> Option<indicatif::ProgressBar> {
+fn progress_bar(quiet: bool, target: Target) -> Option<indicatif::ProgressBar> {
     if quiet || !std::io::stderr().is_terminal() {
         return None;
     }
     let bar = indicatif::ProgressBar::new(1);
-    let template = match budget {
-        Budget::Seconds(_) => "{spinner} rendering [{bar:40}] {msg}, {elapsed} of the time budget",
-        Budget::Spp(_) => "{spinner} rendering [{bar:40}] {percent} %, {elapsed} elapsed, ETA {eta}",
+    let template = match target {
+        Target::Seconds(_) => "{spinner} rendering [{bar:40}] {msg}, {elapsed} of the time budget",
+        Target::Samples { .. } => "{spinner} rendering [{bar:40}] {msg}, {elapsed} elapsed, ETA {eta}",
     };
     if let Ok(style) = indicatif::ProgressStyle::with_template(template) {
         bar.set_style(style.progress_chars("=> "));
@@ -333,20 +613,35 @@ fn progress_bar(quiet: bool, budget: Budget) -> Option<indicatif::ProgressBar> {
     Some(bar)
 }
 
-fn show_progress(bar: Option<&indicatif::ProgressBar>, budget: Budget, p: Progress) {
+fn show_progress(bar: Option<&indicatif::ProgressBar>, target: Target, p: Progress) {
     let Some(b) = bar else { return };
-    match (p, budget) {
-        (Progress::Tiles { done, total, .. }, _) => {
-            b.set_length(total);
+    match (p, target) {
+        (Progress::Tiles { done, total, spp }, Target::Samples { end, .. }) => {
+            b.set_length(total.max(1));
             b.set_position(done);
+            b.set_message(format!("{spp}/{end} spp"));
         }
-        (Progress::Pass { spp, elapsed }, Budget::Seconds(limit)) => {
+        (Progress::Pass { spp, elapsed }, Target::Seconds(limit)) => {
             b.set_length((limit * 1000.0) as u64);
             b.set_position(((elapsed * 1000.0) as u64).min((limit * 1000.0) as u64));
             b.set_message(format!("{spp} spp"));
         }
-        (Progress::Pass { .. }, Budget::Spp(_)) => {}
+        _ => {}
     }
+}
+
+/// A bar over the bytes of the parts a merge reads.
+fn bytes_bar(quiet: bool) -> Option<indicatif::ProgressBar> {
+    if quiet || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::new(1);
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{spinner} merging [{bar:40}] {bytes}/{total_bytes}, ETA {eta}")
+    {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    Some(bar)
 }
 
 /// `embrace info`: what the scene holds and what it costs in memory.

@@ -6,6 +6,7 @@
 pub mod accel;
 pub mod bench;
 pub mod bsdf;
+pub mod checkpoint;
 pub mod choice;
 pub mod cli;
 pub mod compare;
@@ -18,6 +19,7 @@ pub mod partial;
 pub mod plot;
 pub mod sampling;
 pub mod scene;
+pub mod stop;
 
 /// Linear Rec.709 RGB radiance or reflectance.
 pub type Rgb = glam::Vec3;
