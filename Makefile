@@ -2,7 +2,7 @@
 CARGO ?= cargo
 OUT   ?= out
 
-.PHONY: setup build render test test-embree test-rust lint scenes
+.PHONY: setup build render test test-embree test-rust test-slurm lint scenes
 
 setup:
 	@./scripts/setup.sh
@@ -24,6 +24,11 @@ test-embree:
 
 test-rust:
 	$(CARGO) test --no-default-features --features obvhs
+
+# A real one-node Slurm cluster renders a 4-task job array of partial files and merges them
+# (as root; installs slurm-wlm and munge when missing; skips only when slurmctld cannot start).
+test-slurm:
+	./scripts/test-slurm.sh
 
 lint:
 	$(CARGO) fmt --all -- --check
