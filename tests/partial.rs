@@ -95,8 +95,12 @@ fn merged_partials_equal_the_one_process_sums_and_merge_again() {
     let scene = studio();
     ok(&run(&small(&scene, &["--samples", "0..30", "--partial", "all.part"]), d), "all");
     for (r, p) in [("0..7", "a.part"), ("7..19", "b.part"), ("19..30", "c.part")] {
-        ok(&run(&small(&scene, &["--samples", r, "--partial", p]), d), r);
+        ok(&run(&small(&scene, &["--samples", r, "--partial", p, "--stats", &format!("{p}.json")]), d), r);
     }
+    let b = stats(d, "b.part.json");
+    assert_eq!((b["spp"].as_u64(), b["samples"].clone()), (Some(12), serde_json::json!([[7, 19]])));
+    assert_eq!((b["partial"].as_str(), b["output"].clone()), (Some("b.part"), serde_json::Value::Null));
+    assert!(!d.join("studio.exr").exists(), "--partial alone writes no EXR");
     ok(&run(&["merge", "a.part", "b.part", "--partial", "ab.part", "--quiet"], d), "merge a b");
     ok(&run(&["merge", "ab.part", "c.part", "--partial", "abc.part", "-o", "abc.exr", "--quiet"], d), "merge ab c");
     let all = Partial::read(&d.join("all.part")).expect("all");
