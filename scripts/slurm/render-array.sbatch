@@ -8,7 +8,8 @@
 # merges to the bytes of a one-process `embrace render --spp SPP`, so n need not divide SPP.
 # A task that Slurm stops (scancel, preemption, time limit: SIGTERM first, SIGKILL after
 # KillWait) finishes its block, writes its checkpoint and exits 143; when it is requeued
-# (--requeue), it resumes from that checkpoint.
+# (--requeue), it resumes from that checkpoint. Use a fresh PARTS folder for each render: a
+# checkpoint of another render there is refused (exit 2).
 #SBATCH --job-name=embrace-part
 #SBATCH --cpus-per-task=1
 #SBATCH --output=embrace-part-%A_%a.log
