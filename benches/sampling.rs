@@ -135,10 +135,13 @@ fn env_samples(c: &mut Criterion) {
         let (mut cells, mut out) = (Vec::new(), Vec::new());
         g.bench_function(BenchmarkId::new("batch_1024", name), |b| {
             b.iter(|| {
-                pairs.chunks(1024).map(|p| {
-                    env.sample_many(imp, black_box(p), &mut cells, &mut out);
-                    out.iter().filter(|s| s.is_some()).count()
-                }).sum::<usize>()
+                pairs
+                    .chunks(1024)
+                    .map(|p| {
+                        env.sample_many(imp, black_box(p), &mut cells, &mut out);
+                        out.iter().filter(|s| s.is_some()).count()
+                    })
+                    .sum::<usize>()
             })
         });
     }

@@ -13,7 +13,7 @@ use serde_json::{json, Value};
 
 use crate::accel::{self, Accel, Backend, Hit, Ray, PACKET};
 use crate::error::{Error, Result};
-use crate::integrator::{Budget, Rendered, Settings, DEFAULT_MAX_DEPTH};
+use crate::integrator::{Budget, Rendered, Settings, BATCH, BYTES_PER_PATH, DEFAULT_MAX_DEPTH};
 use crate::job::{EnvironmentOptions, ImageOptions, MethodOptions, RenderJob, RenderOptions};
 use crate::sampling::xorshift::XorShift64;
 use crate::scene::procedural::{sphere_cloud, write_glb, MaterialData, SceneSpec};
@@ -250,7 +250,8 @@ pub fn run(cfg: &BenchConfig) -> Result<Value> {
     }
     Ok(json!({"scenes": scenes, "peak_rss_bytes": peak_rss(), "image": cfg.image, "spp": cfg.spp,
         "strategy": cfg.method.strategy.name(), "sampler": cfg.method.sampler.name(), "max_depth": DEFAULT_MAX_DEPTH,
-        "env": env_file.map(|p| p.display().to_string())}))
+        "env": env_file.map(|p| p.display().to_string()),
+        "batch_paths": BATCH, "batch_bytes_per_path": BYTES_PER_PATH}))
 }
 
 /// The fastest of `tries` builds of `backend` over the job's scene (each earlier BVH is dropped
@@ -363,6 +364,10 @@ pub fn table(report: &Value) -> String {
             }
         }
         out += &ratios(s);
+    }
+    if let (Some(n), Some(b)) = (report["batch_paths"].as_u64(), report["batch_bytes_per_path"].as_u64()) {
+        out +=
+            &format!("batch state: {b} bytes per path in flight, {n} paths a batch ({} KiB a thread)\n", n * b / 1024);
     }
     if let Some(p) = report["peak_rss_bytes"].as_f64() {
         out += &format!("peak resident memory {:.0} MiB\n", p / (1024.0 * 1024.0));

@@ -646,8 +646,13 @@ fn case5_shading_normals_facing_away() {
         .filter(|k| expected(k % EXTREME_SIZE, k / EXTREME_SIZE) == Some(Rgb::ZERO))
         .count();
     assert!(away > 100, "only {away} pixels face away");
+    // 256 spp, not the suite's 64: the light sample's value here is 0 for most directions and
+    // up to 4ρ for the rest, so at 64 spp the per-pixel variance estimate is too skewed for a 6σ
+    // test (a pixel beyond it by chance: 3·10⁻⁴, simulated; about one render in six fails with
+    // ~600 pixels); at 256 spp it is 2.5·10⁻⁶ a pixel.
     for strategy in STRATEGIES {
-        let out = extreme(&scene, acc.as_ref(), &env, strategy, 3);
+        let s = settings(&scene, EXTREME_SIZE, 4 * EXTREME_SPP, strategy, SamplerKind::Random, 3);
+        let out = render_checked(&scene, acc.as_ref(), &env, s);
         check_exact(&format!("normals away {}", strategy.name()), &out, expected, true, 1e-5);
     }
 }

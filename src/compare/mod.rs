@@ -32,7 +32,8 @@ pub const DEFAULT_REFERENCE_SPP: u32 = 4096;
 pub const REFERENCE_SEED: u64 = 0x7265_6665_7265_6e63;
 
 /// The method a rendered reference uses.
-pub const REFERENCE: Method = Method { strategy: Strategy::Mis, sampler: SamplerKind::Sobol, backend: None };
+pub const REFERENCE: Method =
+    Method { strategy: Strategy::Mis, compensate: true, sampler: SamplerKind::Sobol, backend: None };
 
 /// Arguments of `embrace compare`: methods × budgets × seeds measured against a reference.
 #[derive(Args, Debug, Clone)]
@@ -46,7 +47,9 @@ pub struct CompareArgs {
     /// Samples per pixel of the rendered reference (mis/sobol) [default: 4096].
     #[arg(long)]
     pub reference_spp: Option<u32>,
-    /// Comma-separated methods strategy/sampler[/backend], e.g. mis/sobol,bsdf/random/obvhs.
+    /// Comma-separated methods strategy/sampler[/backend], e.g. mis/sobol,bsdf/random/obvhs;
+    /// strategy `mis-uncompensated` is `mis` drawing light samples by the map's luminance
+    /// (`--no-mis-compensation`), to chart what MIS compensation gains.
     #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = parse_method)]
     pub methods: Vec<Method>,
     /// Comma-separated sample counts per pixel, e.g. 1,4,16,64.
@@ -104,6 +107,9 @@ pub const CSV_COLUMNS: [&str; 14] = [
 pub struct Method {
     /// Light-gathering strategy.
     pub strategy: Strategy,
+    /// Under `mis`, light samples from the map's compensated distribution (false: its
+    /// luminance, strategy label `mis-uncompensated`); see [`Settings::compensate`].
+    pub compensate: bool,
     /// Sample generator.
     pub sampler: SamplerKind,
     /// Intersection backend; None is the first compiled.
@@ -113,7 +119,11 @@ pub struct Method {
 impl std::fmt::Display for Method {
     /// `strategy/sampler[/backend]`, the label of charts and CSVs.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}/{}", self.strategy, self.sampler)?;
+        if self.strategy == Strategy::Mis && !self.compensate {
+            write!(f, "{UNCOMPENSATED}/{}", self.sampler)?;
+        } else {
+            write!(f, "{}/{}", self.strategy, self.sampler)?;
+        }
         match self.backend {
             Some(b) => write!(f, "/{b}"),
             None => Ok(()),
@@ -134,9 +144,14 @@ impl std::str::FromStr for Method {
         if let Some(b) = backend {
             b.check_compiled()?;
         }
-        Ok(Method { strategy: parts[0].parse()?, sampler: parts[1].parse()?, backend })
+        let (strategy, compensate) =
+            if parts[0] == UNCOMPENSATED { (Strategy::Mis, false) } else { (parts[0].parse()?, true) };
+        Ok(Method { strategy, compensate, sampler: parts[1].parse()?, backend })
     }
 }
+
+/// The strategy name of `mis` without MIS compensation in `--methods`.
+const UNCOMPENSATED: &str = "mis-uncompensated";
 
 /// `--methods`' item parser.
 fn parse_method(text: &str) -> Result<Method> {
@@ -415,7 +430,14 @@ fn build_accels<'a>(job: &'a RenderJob, methods: &[Method]) -> Result<BTreeMap<B
 
 /// The job's settings for method `m` at `budget` and `seed`.
 fn settings_for(job: &RenderJob, m: &Method, budget: Budget, seed: u64) -> Settings {
-    Settings { strategy: m.strategy, sampler: m.sampler, seed, spp: budget.strata(m.sampler), ..job.settings.clone() }
+    Settings {
+        strategy: m.strategy,
+        compensate: m.compensate,
+        sampler: m.sampler,
+        seed,
+        spp: budget.strata(m.sampler),
+        ..job.settings.clone()
+    }
 }
 
 fn render_method(job: &RenderJob, acc: &dyn Accel, m: &Method, budget: Budget, seed: u64) -> Result<Progressive> {
@@ -648,4 +670,24 @@ pub fn output_files(dir: &Path) -> Vec<PathBuf> {
     .iter()
     .map(|f| dir.join(f))
     .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn uncompensated_mis_is_a_method_of_its_own_and_round_trips() {
+        let plain: Method = "mis-uncompensated/sobol/obvhs".parse().expect("parse");
+        assert_eq!((plain.strategy, plain.compensate, plain.sampler), (Strategy::Mis, false, SamplerKind::Sobol));
+        assert_eq!(plain.to_string(), "mis-uncompensated/sobol/obvhs");
+        let mis: Method = "mis/sobol".parse().expect("parse");
+        assert!(mis.compensate && mis != plain);
+        assert_eq!(mis.to_string(), "mis/sobol");
+        for text in ["env/random", "bsdf/halton"] {
+            let m: Method = text.parse().expect("parse");
+            assert_eq!(m.to_string(), text);
+        }
+        assert!("mis-uncompensated".parse::<Method>().is_err());
+    }
 }

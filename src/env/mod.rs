@@ -531,7 +531,8 @@ impl Environment {
     /// distribution's f64 CDFs ((W+1)·H + H + 1 entries).
     pub fn memory_bytes(&self) -> usize {
         let texels = self.texels.len() * std::mem::size_of::<Texel>() + self.compensated_pdf.len() * 4;
-        let one = ((self.width + 1) * self.height + self.height + 1) * 8 + self.height * 4 * std::mem::size_of::<usize>();
+        let one =
+            ((self.width + 1) * self.height + self.height + 1) * 8 + self.height * 4 * std::mem::size_of::<usize>();
         let dist = one * (self.dist.is_some() as usize + self.compensated.is_some() as usize);
         std::mem::size_of::<Self>() + texels + self.layout.memory_bytes() + dist
     }

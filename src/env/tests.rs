@@ -466,7 +466,11 @@ fn one_lookup_gives_the_radiance_and_pdf_of_separate_lookups() {
                 let (tx, ty) = m.texel(d, w, h);
                 let (l, pdf) = e.radiance_pdf(d);
                 assert_eq!(l, e.radiance(d));
-                assert_eq!(pdf.to_bits(), e.pdf_in_map_frame(Importance::Luminance, d, tx, ty).to_bits(), "{m} ({x}, {y})");
+                assert_eq!(
+                    pdf.to_bits(),
+                    e.pdf_in_map_frame(Importance::Luminance, d, tx, ty).to_bits(),
+                    "{m} ({x}, {y})"
+                );
                 checked += (pdf > 0.0) as usize;
             }
         }

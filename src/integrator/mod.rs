@@ -25,7 +25,7 @@ pub use path::{WorkItem, BYTES_PER_PATH};
 pub use rendered::{Accumulated, Progressive, RayCounts, Rendered};
 pub use settings::{all_cores, Budget, Settings, DEFAULT_MAX_DEPTH, MAX_PIXELS, PROGRESSIVE_STRATA};
 pub use strategy::{Gathering, Heuristic, Strategy};
-pub use tiles::{AfterBlock, BlockEnd, Flow, Progress, Work, BLOCK, BLOCK_SECONDS, TILE};
+pub use tiles::{AfterBlock, BlockEnd, Flow, Progress, Work, BATCH, BLOCK, BLOCK_SECONDS, TILE};
 
 use crate::accel::Accel;
 use crate::env::Environment;

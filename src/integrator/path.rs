@@ -229,7 +229,14 @@ impl<'a> Paths<'a> {
     }
 
     /// [`Paths::radiance`] with the thread's batch state.
-    fn radiance_with(&self, items: &[WorkItem], out: &mut [Rgb], rays: &mut RayCounts, live: &mut Live, scratch: &mut Scratch) {
+    fn radiance_with(
+        &self,
+        items: &[WorkItem],
+        out: &mut [Rgb],
+        rays: &mut RayCounts,
+        live: &mut Live,
+        scratch: &mut Scratch,
+    ) {
         self.camera_rays(items, live, out);
         rays.camera += live.len() as u64;
         self.trace_camera(live);
@@ -256,13 +263,8 @@ impl<'a> Paths<'a> {
         for (i, item) in items.iter().enumerate() {
             let mut sample = self.seq.start(item.y * s.width + item.x, item.sample);
             let u = self.seq.next_4d(&mut sample);
-            let dir = s.camera.direction_with(
-                self.half_tan,
-                item.x as f32 + u[0],
-                item.y as f32 + u[1],
-                s.width,
-                s.height,
-            );
+            let dir =
+                s.camera.direction_with(self.half_tan, item.x as f32 + u[0], item.y as f32 + u[1], s.width, s.height);
             let Some(ray) = finite_ray(s.camera.position, dir) else {
                 out[i] = Rgb::NAN;
                 continue;
@@ -341,7 +343,8 @@ impl<'a> Paths<'a> {
         }
         // 5. Shading points, the vertex-normal fetches of the whole batch together.
         shading.clear();
-        shading.extend(live.hit.iter().zip(&live.ray).map(|(h, r)| h.as_ref().and_then(|h| self.surfaces.at(h, r.dir))));
+        shading
+            .extend(live.hit.iter().zip(&live.ray).map(|(h, r)| h.as_ref().and_then(|h| self.surfaces.at(h, r.dir))));
         // 6. Light samples through the BRDF, BRDF samples, roulette; continuing paths compacted.
         shadow.clear();
         shadow_slot.clear();

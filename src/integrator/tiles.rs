@@ -29,7 +29,7 @@ pub const TILE: u32 = 16;
 
 /// Work items per call of the path layer: a whole number of camera packets, so that packets are
 /// the same runs of [`PACKET`] consecutive items of a tile whatever the batch.
-const BATCH: usize = 64 * PACKET;
+pub const BATCH: usize = 64 * PACKET;
 
 /// The most samples per pixel in one block: 64 keeps a block of a small image short enough to
 /// answer a signal at once and fills the path layer's batches ([`BATCH`] items are 4 samples

@@ -65,7 +65,7 @@ mod tests {
 
     #[test]
     fn equals_the_crates_sample_4d_bit_for_bit() {
-        let mut rng = crate::sampling::xorshift::XorShift64::new(0x50b0_1);
+        let mut rng = crate::sampling::xorshift::XorShift64::new(0x5_0b01);
         for k in 0..200_000u32 {
             let index = if k < 4096 { k } else { (rng.next_u64() % MAX_INDEX as u64) as u32 };
             let set = k % SETS;

@@ -31,8 +31,13 @@ impl Paths<'_> {
         for (item, l) in items.iter().zip(out.iter_mut()) {
             sampler.start(item.y * s.width + item.x, item.sample);
             let jitter = sampler.next_2d();
-            let dir =
-                s.camera.direction_with(self.half_tan, item.x as f32 + jitter.x, item.y as f32 + jitter.y, s.width, s.height);
+            let dir = s.camera.direction_with(
+                self.half_tan,
+                item.x as f32 + jitter.x,
+                item.y as f32 + jitter.y,
+                s.width,
+                s.height,
+            );
             *l = self.trace_one(Ray::new(s.camera.position, dir), &mut sampler, defect);
         }
     }
@@ -191,7 +196,9 @@ mod tests {
         let acc = accel::build(&scene, Backend::default()).expect("accel");
         let env = sky();
         let (w, h, spp) = (24, 24, 256);
-        for (strategy, compensate) in [(Strategy::Mis, true), (Strategy::Mis, false), (Strategy::Env, false), (Strategy::Bsdf, false)] {
+        for (strategy, compensate) in
+            [(Strategy::Mis, true), (Strategy::Mis, false), (Strategy::Env, false), (Strategy::Bsdf, false)]
+        {
             let camera = scene.camera(None, 1.0).expect("camera");
             let settings = Settings {
                 strategy,
@@ -259,7 +266,10 @@ mod tests {
                 let (parts, r) = split(chunk);
                 assert_eq!(r, rays, "{backend}: chunks of {chunk}");
                 assert!(
-                    whole.iter().zip(&parts).all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits)),
+                    whole
+                        .iter()
+                        .zip(&parts)
+                        .all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits)),
                     "{backend}: chunks of {chunk} changed a radiance"
                 );
             }
@@ -268,7 +278,11 @@ mod tests {
                 .iter()
                 .map(|&threads| {
                     let s = Settings { threads, ..settings.clone() };
-                    Integrator::new(&scene, acc.as_ref(), &env, s).expect("integrator").render(&|_, _| {}).expect("render").film
+                    Integrator::new(&scene, acc.as_ref(), &env, s)
+                        .expect("integrator")
+                        .render(&|_, _| {})
+                        .expect("render")
+                        .film
                 })
                 .collect();
             assert!(films[0] == films[1], "{backend}: the thread count changed the image");
