@@ -218,11 +218,6 @@ impl<'a> EmbreeAccel<'a> {
     }
 }
 
-fn exp() -> u32 {
-    static E: OnceLock<u32> = OnceLock::new();
-    *E.get_or_init(|| std::env::var("EMBRACE_EXP").ok().and_then(|v| v.parse().ok()).unwrap_or(0))
-}
-
 /// Embree's answer for one ray before the hit is refined.
 #[derive(Clone, Copy, Default)]
 struct RawHit {
@@ -252,38 +247,6 @@ impl EmbreeAccel<'_> {
             let ng = if own.dot(ng) < 0.0 { -ng } else { ng };
             Some(Hit { t, geom, prim, u, v, ng: ng.normalize_or_zero() })
         })
-    }
-
-    fn occluded16(&self, rays: &[Ray], out: &mut [bool]) {
-        let n = rays.len().min(16);
-        let mut valid = Valid16([0; 16]);
-        let mut r16 = sys::RTCRay16::default();
-        for (i, r) in rays.iter().take(n).enumerate() {
-            valid.0[i] = -1;
-            r16.org_x[i] = r.org.x;
-            r16.org_y[i] = r.org.y;
-            r16.org_z[i] = r.org.z;
-            r16.dir_x[i] = r.dir.x;
-            r16.dir_y[i] = r.dir.y;
-            r16.dir_z[i] = r.dir.z;
-            r16.tnear[i] = r.tnear;
-            r16.tfar[i] = r.tfar;
-            r16.mask[i] = u32::MAX;
-        }
-        // SAFETY: as for packet16: committed scene, 64-byte aligned valid mask and rays.
-        #[cfg(embree3)]
-        unsafe {
-            let mut ctx = Self::context(sys::RTCIntersectContextFlags_RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT);
-            sys::rtcOccluded16(valid.0.as_ptr(), self.scene, &mut ctx, &mut r16);
-        }
-        // SAFETY: as above, with Embree 4's default arguments.
-        #[cfg(embree4)]
-        unsafe {
-            sys::rtcOccluded16(valid.0.as_ptr(), self.scene, &mut r16, ptr::null_mut());
-        }
-        for (i, o) in out.iter_mut().take(n).enumerate() {
-            *o = r16.tfar[i] == f32::NEG_INFINITY;
-        }
     }
 
     fn packet16(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
@@ -346,25 +309,10 @@ impl Accel for EmbreeAccel<'_> {
         }
     }
 
-    fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
-        if exp() & 2 != 0 {
-            for (r, o) in rays.chunks(16).zip(out.chunks_mut(16)) {
-                self.occluded16(r, o);
-            }
-            return;
-        }
-        for (r, o) in rays.iter().zip(out.iter_mut()) {
-            *o = self.occluded(r);
-        }
-    }
-
     fn intersect_batch(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
-        if exp() & 1 != 0 {
-            for (r, o) in rays.chunks(16).zip(out.chunks_mut(16)) {
-                self.packet16(r, o);
-            }
-            return;
-        }
+        // Single-ray traversal: 16-wide incoherent packets (rtcIntersect16) gave 29-32 % of the
+        // raw rate against 48-49 % (2 alternating rounds of `embrace bench` on the 1M mesh, 1
+        // thread), and rtcOccluded16 for shadow rays no gain (47-51 %), so neither is used.
         // All of a chunk's traversals first, then all of its hit refinements: each refinement
         // reads the hit triangle's indices and vertices from the scene's arrays (cache misses
         // on a large mesh), and apart from the traversals those loads are in flight together.
