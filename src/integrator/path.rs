@@ -172,11 +172,12 @@ pub const BYTES_PER_PATH: usize = std::mem::size_of::<u32>()
     + std::mem::size_of::<Rgb>()
     + std::mem::size_of::<bool>();
 
-/// A ray from data that may be broken (a camera or mesh with non-finite values): None unless
-/// every component is finite, so that no non-finite ray reaches a backend (Embree aborts on one).
+/// Whether a backend may trace `ray` (a camera or mesh with broken values can make one it may
+/// not: Embree aborts on a non-finite ray). A path that makes such a ray ends there with NaN
+/// radiance, which the tile layer counts as an invalid sample.
 #[inline]
-fn finite_ray(org: Vec3, dir: Vec3) -> Option<Ray> {
-    (org.is_finite() && dir.is_finite()).then(|| Ray::new(org, dir))
+fn traceable(ray: &Ray) -> bool {
+    ray.org.is_finite() && ray.dir.is_finite()
 }
 
 impl<'a> Paths<'a> {
@@ -265,10 +266,11 @@ impl<'a> Paths<'a> {
             let u = self.seq.next_4d(&mut sample);
             let dir =
                 s.camera.direction_with(self.half_tan, item.x as f32 + u[0], item.y as f32 + u[1], s.width, s.height);
-            let Some(ray) = finite_ray(s.camera.position, dir) else {
+            let ray = Ray::new(s.camera.position, dir);
+            if !traceable(&ray) {
                 out[i] = Rgb::NAN;
                 continue;
-            };
+            }
             live.slot.push(i as u32);
             live.sample.push(sample);
             live.ray.push(ray);
@@ -357,9 +359,14 @@ impl<'a> Paths<'a> {
             let beta = live.beta[i];
             if let Some(es) = &light[i] {
                 if let Some((ray, l)) = self.direct(sh, wo, es) {
-                    shadow.push(ray);
-                    shadow_slot.push(live.slot[i]);
-                    shadow_radiance.push(beta * l);
+                    if traceable(&ray) {
+                        shadow.push(ray);
+                        shadow_slot.push(live.slot[i]);
+                        shadow_radiance.push(beta * l);
+                    } else {
+                        out[live.slot[i] as usize] = Rgb::NAN;
+                        continue;
+                    }
                 }
             }
             let Some(bs) = sh.phong.sample_2d(wo, Vec2::new(u[i][2], u[i][3])) else { continue };
@@ -377,7 +384,11 @@ impl<'a> Paths<'a> {
                 }
                 beta /= survive;
             }
-            let Some(ray) = finite_ray(sh.p + sh.ng * self.eps, wi) else { continue };
+            let ray = Ray::new(sh.p + sh.ng * self.eps, wi);
+            if !traceable(&ray) {
+                out[live.slot[i] as usize] = Rgb::NAN;
+                continue;
+            }
             live.keep(i, kept);
             live.ray[kept] = ray;
             live.beta[kept] = beta;
@@ -397,8 +408,8 @@ impl<'a> Paths<'a> {
         }
     }
 
-    /// The light sample's shadow ray and the radiance it brings (before β) when unblocked,
-    /// weighted for the strategy; None when it cannot contribute.
+    /// The light sample's shadow ray (not yet checked: [`traceable`]) and the radiance it brings
+    /// (before β) when unblocked, weighted for the strategy; None when it cannot contribute.
     #[inline]
     fn direct(&self, sh: &ShadingPoint, wo: Vec3, es: &EnvSample) -> Option<(Ray, Rgb)> {
         if es.pdf <= 0.0 || es.dir.dot(sh.ng) <= 0.0 {
@@ -410,8 +421,7 @@ impl<'a> Paths<'a> {
             return None;
         }
         let w = self.gather.light_weight(es.pdf, bsdf_pdf);
-        let ray = finite_ray(sh.p + sh.ng * self.eps, es.dir)?;
-        Some((ray, f * wi.z * es.radiance * (w / es.pdf)))
+        Some((Ray::new(sh.p + sh.ng * self.eps, es.dir), f * wi.z * es.radiance * (w / es.pdf)))
     }
 }
 
