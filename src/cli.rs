@@ -203,10 +203,7 @@ struct InfoArgs {
 
 /// Runs the command line and returns the process exit code.
 pub fn main() -> i32 {
-    std::panic::set_hook(Box::new(|info| {
-        eprintln!("embrace: internal error: {info}");
-        std::process::exit(1);
-    }));
+    crate::error::install_panic_hook();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {

@@ -37,3 +37,54 @@ impl Error {
 
 /// Result with [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;
+
+thread_local! {
+    /// Depth of [`catch_input`] calls on this thread: while > 0, the CLI's panic hook is silent.
+    static CATCHING: std::cell::Cell<u32> = const { std::cell::Cell::new(0) };
+    /// Where the last caught panic happened (set by the hook), for the error message.
+    static LOCATION: std::cell::RefCell<Option<String>> = const { std::cell::RefCell::new(None) };
+}
+
+/// Runs `f`, a loader of `path`; a panic inside it — a dependency's bug that malformed input
+/// triggers — becomes the input error "PATH: `what`: the panic's message" rather than a crash.
+///
+/// Loaders only: the code inside must run on this thread (a panic on another thread is not
+/// caught here), and must not leave shared state half-updated.
+pub fn catch_input<T>(path: &Path, what: &str, f: impl FnOnce() -> Result<T>) -> Result<T> {
+    CATCHING.with(|c| c.set(c.get() + 1));
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    CATCHING.with(|c| c.set(c.get() - 1));
+    result.unwrap_or_else(|payload| {
+        let text = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("a library failed on this file");
+        let text = text.split_whitespace().collect::<Vec<_>>().join(" ");
+        let at = LOCATION.with(|l| l.borrow_mut().take()).map(|l| format!(" (at {l})")).unwrap_or_default();
+        Err(Error::file(path, format!("{what}: {text}{at}")))
+    })
+}
+
+/// The CLI's panic hook (SPEC section 6: never exit 101): a panic inside [`catch_input`] prints
+/// nothing (it becomes an input error, exit 2); any other prints "embrace: internal error: …" and
+/// exits 1 from the hook, before unwinding.
+pub fn install_panic_hook() {
+    std::panic::set_hook(Box::new(|info| {
+        if CATCHING.with(|c| c.get()) > 0 {
+            let at = info.location().map(|l| format!("{}:{}", crate_relative(l.file()), l.line()));
+            LOCATION.with(|l| *l.borrow_mut() = at);
+            return;
+        }
+        eprintln!("embrace: internal error: {info}");
+        std::process::exit(1);
+    }));
+}
+
+/// "gltf-json-1.4.1/src/mesh.rs" for a file in cargo's registry (no home folder in messages).
+fn crate_relative(file: &str) -> &str {
+    match file.split_once("/registry/src/") {
+        Some((_, rest)) => rest.split_once('/').map_or(rest, |(_, krate)| krate),
+        None => file,
+    }
+}

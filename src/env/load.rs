@@ -1,9 +1,12 @@
 //! Reading environment images: Radiance `.hdr` (RGBE, via `image`) and OpenEXR (via `exr`).
 //!
 //! Every failure is an [`Error::Input`] naming the file, because a bad map is the user's input,
-//! and the CLI turns that into exit 2 with that one line.
+//! and the CLI turns that into exit 2 with that one line. That includes a panic inside a decoder
+//! on a malformed file, caught here ([`catch_input`]); so that it happens on this thread, OpenEXR
+//! blocks are decompressed on this thread too, not on `exr`'s own pool, whose worker threads
+//! would abort the process on a panic.
 
-use crate::error::{Error, Result};
+use crate::error::{catch_input, Error, Result};
 use crate::Rgb;
 use std::io::BufReader;
 use std::path::Path;
@@ -48,7 +51,11 @@ pub fn read_image(path: &Path) -> Result<Image> {
     if meta.len() == 0 {
         return Err(Error::file(path, "file is empty"));
     }
-    let image = if ext == "hdr" { read_hdr(path)? } else { read_exr(path)? };
+    let image = if ext == "hdr" {
+        catch_input(path, "not a readable Radiance .hdr file", || read_hdr(path))?
+    } else {
+        catch_input(path, "not a readable OpenEXR file", || read_exr(path))?
+    };
     if image.width == 0 || image.height == 0 {
         return Err(Error::file(path, format!("image has no texels ({}×{})", image.width, image.height)));
     }
@@ -104,18 +111,25 @@ fn read_exr(path: &Path) -> Result<Image> {
     for h in meta.headers.iter() {
         check_size(path, h.layer_size.0 as u64, h.layer_size.1 as u64)?;
     }
-    let image = exr::prelude::read_first_rgba_layer_from_file(
-        path,
-        |size, _| Image { width: size.0, height: size.1, texels: vec![Rgb::ZERO; size.0 * size.1] },
-        // Alpha is ignored: an environment is radiance, not a layer to composite.
-        |img: &mut Image, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
-            let i = pos.1 * img.width + pos.0;
-            if let Some(t) = img.texels.get_mut(i) {
-                *t = Rgb::new(r, g, b);
-            }
-        },
-    )
-    .map_err(|e| Error::file(path, format!("cannot decode OpenEXR data: {e}")))?;
+    use exr::prelude::traits::{ReadChannels as _, ReadLayers as _};
+    let image = exr::prelude::read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgba_channels(
+            |size, _| Image { width: size.0, height: size.1, texels: vec![Rgb::ZERO; size.0 * size.1] },
+            // Alpha is ignored: an environment is radiance, not a layer to composite.
+            |img: &mut Image, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+                let i = pos.1 * img.width + pos.0;
+                if let Some(t) = img.texels.get_mut(i) {
+                    *t = Rgb::new(r, g, b);
+                }
+            },
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .non_parallel()
+        .from_file(path)
+        .map_err(|e| Error::file(path, format!("cannot decode OpenEXR data: {e}")))?;
     Ok(image.layer_data.channel_data.pixels)
 }
 
