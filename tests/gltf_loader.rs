@@ -198,12 +198,15 @@ fn shared_assets_load_when_present() {
         ("Duck.glb", 4212),
         ("Suzanne/Suzanne.gltf", 3936),
         ("DamagedHelmet.glb", 15452),
-        ("2CylinderEngine/2CylinderEngine.gltf", 121_496),
+        // 121 496 in the file, 11 160 of them of zero area (dropped, with a warning).
+        ("2CylinderEngine/2CylinderEngine.gltf", 110_336),
         ("lucy_100k.glb", 100_000),
     ] {
         let s = Scene::load(&base.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
         assert_eq!(s.triangle_count(), tris, "{f}");
     }
+    let engine = Scene::load(&base.join("2CylinderEngine/2CylinderEngine.gltf")).expect("engine");
+    assert_eq!(engine.warnings, ["dropped 11160 zero-area triangle(s), which can never be hit"]);
     let bunny = Scene::load(&base.join("bunny_3k.glb")).expect("bunny");
     assert!(bunny.meshes[0].normals.is_none(), "bunny_3k has no NORMAL: geometric normals are used");
 }

@@ -544,15 +544,24 @@ fn case5_degenerate_triangles() {
         positions.extend([[-x, 1.0, z], [-x, 1.0, z], [-x + 0.2, 1.1, z]]);
         indices.extend((0..9).map(|k| base + k));
     }
-    let normals = Some(positions.iter().map(|_| [0.0, 1.0, 0.0]).collect());
+    let normals: Vec<[f32; 3]> = positions.iter().map(|_| [0.0, 1.0, 0.0]).collect();
     let rho = 0.5;
-    let (_dir, scene) = load(&SceneSpec {
-        meshes: vec![ground(Vec3::ZERO, 1.5, 0), MeshData { positions, normals, indices, material: 0 }],
+    let degenerate = MeshData { positions, normals: Some(normals), indices, material: 0 };
+    let (_dir, mut scene) = load(&SceneSpec {
+        meshes: vec![ground(Vec3::ZERO, 1.5, 0), degenerate.clone()],
         materials: vec![MaterialData::phong("diffuse", [rho; 3], [0.0; 3], 0.0)],
         camera: Some((Vec3::new(0.0, 2.0, 0.0), Vec3::ZERO, 40.0)),
         environment: None,
     });
-    assert_eq!(scene.triangle_count(), 2 + 48, "the loader must keep the degenerate triangles");
+    // The loader drops the zero-area ones (the collinear corners round to a tiny non-zero area);
+    // the backends must cope with all of them, so they go back in by hand.
+    let kept = scene.triangle_count();
+    assert_eq!(scene.warnings, [format!("dropped {} zero-area triangle(s), which can never be hit", 2 + 48 - kept)]);
+    let as_vec3 = |v: &[[f32; 3]]| v.iter().map(|p| Vec3::from(*p)).collect::<Vec<_>>();
+    let tris = degenerate.indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+    let normals = degenerate.normals.as_deref().map(as_vec3);
+    scene.meshes.push(embrace::scene::Mesh::new(as_vec3(&degenerate.positions), tris, normals, 0));
+    assert_eq!(scene.triangle_count(), kept + 48);
     let env = Environment::uniform(Rgb::ONE);
     for backend in accel::COMPILED {
         let acc = accel::build(&scene, Some(backend)).expect("accel");

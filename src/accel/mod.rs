@@ -32,7 +32,22 @@ impl Ray {
     pub fn new(org: Vec3, dir: Vec3) -> Self {
         Ray { org, dir, tnear: 0.0, tfar: f32::INFINITY }
     }
+
+    /// Whether a backend may trace it: every origin and direction component within ±[`RAY_LIMIT`]
+    /// (so finite), and tnear, tfar not NaN — Embree's own `ray.valid()`, which Debian's build
+    /// asserts (aborting the process) on every ray.
+    #[inline]
+    pub fn is_valid(&self) -> bool {
+        let limit = Vec3::splat(RAY_LIMIT);
+        self.org.abs().cmple(limit).all()
+            && self.dir.abs().cmple(limit).all()
+            && !self.tnear.is_nan()
+            && !self.tfar.is_nan()
+    }
 }
+
+/// Embree's `FLT_LARGE`: the largest ray origin or direction component it accepts.
+pub const RAY_LIMIT: f32 = 1.844e18;
 
 /// The closest hit: p = (1 − u − v)·v0 + u·v1 + v·v2 of triangle `prim` of mesh `geom`.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -1,22 +1,42 @@
-//! glTF 2.0 loading (`.gltf` with external or `data:` buffers, and `.glb`).
+//! glTF 2.0 loading (`.gltf` with external or `data:` buffers, and `.glb`), with the validation
+//! that keeps every later stage finite (issue 12).
+//!
+//! What a file may not contain (an input error, exit 2, naming the file and the mesh, primitive
+//! and accessor, or the node): accessor data that is not finite (POSITION, NORMAL, TANGENT, and
+//! the TEXCOORD set a material samples), of the wrong type, or beyond its buffer; an index out
+//! of range; a non-finite transform on a node with a mesh or a camera; a camera whose transform is
+//! singular or whose yfov is not in (0, π); a vertex or camera beyond ±[`MAX_COORDINATE`] once
+//! placed in the world; a node reached twice (glTF nodes form trees).
+//!
+//! What is dropped instead, with one warning giving the count: zero-area triangles. They can
+//! never be hit, real assets have some, and a node scaled to zero (a common way to hide one)
+//! makes all of its triangles zero-area. A singular mesh transform that flattens a mesh into a
+//! plane keeps its triangles and uses their geometric normals, which are exact for a flat mesh.
+//!
+//! Dependency panics on malformed files (gltf-json's validation indexes accessors unchecked)
+//! are caught at [`load`] and become input errors; the attribute indices that validation trusts
+//! are checked first, so the known case does not panic at all.
 
+use std::io::BufReader;
 use std::path::Path;
 
 use glam::{Mat3, Mat4, Vec2, Vec3};
+use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::Mode;
 use serde::Deserialize;
 
-use super::{Camera, EnvironmentRef, Mesh, Scene};
+use super::{Camera, EnvironmentRef, Mesh, Scene, MAX_COORDINATE};
 use crate::bsdf::texture::{Texture, Wrap};
 use crate::bsdf::{Material, TextureRef};
-use crate::error::{Error, Result};
+use crate::error::{catch_input, Error, Result};
 
 /// Extensions whose absence would change what the file means; we implement none of them, so a
 /// file that *requires* any is refused rather than rendered wrongly.
 const SUPPORTED_REQUIRED: &[&str] = &[];
 
-/// Deeper node hierarchies than this are treated as malformed (guards against cycles).
-const MAX_DEPTH: usize = 256;
+/// The most elements one accessor may have: what the obvhs backend can index (2^27 triangles),
+/// and a bound on what a corrupt count can make us allocate.
+const MAX_ELEMENTS: usize = 1 << 27;
 
 #[derive(Deserialize)]
 struct PhongExtras {
@@ -43,110 +63,88 @@ struct RootExtras {
     environment: Option<EnvironmentExtras>,
 }
 
-pub(super) fn load(path: &Path) -> Result<Scene> {
-    let (doc, buffers, images) = gltf::import(path).map_err(|e| Error::file(path, describe(&e)))?;
+type Import = (gltf::Document, Vec<gltf::buffer::Data>, Vec<gltf::image::Data>);
 
+/// Loads a scene; a panic inside the glTF or image decoders is an input error about the file.
+pub(super) fn load(path: &Path) -> Result<Scene> {
+    catch_input(path, "invalid glTF", || load_checked(path))
+}
+
+fn load_checked(path: &Path) -> Result<Scene> {
+    let (doc, buffers, images) = import(path)?;
     let unsupported: Vec<&str> = doc.extensions_required().filter(|e| !SUPPORTED_REQUIRED.contains(e)).collect();
     if !unsupported.is_empty() {
         return Err(Error::file(path, format!("requires unsupported glTF extension(s): {}", unsupported.join(", "))));
     }
-
     let mut warnings = Vec::new();
-    let mut materials = Vec::with_capacity(doc.materials().len() + 1);
-    for (i, m) in doc.materials().enumerate() {
-        let name = m.name().map(str::to_owned).unwrap_or_else(|| format!("material {i}"));
-        let (mat, warn) = material(path, &name, &m)?;
-        if let Some(w) = warn {
-            warnings.push(w);
-        }
-        materials.push(mat);
-    }
-    let default_material = materials.len() as u32;
-    let mut uses_default = false;
-
+    let mut materials = materials(path, &doc, &mut warnings)?;
     let gscene =
         doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| Error::file(path, "has no scene"))?;
-
-    let mut meshes = Vec::new();
-    let mut cameras = Vec::new();
-    let mut stack: Vec<(gltf::Node, Mat4, usize)> = gscene.nodes().map(|n| (n, Mat4::IDENTITY, 0)).collect();
-    stack.reverse();
-    while let Some((node, parent, depth)) = stack.pop() {
-        if depth > MAX_DEPTH {
-            return Err(Error::file(path, "node hierarchy is deeper than 256 levels (a cycle?)"));
-        }
-        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
-        if !world.is_finite() {
-            return Err(Error::file(path, format!("node {} has a non-finite transform", node.index())));
-        }
-        if let Some(cam) = node.camera() {
-            if let gltf::camera::Projection::Perspective(p) = cam.projection() {
-                let name =
-                    node.name().or(cam.name()).map(str::to_owned).unwrap_or_else(|| format!("node {}", node.index()));
-                cameras.push((name, Camera::from_world(&world, p.yfov())));
-            }
-        }
-        if let Some(mesh) = node.mesh() {
-            for prim in mesh.primitives() {
-                let material_index = prim.material().index().map(|i| i as u32).unwrap_or_else(|| {
-                    uses_default = true;
-                    default_material
-                });
-                let needs_uv = materials
-                    .get(material_index as usize)
-                    .and_then(|m: &Material| m.base_color_texture)
-                    .map(|t| t.tex_coord);
-                meshes.push(primitive(path, &mesh, &prim, &buffers, &world, material_index, needs_uv)?);
-            }
-        }
-        let children: Vec<_> = node.children().collect();
-        for c in children.into_iter().rev() {
-            stack.push((c, world, depth + 1));
-        }
-    }
-    if uses_default {
+    let loader = Loader { path, buffers: &buffers, materials: &materials };
+    let found = loader.walk(&gscene, doc.nodes().len())?;
+    if found.uses_default {
         // glTF 2.0 §3.9.6: the default material is baseColor 1, metallic 1, roughness 1.
         let (m, _) = Material::from_metallic_roughness("default", [1.0; 4], 1.0, 1.0)?;
         materials.push(m);
     }
-
-    let triangles: usize = meshes.iter().map(|m| m.indices.len()).sum();
-    if triangles == 0 {
-        return Err(Error::file(path, "contains no triangles in its default scene"));
+    if found.dropped > 0 {
+        warnings.push(format!("dropped {} zero-area triangle(s), which can never be hit", found.dropped));
     }
-    let mut lo = Vec3::splat(f32::INFINITY);
-    let mut hi = Vec3::splat(f32::NEG_INFINITY);
-    for m in &meshes {
-        for p in &m.positions {
-            lo = lo.min(*p);
-            hi = hi.max(*p);
-        }
+    if found.meshes.iter().all(|m| m.indices.is_empty()) {
+        return Err(Error::file(path, "contains no triangles (of non-zero area) in its default scene"));
     }
-
-    // Decode only the textures some material samples; their indices are renumbered densely.
-    let mut textures = Vec::new();
-    let mut remap = std::collections::HashMap::new();
-    for m in materials.iter_mut() {
-        if let Some(t) = m.base_color_texture.as_mut() {
-            let next = remap.len();
-            let slot = *remap.entry(t.index).or_insert(next);
-            if slot == textures.len() {
-                textures.push(texture(path, &doc, &images, t.index)?);
-            }
-            t.index = slot;
-        }
-    }
+    let bounds = bounds(&found.meshes);
+    let textures = textures(path, &doc, &images, &mut materials)?;
     let environment = root_environment(path, &doc)?;
     Ok(Scene {
         path: path.to_path_buf(),
-        meshes,
+        meshes: found.meshes,
         materials,
         textures,
-        cameras,
-        bounds: (lo, hi),
+        cameras: found.cameras,
+        bounds,
         environment,
         warnings,
     })
+}
+
+/// Reads the file, checks the indices that gltf-json's validation would follow unchecked, then
+/// validates it and reads its buffers and images.
+fn import(path: &Path) -> Result<Import> {
+    let gltf_err = |e: gltf::Error| Error::file(path, describe(&e));
+    let file = std::fs::File::open(path).map_err(|e| Error::file(path, format!("cannot read: {e}")))?;
+    let gltf::Gltf { document, blob } =
+        gltf::Gltf::from_reader_without_validation(BufReader::new(file)).map_err(gltf_err)?;
+    let json = document.into_json();
+    check_attribute_indices(path, &json)?;
+    let document = gltf::Document::from_json(json).map_err(gltf_err)?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    let buffers = gltf::import_buffers(&document, Some(base), blob).map_err(gltf_err)?;
+    let images = gltf::import_images(&document, Some(base), &buffers).map_err(gltf_err)?;
+    Ok((document, buffers, images))
+}
+
+/// gltf-json 1.4.1 indexes `accessors` with each primitive's POSITION before it checks the index
+/// (mesh.rs:151), so an out-of-range one panics inside validation: refuse it here first.
+fn check_attribute_indices(path: &Path, json: &gltf::json::Root) -> Result<()> {
+    let count = json.accessors.len();
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            for (semantic, index) in &prim.attributes {
+                if index.value() >= count {
+                    return Err(Error::file(
+                        path,
+                        format!(
+                            "invalid glTF: mesh {m} primitive {p}: attribute {} names accessor {}, but there are {count}",
+                            semantic.to_string(),
+                            index.value()
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 fn describe(e: &gltf::Error) -> String {
@@ -159,6 +157,18 @@ fn describe(e: &gltf::Error) -> String {
         }
         other => format!("cannot load glTF: {other}"),
     }
+}
+
+/// The file's materials, in order (the default material is appended later if a primitive needs it).
+fn materials(path: &Path, doc: &gltf::Document, warnings: &mut Vec<String>) -> Result<Vec<Material>> {
+    let mut out = Vec::with_capacity(doc.materials().len() + 1);
+    for (i, m) in doc.materials().enumerate() {
+        let name = m.name().map(str::to_owned).unwrap_or_else(|| format!("material {i}"));
+        let (mat, warn) = material(path, &name, &m)?;
+        warnings.extend(warn);
+        out.push(mat);
+    }
+    Ok(out)
 }
 
 fn material(path: &Path, name: &str, m: &gltf::Material) -> Result<(Material, Option<String>)> {
@@ -184,6 +194,39 @@ fn material(path: &Path, name: &str, m: &gltf::Material) -> Result<(Material, Op
         mat.base_color_texture = Some(TextureRef { index: info.texture().index(), tex_coord: info.tex_coord() });
     }
     Ok((mat, warn))
+}
+
+/// The world box of every vertex (finite: every vertex was checked against [`MAX_COORDINATE`]).
+fn bounds(meshes: &[Mesh]) -> (Vec3, Vec3) {
+    let mut lo = Vec3::splat(f32::INFINITY);
+    let mut hi = Vec3::splat(f32::NEG_INFINITY);
+    for p in meshes.iter().flat_map(|m| &m.positions) {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
+    }
+    (lo, hi)
+}
+
+/// Decodes only the textures some material samples; their indices are renumbered densely.
+fn textures(
+    path: &Path,
+    doc: &gltf::Document,
+    images: &[gltf::image::Data],
+    materials: &mut [Material],
+) -> Result<Vec<Texture>> {
+    let mut textures = Vec::new();
+    let mut remap = std::collections::HashMap::new();
+    for m in materials.iter_mut() {
+        if let Some(t) = m.base_color_texture.as_mut() {
+            let next = remap.len();
+            let slot = *remap.entry(t.index).or_insert(next);
+            if slot == textures.len() {
+                textures.push(texture(path, doc, images, t.index)?);
+            }
+            t.index = slot;
+        }
+    }
+    Ok(textures)
 }
 
 fn texture(path: &Path, doc: &gltf::Document, images: &[gltf::image::Data], index: usize) -> Result<Texture> {
@@ -224,78 +267,311 @@ fn texture(path: &Path, doc: &gltf::Document, images: &[gltf::image::Data], inde
     Err(Error::file(path, format!("texture {index}: pixel format {:?} is not supported", img.format)))
 }
 
-fn primitive(
-    path: &Path,
-    mesh: &gltf::Mesh,
-    prim: &gltf::Primitive,
-    buffers: &[gltf::buffer::Data],
-    world: &Mat4,
-    material: u32,
-    uv_set: Option<u32>,
-) -> Result<Mesh> {
-    let what = || {
-        format!(
-            "mesh {} primitive {}",
-            mesh.name().map_or_else(|| mesh.index().to_string(), |n| format!("\"{n}\"")),
-            prim.index()
-        )
-    };
-    if prim.mode() != Mode::Triangles {
-        return Err(Error::file(
-            path,
-            format!("{}: primitive mode {:?} is not supported (only TRIANGLES)", what(), prim.mode()),
-        ));
+/// What the walk over the node tree gathers.
+#[derive(Default)]
+struct Gathered {
+    meshes: Vec<Mesh>,
+    cameras: Vec<(String, Camera)>,
+    /// Some primitive has no material (the glTF default material is then appended).
+    uses_default: bool,
+    /// Zero-area triangles dropped.
+    dropped: usize,
+}
+
+/// The file being read, and what every primitive needs of it.
+struct Loader<'a> {
+    path: &'a Path,
+    buffers: &'a [gltf::buffer::Data],
+    /// The file's own materials; index `len()` is the default material.
+    materials: &'a [Material],
+}
+
+/// A node and its world matrix.
+struct Placed<'a> {
+    node: gltf::Node<'a>,
+    world: Mat4,
+}
+
+impl<'a> Placed<'a> {
+    /// `node` under a parent whose world matrix is `parent`.
+    fn new(node: gltf::Node<'a>, parent: Mat4) -> Self {
+        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        Placed { node, world }
     }
-    let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
-    let positions: Vec<Vec3> = reader
-        .read_positions()
-        .ok_or_else(|| Error::file(path, format!("{}: has no POSITION attribute", what())))?
-        .map(|p| world.transform_point3(Vec3::from(p)))
-        .collect();
-    if positions.iter().any(|p| !p.is_finite()) {
-        return Err(Error::file(path, format!("{}: non-finite vertex positions", what())));
+
+    /// "node N" or "node N \"name\"".
+    fn name(&self) -> String {
+        match self.node.name() {
+            Some(n) => format!("node {} \"{n}\"", self.node.index()),
+            None => format!("node {}", self.node.index()),
+        }
     }
-    let n = positions.len();
-    let flat: Vec<u32> = match reader.read_indices() {
-        Some(ix) => ix.into_u32().collect(),
-        None => (0..n as u32).collect(),
-    };
-    if !flat.len().is_multiple_of(3) {
-        return Err(Error::file(path, format!("{}: {} indices is not a multiple of 3", what(), flat.len())));
+}
+
+/// One primitive's name in messages: mesh (index or name) and primitive index.
+struct PrimName<'a>(&'a gltf::Mesh<'a>, &'a gltf::Primitive<'a>);
+
+impl std::fmt::Display for PrimName<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0.name() {
+            Some(n) => write!(f, "mesh \"{n}\" primitive {}", self.1.index()),
+            None => write!(f, "mesh {} primitive {}", self.0.index(), self.1.index()),
+        }
     }
-    if let Some(bad) = flat.iter().find(|&&i| i as usize >= n) {
-        return Err(Error::file(path, format!("{}: index {bad} is out of range ({n} vertices)", what())));
-    }
-    // A mirroring transform turns counter-clockwise faces clockwise: swap two corners so that the
-    // geometric normal keeps pointing outward, as the glTF spec asks.
-    let mirrored = Mat3::from_mat4(*world).determinant() < 0.0;
-    let indices: Vec<[u32; 3]> =
-        flat.chunks_exact(3).map(|c| if mirrored { [c[0], c[2], c[1]] } else { [c[0], c[1], c[2]] }).collect();
-    let normal_matrix = Mat3::from_mat4(*world).inverse().transpose();
-    let normals = match reader.read_normals() {
-        Some(it) => {
-            let v: Vec<Vec3> = it.map(|q| (normal_matrix * Vec3::from(q)).normalize_or_zero()).collect();
-            if v.len() != n {
-                return Err(Error::file(path, format!("{}: {} normals for {n} positions", what(), v.len())));
+}
+
+impl Loader<'_> {
+    /// Visits the scene's node trees depth-first, in file order.
+    fn walk(&self, scene: &gltf::Scene, node_count: usize) -> Result<Gathered> {
+        let mut out = Gathered::default();
+        let mut seen = vec![false; node_count];
+        let mut stack: Vec<Placed> = scene.nodes().map(|node| Placed::new(node, Mat4::IDENTITY)).collect();
+        stack.reverse();
+        while let Some(at) = stack.pop() {
+            // Also ends cycles, and the exponential blow-up of a node listed many times below another.
+            match seen.get_mut(at.node.index()) {
+                Some(s) if !*s => *s = true,
+                _ => {
+                    return Err(Error::file(
+                        self.path,
+                        format!("{} is reached twice (glTF nodes form trees)", at.name()),
+                    ))
+                }
             }
-            Some(v)
+            self.node(&at, &mut out)?;
+            for node in at.node.children().collect::<Vec<_>>().into_iter().rev() {
+                stack.push(Placed::new(node, at.world));
+            }
         }
-        None => None,
-    };
-    let mut out = Mesh::new(positions, indices, normals, material);
-    if let Some(set) = uv_set {
-        let uvs: Vec<Vec2> = reader
-            .read_tex_coords(set)
-            .ok_or_else(|| Error::file(path, format!("{}: material needs TEXCOORD_{set}, which is missing", what())))?
-            .into_f32()
-            .map(Vec2::from)
-            .collect();
-        if uvs.len() != n {
-            return Err(Error::file(path, format!("{}: {} texture coordinates for {n} positions", what(), uvs.len())));
-        }
-        out.uvs = Some(uvs);
+        Ok(out)
     }
-    Ok(out)
+
+    /// The camera and mesh a node carries.
+    fn node(&self, at: &Placed, out: &mut Gathered) -> Result<()> {
+        if (at.node.camera().is_some() || at.node.mesh().is_some()) && !at.world.is_finite() {
+            return Err(Error::file(self.path, format!("{} has a non-finite transform", at.name())));
+        }
+        if let Some(cam) = at.node.camera() {
+            out.cameras.extend(self.camera(at, &cam)?);
+        }
+        if let Some(mesh) = at.node.mesh() {
+            for prim in mesh.primitives() {
+                self.primitive(&mesh, &prim, at, out)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// A perspective camera (orthographic ones are not modelled and skipped).
+    fn camera(&self, at: &Placed, cam: &gltf::Camera) -> Result<Option<(String, Camera)>> {
+        let gltf::camera::Projection::Perspective(p) = cam.projection() else { return Ok(None) };
+        let fail =
+            |what: String| Err(Error::file(self.path, format!("{} (camera {}): {what}", at.name(), cam.index())));
+        let yfov = p.yfov();
+        if !(yfov > 0.0 && yfov < std::f32::consts::PI) {
+            return fail(format!("yfov {yfov} is not in (0, π)"));
+        }
+        let det = Mat3::from_mat4(at.world).determinant();
+        if !det.is_normal() {
+            return fail("the camera's transform is singular (a zero scale?), so it has no viewing frame".into());
+        }
+        let camera = Camera::from_world(&at.world, yfov);
+        if camera.position.abs().max_element() > MAX_COORDINATE {
+            return fail(format!("position {} is beyond ±{MAX_COORDINATE:e}", camera.position));
+        }
+        let name =
+            at.node.name().or(cam.name()).map(str::to_owned).unwrap_or_else(|| format!("node {}", at.node.index()));
+        Ok(Some((name, camera)))
+    }
+
+    /// Checks one accessor before the gltf reader reads it: its type, its count, and that its
+    /// data lies inside its buffer view and buffer (the reader would otherwise return nothing,
+    /// or index past them). `label` names it in messages.
+    fn accessor(
+        &self,
+        prim: &PrimName,
+        label: &str,
+        a: &gltf::Accessor,
+        kind: (Dimensions, &[DataType]),
+    ) -> Result<()> {
+        let fail = |what: String| Err(Error::file(self.path, format!("{prim}: {label}: {what}")));
+        let (dims, types) = kind;
+        if a.dimensions() != dims || !types.contains(&a.data_type()) {
+            return fail(format!("is {:?} of {:?}, expected {dims:?} of {types:?}", a.dimensions(), a.data_type()));
+        }
+        let count = a.count();
+        if count == 0 || count > MAX_ELEMENTS {
+            return fail(format!("count {count} is not in 1..={MAX_ELEMENTS}"));
+        }
+        let Some(view) = a.view() else { return Ok(()) };
+        let stride = view.stride().unwrap_or(a.size());
+        let end =
+            stride.checked_mul(count - 1).and_then(|n| n.checked_add(a.offset())).and_then(|n| n.checked_add(a.size()));
+        if end.is_none_or(|e| e > view.length()) {
+            return fail(format!("{count} elements run past the end of buffer view {}", view.index()));
+        }
+        let have = self.buffers.get(view.buffer().index()).map_or(0, |b| b.len());
+        if view.offset().checked_add(view.length()).is_none_or(|e| e > have) {
+            return fail(format!("buffer view {} runs past the end of buffer {}", view.index(), view.buffer().index()));
+        }
+        Ok(())
+    }
+
+    /// The label ("NORMAL (accessor 3)") of a primitive's attribute after checking its accessor,
+    /// or None when the primitive has no such attribute.
+    fn attribute(
+        &self,
+        name: &PrimName,
+        semantic: gltf::Semantic,
+        kind: (Dimensions, &[DataType]),
+    ) -> Result<Option<String>> {
+        let Some(a) = name.1.get(&semantic) else { return Ok(None) };
+        let label = format!("{} (accessor {})", semantic.to_string(), a.index());
+        self.accessor(name, &label, &a, kind)?;
+        Ok(Some(label))
+    }
+
+    /// One primitive in world space, validated; its zero-area triangles are dropped and counted.
+    fn primitive(&self, mesh: &gltf::Mesh, prim: &gltf::Primitive, at: &Placed, out: &mut Gathered) -> Result<()> {
+        let name = PrimName(mesh, prim);
+        if prim.mode() != Mode::Triangles {
+            let what = format!("{name}: primitive mode {:?} is not supported (only TRIANGLES)", prim.mode());
+            return Err(Error::file(self.path, what));
+        }
+        let material = match prim.material().index() {
+            Some(i) => i as u32,
+            None => {
+                out.uses_default = true;
+                self.materials.len() as u32
+            }
+        };
+        let positions = self.positions(&name, at)?;
+        let (indices, dropped) = self.triangles(&name, at, &positions)?;
+        out.dropped += dropped;
+        let normals = self.normals(&name, at, positions.len())?;
+        if let Some(label) = self.attribute(&name, gltf::Semantic::Tangents, (Dimensions::Vec4, &[DataType::F32]))? {
+            // Not used (no normal maps yet), but a non-finite one marks a corrupt file.
+            finite(self.path, &name, &label, self.reader(prim).read_tangents().into_iter().flatten())?;
+        }
+        let uv_set = self.materials.get(material as usize).and_then(|m| m.base_color_texture).map(|t| t.tex_coord);
+        let uvs = match uv_set {
+            Some(set) => Some(self.uvs(&name, set, positions.len())?),
+            None => None,
+        };
+        if !indices.is_empty() {
+            out.meshes.push(Mesh { uvs, ..Mesh::new(positions, indices, normals, material) });
+        }
+        Ok(())
+    }
+
+    /// A reader of the primitive's accessors over the file's buffers.
+    fn reader<'s>(
+        &'s self,
+        prim: &'s gltf::Primitive<'s>,
+    ) -> gltf::mesh::Reader<'s, 's, impl Clone + Fn(gltf::Buffer<'s>) -> Option<&'s [u8]>> {
+        prim.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]))
+    }
+
+    /// POSITION, finite, placed in the world, within ±[`MAX_COORDINATE`].
+    fn positions(&self, name: &PrimName, at: &Placed) -> Result<Vec<Vec3>> {
+        let Some(label) = self.attribute(name, gltf::Semantic::Positions, (Dimensions::Vec3, &[DataType::F32]))? else {
+            return Err(Error::file(self.path, format!("{name}: has no POSITION attribute")));
+        };
+        let raw: Vec<[f32; 3]> = self.reader(name.1).read_positions().into_iter().flatten().collect();
+        finite(self.path, name, &label, raw.iter().copied())?;
+        let positions: Vec<Vec3> = raw.into_iter().map(|p| at.world.transform_point3(Vec3::from(p))).collect();
+        match positions.iter().find(|p| !p.abs().cmple(Vec3::splat(MAX_COORDINATE)).all()) {
+            Some(p) => Err(Error::file(
+                self.path,
+                format!("{name}: {label}: under {} a vertex lands at {p}, beyond ±{MAX_COORDINATE:e}", at.name()),
+            )),
+            None => Ok(positions),
+        }
+    }
+
+    /// The triangles (indices checked against the vertex count), counter-clockwise in the world,
+    /// without the zero-area ones, whose number is returned too.
+    fn triangles(&self, name: &PrimName, at: &Placed, positions: &[Vec3]) -> Result<(Vec<[u32; 3]>, usize)> {
+        let n = positions.len();
+        let fail = |what: String| Err(Error::file(self.path, format!("{name}: {what}")));
+        let flat: Vec<u32> = match name.1.indices() {
+            Some(a) => {
+                let label = format!("indices (accessor {})", a.index());
+                self.accessor(name, &label, &a, (Dimensions::Scalar, &[DataType::U8, DataType::U16, DataType::U32]))?;
+                self.reader(name.1).read_indices().map(|ix| ix.into_u32().collect()).unwrap_or_default()
+            }
+            None => (0..n as u32).collect(),
+        };
+        if !flat.len().is_multiple_of(3) {
+            return fail(format!("{} indices is not a multiple of 3", flat.len()));
+        }
+        if let Some(bad) = flat.iter().find(|&&i| i as usize >= n) {
+            return fail(format!("index {bad} is out of range ({n} vertices)"));
+        }
+        // A mirroring transform turns counter-clockwise faces clockwise: swap two corners so that
+        // the geometric normal keeps pointing outward, as the glTF spec asks.
+        let mirrored = Mat3::from_mat4(at.world).determinant() < 0.0;
+        let mut indices = Vec::with_capacity(flat.len() / 3);
+        for c in flat.chunks_exact(3) {
+            let tri = if mirrored { [c[0], c[2], c[1]] } else { [c[0], c[1], c[2]] };
+            let [a, b, c] = tri.map(|i| positions[i as usize]);
+            // Finite: every corner is within ±MAX_COORDINATE, so the product is below 1e25.
+            if (b - a).cross(c - a) != Vec3::ZERO {
+                indices.push(tri);
+            }
+        }
+        let dropped = flat.len() / 3 - indices.len();
+        Ok((indices, dropped))
+    }
+
+    /// The file's normals in world space, if it has them and the transform has an inverse; a
+    /// singular transform flattens the mesh into a plane, whose geometric normals are exact.
+    fn normals(&self, name: &PrimName, at: &Placed, n: usize) -> Result<Option<Vec<Vec3>>> {
+        let Some(label) = self.attribute(name, gltf::Semantic::Normals, (Dimensions::Vec3, &[DataType::F32]))? else {
+            return Ok(None);
+        };
+        let raw: Vec<[f32; 3]> = self.reader(name.1).read_normals().into_iter().flatten().collect();
+        finite(self.path, name, &label, raw.iter().copied())?;
+        if raw.len() != n {
+            return Err(Error::file(self.path, format!("{name}: {label}: {} normals for {n} positions", raw.len())));
+        }
+        let normal_matrix = Mat3::from_mat4(at.world).inverse().transpose();
+        if !normal_matrix.is_finite() {
+            return Ok(None);
+        }
+        Ok(Some(raw.into_iter().map(|q| (normal_matrix * Vec3::from(q)).normalize_or_zero()).collect()))
+    }
+
+    /// TEXCOORD_`set`, which the primitive's material samples.
+    fn uvs(&self, name: &PrimName, set: u32, n: usize) -> Result<Vec<Vec2>> {
+        let kind = (Dimensions::Vec2, &[DataType::F32, DataType::U8, DataType::U16][..]);
+        let Some(label) = self.attribute(name, gltf::Semantic::TexCoords(set), kind)? else {
+            return Err(Error::file(self.path, format!("{name}: material needs TEXCOORD_{set}, which is missing")));
+        };
+        let uvs: Vec<[f32; 2]> =
+            self.reader(name.1).read_tex_coords(set).map(|t| t.into_f32().collect()).unwrap_or_default();
+        finite(self.path, name, &label, uvs.iter().copied())?;
+        if uvs.len() != n {
+            return Err(Error::file(
+                self.path,
+                format!("{name}: {label}: {} texture coordinates for {n} positions", uvs.len()),
+            ));
+        }
+        Ok(uvs.into_iter().map(Vec2::from).collect())
+    }
+}
+
+/// Input error naming the first non-finite element of an attribute.
+fn finite<const N: usize>(
+    path: &Path,
+    name: &PrimName,
+    label: &str,
+    values: impl IntoIterator<Item = [f32; N]>,
+) -> Result<()> {
+    match values.into_iter().enumerate().find(|(_, v)| !v.iter().all(|c| c.is_finite())) {
+        Some((i, v)) => Err(Error::file(path, format!("{name}: {label}: element {i} is not finite ({v:?})"))),
+        None => Ok(()),
+    }
 }
 
 fn root_environment(path: &Path, doc: &gltf::Document) -> Result<Option<EnvironmentRef>> {

@@ -13,6 +13,17 @@ pub use self::camera::Camera;
 use crate::bsdf::Material;
 use crate::error::Result;
 
+/// The largest coordinate a vertex or a glTF camera may have in world space (file units, metres
+/// in glTF); beyond it a scene is refused at load.
+///
+/// Why 10¹²: the shared ray–triangle test computes t as a triple product of three lengths, each
+/// at most the box diagonal 2√3·L for a ray starting inside the box, so (2√3·L)³ ≈ 42·L³ must
+/// stay below f32's 3.4·10³⁸: L ≤ 2·10¹². Embree refuses (Debian's build aborts on) ray origins
+/// beyond ±1.844·10¹⁸, six orders of magnitude further out, which leaves room for the framing
+/// camera's distance (up to 7·10⁸ radii at the most extreme aspect ratio, checked in
+/// [`Scene::camera`]). 10¹² m is seven times the Earth–Sun distance; f32 has 10⁵-m steps there.
+pub const MAX_COORDINATE: f32 = 1e12;
+
 /// One glTF primitive, transformed to world space.
 #[derive(Clone, Debug, Default)]
 pub struct Mesh {
@@ -126,10 +137,24 @@ impl Scene {
                     format!("--camera {i}: the scene has {} camera(s)", self.cameras.len()),
                 )
             }),
-            None => Ok(self.cameras.first().map(|c| c.1).unwrap_or_else(|| {
-                let (c, r) = self.bounding_sphere();
-                Camera::framing(c, r, aspect)
-            })),
+            None => match self.cameras.first() {
+                Some(c) => Ok(c.1),
+                None => {
+                    let (c, r) = self.bounding_sphere();
+                    let cam = Camera::framing(c, r, aspect);
+                    // Only at an absurd aspect ratio (a 1×10⁸ image of a 10¹² scene).
+                    if !cam.position.abs().cmple(Vec3::splat(crate::accel::RAY_LIMIT)).all() {
+                        return Err(crate::error::Error::file(
+                            &self.path,
+                            format!(
+                                "too large to frame at aspect ratio {aspect} (the camera would sit at {})",
+                                cam.position
+                            ),
+                        ));
+                    }
+                    Ok(cam)
+                }
+            },
         }
     }
 
