@@ -178,7 +178,8 @@ pub struct Rendered {
     pub rays: RayCounts,
     /// Wall-clock seconds spent rendering.
     pub seconds: f64,
-    /// Samples whose radiance was not finite (counted as black; should be 0).
+    /// Samples whose radiance was not finite, or whose path made a ray no backend may trace
+    /// ([`Ray::is_valid`]; the path ends there): counted as black; should be 0.
     pub invalid_samples: u64,
     /// True when env/mis fell back to BRDF sampling because the map has no distribution.
     pub fell_back: bool,
@@ -323,6 +324,7 @@ impl<'a> Integrator<'a> {
         for start in (0..items).step_by(step) {
             let n = step.min(items - start);
             let item = |j: usize| ((start + j) / count as usize, first + ((start + j) % count as usize) as u32);
+            let mut packed = false;
             if self.packets {
                 for (j, (r, sp)) in cam[..n].iter_mut().zip(samplers.iter_mut()).enumerate() {
                     let (k, i) = item(j);
@@ -331,12 +333,16 @@ impl<'a> Integrator<'a> {
                     *r = self.camera_ray(x, y, &mut sampler);
                     sp.clone_from(&sampler);
                 }
-                self.accel.intersect_packet(&cam[..n], &mut cam_hits[..n]);
+                // A ray no backend may trace goes to `trace`, which ends its path (counted invalid).
+                packed = cam[..n].iter().all(Ray::is_valid);
+                if packed {
+                    self.accel.intersect_packet(&cam[..n], &mut cam_hits[..n]);
+                }
             }
             for j in 0..n {
                 let (k, i) = item(j);
                 let mut l = if self.packets {
-                    self.trace(cam[j], Some(cam_hits[j]), &mut samplers[j], &mut t.rays)
+                    self.trace(cam[j], packed.then_some(cam_hits[j]), &mut samplers[j], &mut t.rays)
                 } else {
                     let (x, y) = pixel_of(k);
                     sampler.start(y * s.width + x, i);
@@ -423,6 +429,10 @@ impl<'a> Integrator<'a> {
         let mut bsdf_pdf = 0.0f32;
         let mut pending = first_hit;
         loop {
+            // Embree aborts on such a ray: it ends the path, and the NaN marks the sample invalid.
+            if !ray.is_valid() {
+                return Rgb::splat(f32::NAN);
+            }
             let found = match pending.take() {
                 Some(h) => h,
                 None => self.accel.intersect(&ray),
@@ -491,7 +501,11 @@ impl<'a> Integrator<'a> {
             return Rgb::ZERO;
         }
         rays.shadow += 1;
-        if self.accel.occluded(&Ray::new(sh.p + sh.ng * self.eps, es.dir)) {
+        let shadow = Ray::new(sh.p + sh.ng * self.eps, es.dir);
+        if !shadow.is_valid() {
+            return Rgb::splat(f32::NAN);
+        }
+        if self.accel.occluded(&shadow) {
             return Rgb::ZERO;
         }
         let w = match self.strategy {
