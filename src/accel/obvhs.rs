@@ -24,7 +24,8 @@
 use std::time::Duration;
 
 use glam::{Vec3, Vec4};
-use obvhs::bvh2::builder::build_bvh2_from_tris;
+use obvhs::aabb::Aabb;
+use obvhs::bvh2::builder::{build_bvh2, build_bvh2_from_tris};
 use obvhs::bvh2::Bvh2;
 use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
@@ -67,8 +68,15 @@ struct Node4 {
     child: [u32; 4],
 }
 
-/// An empty box (min +∞, max −∞) gives +∞ entry and −∞ exit for every ray, without NaNs.
-const EMPTY: Node4 = Node4 { b: [[Vec4::INFINITY; 3], [Vec4::NEG_INFINITY; 3]], child: [0; 4] };
+/// The child reference of unused lanes: a leaf of one group, group 0, which [`ObvhsAccel::new`]
+/// fills with lanes that never hit. A finite ray never enters an unused lane, but a non-finite one
+/// makes its slab test NaN, which `boxes` ignores: then it enters, finds nothing and goes on,
+/// rather than re-entering the root forever (what node reference 0 here did: issue 12's
+/// "index out of bounds: the len is 64 but the index is 64").
+const NO_CHILD: u32 = LEAF;
+
+/// An empty box (min +∞, max −∞) gives +∞ entry and −∞ exit for every finite ray, without NaNs.
+const EMPTY: Node4 = Node4 { b: [[Vec4::INFINITY; 3], [Vec4::NEG_INFINITY; 3]], child: [NO_CHILD; 4] };
 
 /// Four triangles as vertex 0 and the two edges from it, per axis, one lane per triangle; unused
 /// lanes are all zero, whose determinant 0 is always rejected.
@@ -77,6 +85,86 @@ struct Tri4 {
     p0: [Vec4; 3],
     e1: [Vec4; 3],
     e2: [Vec4; 3],
+}
+
+/// What the collapse into 4-wide nodes reads: the triangles, their (mesh, triangle) ids, and
+/// the clusters the BVH2 was built over, if it was.
+struct Input<'t> {
+    tris: &'t [Triangle],
+    ids: &'t [(u32, u32)],
+    clusters: Option<&'t Clusters>,
+}
+
+/// Triangles gathered by bitwise-identical bounding box, so that obvhs builds over one box per
+/// cluster. Its PLOC builder merges only mutual nearest neighbours; when all neighbours' merge
+/// costs tie, as for identical boxes, that is one merge per pass: n passes and a chain n deep
+/// (measured with the preset: 20 000 identical triangles 2.2 s and depth 19 993, 100 000 57 s
+/// and depth 99 993; a million coincident points would take hours). A cluster's triangles are
+/// inseparable by boxes anyway; [`ObvhsAccel::leaf_or_subtree`] gives big ones a balanced
+/// 4-ary subtree.
+struct Clusters {
+    /// Triangle indices, cluster after cluster, each in increasing order.
+    members: Vec<u32>,
+    /// Cluster `c` is `members[start[c]..start[c + 1]]`.
+    start: Vec<u32>,
+    /// Each cluster's box.
+    boxes: Vec<Aabb>,
+}
+
+impl Clusters {
+    /// The clusters, when some box may be shared by at least [`MIN_CLUSTER`] triangles; None in
+    /// the common case (obvhs then builds over the triangles, exactly as without this step).
+    /// Clusters come in the order of their first triangle.
+    fn of(tris: &[Triangle]) -> Option<Clusters> {
+        if !Self::may_have_big_ones(tris) {
+            return None;
+        }
+        use rayon::slice::ParallelSliceMut;
+        let mut keyed: Vec<([u32; 6], u32)> = tris.iter().enumerate().map(|(i, t)| (box_bits(t), i as u32)).collect();
+        keyed.par_sort_unstable();
+        // Runs of one key, each already in increasing triangle order, ordered by first triangle.
+        let mut runs: Vec<&[([u32; 6], u32)]> = keyed.chunk_by(|a, b| a.0 == b.0).collect();
+        runs.sort_unstable_by_key(|r| r[0].1);
+        let mut c = Clusters { members: Vec::with_capacity(tris.len()), start: vec![0], boxes: Vec::new() };
+        for run in runs {
+            c.members.extend(run.iter().map(|k| k.1));
+            c.start.push(c.members.len() as u32);
+            c.boxes.push(tris[run[0].1 as usize].aabb());
+        }
+        Some(c)
+    }
+
+    /// Counts boxes per bucket of a hash (a few ns a triangle, where the exact clustering's sort
+    /// would add a fifth to the build): a bucket far above the mean (by 8 standard deviations of
+    /// a uniform hash, plus [`MIN_CLUSTER`]) may hold a big cluster. Clusters smaller than that
+    /// may go undetected; their chains are at most that deep.
+    fn may_have_big_ones(tris: &[Triangle]) -> bool {
+        const BUCKETS: usize = 4096;
+        let mut count = vec![0u32; BUCKETS];
+        for t in tris {
+            let h = box_bits(t)
+                .iter()
+                .fold(0u64, |h, &w| (h.rotate_left(5) ^ w as u64).wrapping_mul(0x517c_c1b7_2722_0a95));
+            count[(h >> 52) as usize] += 1;
+        }
+        let mean = tris.len() as f64 / BUCKETS as f64;
+        let limit = mean + 8.0 * mean.sqrt() + MIN_CLUSTER as f64;
+        count.iter().any(|&c| c as f64 > limit)
+    }
+
+    /// The triangles of cluster `c`.
+    fn members(&self, c: u32) -> &[u32] {
+        &self.members[self.start[c as usize] as usize..self.start[c as usize + 1] as usize]
+    }
+}
+
+/// Clusters of fewer identical boxes than this are left to obvhs (a chain this deep is harmless).
+const MIN_CLUSTER: usize = 64;
+
+/// The bits of a triangle's bounding box, which identical boxes share.
+fn box_bits(t: &Triangle) -> [u32; 6] {
+    let b = t.aabb();
+    [b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z].map(f32::to_bits)
 }
 
 /// A 4-wide BVH over every triangle of the scene, built by obvhs.
@@ -109,15 +197,21 @@ impl<'a> ObvhsAccel<'a> {
             return Err(Error::input(format!("scene has more than {FIRST_MASK} triangles, the obvhs backend's limit")));
         }
         let mut core = Duration::ZERO;
-        let bvh = build_bvh2_from_tris(&tris, PRESET(), &mut core);
-        let mut accel = ObvhsAccel { scene, nodes: Vec::new(), groups: Vec::new(), ids: Vec::new(), depth: 0 };
-        accel.collapse(&bvh, &tris, &ids)?;
+        let clusters = Clusters::of(&tris);
+        let bvh = match &clusters {
+            None => build_bvh2_from_tris(&tris, PRESET(), &mut core),
+            Some(c) => build_bvh2(&c.boxes, PRESET(), &mut core),
+        };
+        // Group 0 is NO_CHILD's: all lanes zero, rejected by every ray (determinant 0 or NaN).
+        let mut accel =
+            ObvhsAccel { scene, nodes: Vec::new(), groups: vec![Tri4::default()], ids: vec![(0, 0); 4], depth: 0 };
+        accel.collapse(&bvh, &Input { tris: &tris, ids: &ids, clusters: clusters.as_ref() })?;
         Ok(accel)
     }
 
     /// Turns the binary BVH into 4-wide nodes, each opening the children with the largest surface
     /// area until it has four, and packs every leaf's triangles into groups of four.
-    fn collapse(&mut self, bvh: &Bvh2, tris: &[Triangle], ids: &[(u32, u32)]) -> Result<()> {
+    fn collapse(&mut self, bvh: &Bvh2, input: &Input) -> Result<()> {
         let src = &bvh.nodes;
         if src.is_empty() {
             return Ok(());
@@ -151,8 +245,14 @@ impl<'a> ObvhsAccel<'a> {
                     node.b[1][axis][lane] = n.aabb().max[axis];
                 }
                 node.child[lane] = if n.is_leaf() {
-                    let slots = n.first_index as usize..(n.first_index + n.prim_count) as usize;
-                    self.leaf(&bvh.primitive_indices[slots], tris, ids)?
+                    let slots = &bvh.primitive_indices[n.first_index as usize..(n.first_index + n.prim_count) as usize];
+                    match input.clusters {
+                        None => self.leaf(slots, input)?,
+                        Some(c) => {
+                            let prims: Vec<u32> = slots.iter().flat_map(|&s| c.members(s)).copied().collect();
+                            self.leaf_or_subtree(&prims, n.aabb(), level + 1, input)?
+                        }
+                    }
                 } else {
                     self.nodes.push(EMPTY);
                     work.push((self.nodes.len() - 1, kid, level + 1));
@@ -164,13 +264,34 @@ impl<'a> ObvhsAccel<'a> {
         Ok(())
     }
 
+    /// A leaf of `prims` if they fit one, else a node at `level` whose four lanes, all of box
+    /// `bounds` (they share it: no box separates them), split them in quarters, recursively.
+    fn leaf_or_subtree(&mut self, prims: &[u32], bounds: &Aabb, level: usize, input: &Input) -> Result<u32> {
+        if prims.len() <= 4 * MAX_GROUPS as usize {
+            return self.leaf(prims, input);
+        }
+        self.depth = self.depth.max(level);
+        let at = self.nodes.len();
+        self.nodes.push(EMPTY);
+        let mut node = EMPTY;
+        for (lane, quarter) in prims.chunks(prims.len().div_ceil(4)).enumerate() {
+            for axis in 0..3 {
+                node.b[0][axis][lane] = bounds.min[axis];
+                node.b[1][axis][lane] = bounds.max[axis];
+            }
+            node.child[lane] = self.leaf_or_subtree(quarter, bounds, level + 1, input)?;
+        }
+        self.nodes[at] = node;
+        Ok(at as u32)
+    }
+
     /// Appends the groups of one leaf; returns its child reference.
-    fn leaf(&mut self, prims: &[u32], tris: &[Triangle], ids: &[(u32, u32)]) -> Result<u32> {
+    fn leaf(&mut self, prims: &[u32], input: &Input) -> Result<u32> {
         let first = self.groups.len() as u32;
         for chunk in prims.chunks(4) {
             let mut g = Tri4::default();
             for (lane, &p) in chunk.iter().enumerate() {
-                let t = &tris[p as usize];
+                let t = &input.tris[p as usize];
                 let (v0, v1, v2) = (Vec3::from(t.v0), Vec3::from(t.v1), Vec3::from(t.v2));
                 // The same subtractions intersect_triangle does, done once.
                 let (e1, e2) = (v1 - v0, v2 - v0);
@@ -179,7 +300,7 @@ impl<'a> ObvhsAccel<'a> {
                     g.e1[axis][lane] = e1[axis];
                     g.e2[axis][lane] = e2[axis];
                 }
-                self.ids.push(ids[p as usize]);
+                self.ids.push(input.ids[p as usize]);
             }
             self.ids.resize(self.ids.len().next_multiple_of(4), (0, 0));
             self.groups.push(g);
@@ -211,61 +332,10 @@ impl<'a> ObvhsAccel<'a> {
         let mut cur = 0u32;
         loop {
             if cur & LEAF != 0 {
-                for g in Self::leaf_groups(cur) {
-                    let (mut m, t) = r.triangles(&self.groups[g], tfar);
-                    let t = t.to_array();
-                    // Lane order, strictly nearer only: the same choice as testing one by one.
-                    while m != 0 {
-                        let lane = (m.trailing_zeros() & 3) as usize;
-                        if t[lane] < tfar {
-                            tfar = t[lane];
-                            best = Some(g * 4 + lane);
-                        }
-                        m &= m - 1;
-                    }
-                }
-            } else {
-                let n = &self.nodes[cur as usize];
-                let (mut m, near) = r.boxes(n, tfar);
-                if m != 0 {
-                    // Go on with the nearest child and push the others, farthest first.
-                    let tn = near.to_array();
-                    let a = (m.trailing_zeros() & 3) as usize;
-                    m &= m - 1;
-                    if m == 0 {
-                        cur = n.child[a];
-                        continue;
-                    }
-                    let b = (m.trailing_zeros() & 3) as usize;
-                    m &= m - 1;
-                    if m == 0 {
-                        let (near, far) = if tn[a] <= tn[b] { (a, b) } else { (b, a) };
-                        stack[sp] = (n.child[far], tn[far]);
-                        sp += 1;
-                        cur = n.child[near];
-                        continue;
-                    }
-                    let mut order = [a, b, 0, 0];
-                    let mut k = 2;
-                    while m != 0 {
-                        order[k & 3] = (m.trailing_zeros() & 3) as usize;
-                        k += 1;
-                        m &= m - 1;
-                    }
-                    for i in 1..k {
-                        let mut j = i;
-                        while j > 0 && tn[order[j - 1]] < tn[order[j]] {
-                            order.swap(j - 1, j);
-                            j -= 1;
-                        }
-                    }
-                    for &c in &order[..k - 1] {
-                        stack[sp] = (n.child[c], tn[c]);
-                        sp += 1;
-                    }
-                    cur = n.child[order[k - 1]];
-                    continue;
-                }
+                self.nearest_in_leaf(&r, cur, &mut tfar, &mut best);
+            } else if let Some(next) = self.enter(&r, cur, tfar, stack, &mut sp) {
+                cur = next;
+                continue;
             }
             // Pop the next entry that is not beyond the closest hit so far (with the same widening
             // as the box test, so nothing the box test kept is dropped here).
@@ -281,6 +351,69 @@ impl<'a> ObvhsAccel<'a> {
                 }
             }
         }
+    }
+
+    /// Tests the triangles of leaf `leaf`, keeping the nearest hit in (`tfar`, `best`).
+    #[inline(always)]
+    fn nearest_in_leaf(&self, r: &Ray4, leaf: u32, tfar: &mut f32, best: &mut Option<usize>) {
+        for g in Self::leaf_groups(leaf) {
+            let (mut m, t) = r.triangles(&self.groups[g], *tfar);
+            let t = t.to_array();
+            // Lane order, strictly nearer only: the same choice as testing one by one.
+            while m != 0 {
+                let lane = (m.trailing_zeros() & 3) as usize;
+                if t[lane] < *tfar {
+                    *tfar = t[lane];
+                    *best = Some(g * 4 + lane);
+                }
+                m &= m - 1;
+            }
+        }
+    }
+
+    /// The nearest child of node `node` that the ray meets, the others pushed farthest first
+    /// (their entry distances with them); None when it meets none.
+    #[inline(always)]
+    fn enter(&self, r: &Ray4, node: u32, tfar: f32, stack: &mut [(u32, f32)], sp: &mut usize) -> Option<u32> {
+        let n = &self.nodes[node as usize];
+        let (mut m, near) = r.boxes(n, tfar);
+        if m == 0 {
+            return None;
+        }
+        let tn = near.to_array();
+        let a = (m.trailing_zeros() & 3) as usize;
+        m &= m - 1;
+        if m == 0 {
+            return Some(n.child[a]);
+        }
+        let b = (m.trailing_zeros() & 3) as usize;
+        m &= m - 1;
+        if m == 0 {
+            let (near, far) = if tn[a] <= tn[b] { (a, b) } else { (b, a) };
+            stack[*sp] = (n.child[far], tn[far]);
+            *sp += 1;
+            return Some(n.child[near]);
+        }
+        // Three or four children: insertion sort by entry distance, farthest first.
+        let mut order = [a, b, 0, 0];
+        let mut k = 2;
+        while m != 0 {
+            order[k & 3] = (m.trailing_zeros() & 3) as usize;
+            k += 1;
+            m &= m - 1;
+        }
+        for i in 1..k {
+            let mut j = i;
+            while j > 0 && tn[order[j - 1]] < tn[order[j]] {
+                order.swap(j - 1, j);
+                j -= 1;
+            }
+        }
+        for &c in &order[..k - 1] {
+            stack[*sp] = (n.child[c], tn[c]);
+            *sp += 1;
+        }
+        Some(n.child[order[k - 1]])
     }
 
     /// Whether any triangle meets the ray over its interval.
@@ -407,6 +540,7 @@ impl Ray4 {
 
 impl Accel for ObvhsAccel<'_> {
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        debug_assert!(ray.is_valid(), "a ray no backend may trace reached obvhs: {ray:?}");
         let bound = self.stack_bound();
         let found = if bound <= STACK {
             self.closest(ray, &mut [(0, 0.0); STACK])
@@ -418,6 +552,7 @@ impl Accel for ObvhsAccel<'_> {
     }
 
     fn occluded(&self, ray: &Ray) -> bool {
+        debug_assert!(ray.is_valid(), "a ray no backend may trace reached obvhs: {ray:?}");
         let bound = self.stack_bound();
         if bound <= STACK {
             self.any(ray, &mut [0; STACK])
@@ -519,6 +654,111 @@ mod tests {
             }
             assert!(hits > 500, "too few hits to mean anything: {hits}");
         }
+    }
+
+    #[test]
+    fn non_finite_rays_end_without_entering_unused_lanes() {
+        // Issue 12: an infinite origin made every slab test NaN, unused lanes (then child 0, the
+        // root) were entered, and the root was pushed until the 64-entry stack overflowed. The
+        // integrator never traces such rays (and the entry points assert it in debug builds), so
+        // the traversal is called directly here.
+        use rand_core::{RngCore, SeedableRng};
+        let mut rng = rand_pcg::Pcg32::seed_from_u64(12);
+        let scene = soup(2000, 1.0, &mut || (rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32);
+        let accel = ObvhsAccel::new(&scene).expect("build");
+        let bound = accel.stack_bound();
+        for (org, dir) in [
+            (Vec3::new(0.5, 0.5, f32::INFINITY), Vec3::NEG_Z),
+            (Vec3::splat(f32::NAN), Vec3::X),
+            (Vec3::splat(0.5), Vec3::new(f32::NAN, 0.0, 1.0)),
+            (Vec3::splat(0.5), Vec3::new(f32::INFINITY, 1.0, 0.0)),
+        ] {
+            let ray = Ray::new(org, dir);
+            assert!(!ray.is_valid());
+            assert_eq!(accel.closest(&ray, &mut vec![(0, 0.0); bound]), None, "{ray:?}");
+            assert!(!accel.any(&ray, &mut vec![0; bound]), "{ray:?}");
+        }
+    }
+
+    /// A scene of one mesh of the given triangles.
+    fn scene_of(tris: &[[Vec3; 3]]) -> Scene {
+        let positions = tris.iter().flatten().copied().collect();
+        let indices = (0..tris.len() as u32).map(|i| [3 * i, 3 * i + 1, 3 * i + 2]).collect();
+        Scene { meshes: vec![Mesh::new(positions, indices, None, 0)], ..soup(0, 1.0, &mut || 0.5) }
+    }
+
+    /// Traverses with a stack of exactly `stack_bound()` entries (an overflow panics), and checks
+    /// closest hits and occlusion against brute force.
+    fn agrees_with_brute_force(scene: &Scene, rays: &[Ray]) -> usize {
+        let accel = ObvhsAccel::new(scene).expect("build");
+        let bound = accel.stack_bound();
+        let mut hits = 0;
+        for ray in rays {
+            let want = nearest(scene, ray);
+            let got = accel.closest(ray, &mut vec![(0, 0.0); bound]).map(|i| {
+                let (g, p) = accel.ids[i];
+                let [a, b, c] = scene.meshes[g as usize].triangle(p as usize);
+                intersect_triangle(ray, a, b, c).expect("the found triangle is hit").0
+            });
+            assert_eq!(got.map(f32::to_bits), want.map(f32::to_bits), "{ray:?}");
+            assert_eq!(accel.any(ray, &mut vec![0; bound]), want.is_some(), "{ray:?}");
+            hits += want.is_some() as usize;
+        }
+        hits
+    }
+
+    /// Rays from a ring around the origin towards points near it.
+    fn rays_at_origin(n: usize, radius: f32) -> Vec<Ray> {
+        (0..n)
+            .map(|k| {
+                let a = k as f32 * 2.399_963; // the golden angle: spread without a generator
+                let org = Vec3::new(a.cos(), 0.3 * (k % 7) as f32 - 0.9, a.sin()) * radius;
+                let target = Vec3::new((k % 5) as f32 - 2.0, (k % 3) as f32 - 1.0, 0.0) * 0.01 * radius;
+                Ray::new(org, target - org)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn thousands_of_identical_triangles() {
+        let tri = [Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(0.0, 1.0, 0.0)];
+        let scene = scene_of(&vec![tri; 5000]);
+        let accel = ObvhsAccel::new(&scene).expect("build");
+        // One cluster of 5000: a 4-ary subtree of 64-triangle leaves, log4(5000 / 64) + 1 levels.
+        assert!(accel.depth <= 5, "depth {} for identical triangles", accel.depth);
+        let hits = agrees_with_brute_force(&scene, &rays_at_origin(200, 3.0));
+        assert!(hits > 100, "{hits}");
+    }
+
+    #[test]
+    fn a_million_coincident_points() {
+        // Degenerate triangles (the loader drops them, the backend must still cope): every corner
+        // at one point, so every box is that point and no split separates anything.
+        let p = Vec3::new(0.25, 0.5, -0.75);
+        let scene = scene_of(&vec![[p; 3]; 1_000_000 / 3]);
+        let accel = ObvhsAccel::new(&scene).expect("build");
+        assert!(accel.depth <= 8, "depth {}", accel.depth);
+        let mut rays = rays_at_origin(50, 2.0);
+        rays.extend((0..50).map(|k| Ray::new(p - Vec3::X * (1.0 + k as f32), Vec3::X)));
+        assert_eq!(agrees_with_brute_force(&scene, &rays), 0);
+    }
+
+    #[test]
+    fn a_huge_triangle_among_small_ones() {
+        // A 1e30-wide triangle: its own test overflows (det = inf: never hit), and its box covers
+        // everything, which must not hide the small triangles' hits.
+        let mut rng = rand_pcg::Pcg32::new(3, 5);
+        let mut rnd = || (rand_core::RngCore::next_u32(&mut rng) >> 8) as f32 / (1u32 << 24) as f32;
+        let mut tris: Vec<[Vec3; 3]> = (0..500)
+            .map(|_| {
+                let c = Vec3::new(rnd(), rnd(), rnd()) - 0.5;
+                [c, c + Vec3::new(0.05, 0.0, 0.01), c + Vec3::new(0.0, 0.05, 0.02)]
+            })
+            .collect();
+        tris.insert(250, [Vec3::new(-1e30, -1e30, 0.1), Vec3::new(1e30, -1e30, 0.1), Vec3::new(0.0, 1e30, 0.1)]);
+        let scene = scene_of(&tris);
+        let hits = agrees_with_brute_force(&scene, &rays_at_origin(400, 2.0));
+        assert!(hits > 20, "{hits}");
     }
 
     #[test]
