@@ -41,7 +41,27 @@ unsafe extern "C" fn on_error(_user: *mut c_void, code: sys::RTCError, message: 
         unsafe { CStr::from_ptr(message) }.to_string_lossy().into_owned()
     };
     if let Ok(mut slot) = LAST_ERROR.lock() {
-        *slot = Some(format!("Embree error {code:?}: {text}"));
+        // The first error is the cause; later ones are its consequences.
+        slot.get_or_insert_with(|| describe(code, &text));
+    }
+}
+
+/// A sentence for an Embree error code and its message.
+fn describe(code: sys::RTCError, text: &str) -> String {
+    use sys::RTCError::*;
+    let what = match code {
+        RTC_ERROR_OUT_OF_MEMORY => "Embree ran out of memory",
+        RTC_ERROR_UNSUPPORTED_CPU => "Embree does not support this CPU (it needs SSE2 at least)",
+        RTC_ERROR_INVALID_ARGUMENT => "Embree rejected an argument",
+        RTC_ERROR_INVALID_OPERATION => "Embree rejected an operation",
+        RTC_ERROR_CANCELLED => "Embree's BVH build was cancelled",
+        _ => "Embree failed",
+    };
+    let text = text.trim();
+    if text.is_empty() {
+        format!("{what} ({code:?})")
+    } else {
+        format!("{what}: {text} ({code:?})")
     }
 }
 
@@ -50,8 +70,36 @@ unsafe extern "C" fn on_memory(_user: *mut c_void, bytes: isize, _post: bool) ->
     true
 }
 
-fn take_error() -> Option<String> {
-    LAST_ERROR.lock().ok().and_then(|mut e| e.take())
+/// The error the callback recorded since the last call, else the device's own error code.
+fn take_error(dev: sys::RTCDevice) -> Option<String> {
+    let recorded = LAST_ERROR.lock().ok().and_then(|mut e| e.take());
+    // SAFETY: dev is a live device or null (which asks for device-creation errors); the call
+    // only reads and clears its error code.
+    let code = unsafe { sys::rtcGetDeviceError(dev) };
+    recorded.or_else(|| (code != sys::RTCError::RTC_ERROR_NONE).then(|| describe(code, "")))
+}
+
+/// An Embree version as (major, minor, patch).
+pub type Version = (u32, u32, u32);
+
+/// The version of the Embree headers this binary was compiled against.
+pub const HEADERS: Version = (sys::RTC_VERSION_MAJOR, sys::RTC_VERSION_MINOR, sys::RTC_VERSION_PATCH);
+
+/// Ok when a binary built against `headers` may call the library `loaded`: the same major and
+/// minor version. Struct layouts change between minor versions (Embree 4.3 added `instPrimID`
+/// to `RTCHit`, so 4.2 headers with a 4.3 library write past every `RTCRayHit` on our stack).
+pub fn check_version(headers: Version, loaded: Version) -> std::result::Result<(), String> {
+    if (headers.0, headers.1) == (loaded.0, loaded.1) {
+        return Ok(());
+    }
+    let v = |x: Version| format!("{}.{}.{}", x.0, x.1, x.2);
+    Err(format!(
+        "embrace was built against the Embree {} headers but loaded the Embree {} library, whose \
+         data layouts differ; rebuild it against the installed Embree: \
+         `cargo clean -p embrace && cargo build --release` (with your --features)",
+        v(headers),
+        v(loaded)
+    ))
 }
 
 fn device() -> Result<sys::RTCDevice> {
@@ -59,13 +107,15 @@ fn device() -> Result<sys::RTCDevice> {
         // SAFETY: a null config string asks for the defaults.
         let d = unsafe { sys::rtcNewDevice(ptr::null()) };
         if d.is_null() {
-            return Err(take_error().unwrap_or_else(|| "rtcNewDevice failed".into()));
+            let why = take_error(ptr::null_mut()).unwrap_or_else(|| "unknown error".into());
+            return Err(format!("cannot start Embree: {why}"));
         }
         // SAFETY: d is a live device; the callbacks are 'static functions.
         unsafe {
             sys::rtcSetDeviceErrorFunction(d, Some(on_error), ptr::null_mut());
             sys::rtcSetDeviceMemoryMonitorFunction(d, Some(on_memory), ptr::null_mut());
         }
+        check_version(HEADERS, loaded_version(d))?;
         Ok(Device(d))
     });
     match dev {
@@ -74,12 +124,17 @@ fn device() -> Result<sys::RTCDevice> {
     }
 }
 
-/// The linked Embree's version, e.g. "3.13.5".
-pub fn version() -> Option<String> {
-    let d = device().ok()?;
+fn loaded_version(d: sys::RTCDevice) -> Version {
     // SAFETY: d is a live device; the property is a plain integer query.
     let v = unsafe { sys::rtcGetDeviceProperty(d, sys::RTCDeviceProperty::RTC_DEVICE_PROPERTY_VERSION) };
-    Some(format!("{}.{}.{}", v / 10000, (v / 100) % 100, v % 100))
+    let v = v.max(0) as u32;
+    (v / 10000, (v / 100) % 100, v % 100)
+}
+
+/// The linked Embree's version, e.g. "3.13.5".
+pub fn version() -> Option<String> {
+    let (major, minor, patch) = loaded_version(device().ok()?);
+    Some(format!("{major}.{minor}.{patch}"))
 }
 
 /// Sets flush-to-zero and denormals-are-zero in MXCSR for the calling thread, as Embree asks.
@@ -115,7 +170,7 @@ impl<'a> EmbreeAccel<'a> {
     pub fn new(scene: &'a Scene) -> Result<Self> {
         let dev = device()?;
         set_ftz_daz();
-        take_error();
+        take_error(dev);
         let before = BYTES.load(Ordering::Relaxed);
         // Embree reads vertices with 16-byte loads, so each shared positions array needs one
         // initialised spare element after its end: the mesh's own when it has it, else a copy.
@@ -132,13 +187,13 @@ impl<'a> EmbreeAccel<'a> {
         let handle = unsafe {
             let s = sys::rtcNewScene(dev);
             if s.is_null() {
-                return Err(Error::internal(take_error().unwrap_or_else(|| "rtcNewScene failed".into())));
+                return Err(Error::internal(take_error(dev).unwrap_or_else(|| "rtcNewScene failed".into())));
             }
             for (id, (mesh, pos)) in scene.meshes.iter().zip(&positions).enumerate() {
                 let g = sys::rtcNewGeometry(dev, sys::RTCGeometryType_RTC_GEOMETRY_TYPE_TRIANGLE);
                 if g.is_null() {
                     sys::rtcReleaseScene(s);
-                    return Err(Error::internal(take_error().unwrap_or_else(|| "rtcNewGeometry failed".into())));
+                    return Err(Error::internal(take_error(dev).unwrap_or_else(|| "rtcNewGeometry failed".into())));
                 }
                 let idx = &mesh.indices;
                 sys::rtcSetSharedGeometryBuffer(
@@ -166,9 +221,10 @@ impl<'a> EmbreeAccel<'a> {
                 sys::rtcReleaseGeometry(g);
             }
             sys::rtcCommitScene(s);
-            if let Some(e) = take_error() {
+            if let Some(e) = take_error(dev) {
                 sys::rtcReleaseScene(s);
-                return Err(Error::internal(e));
+                let what = format!("{e} (building the BVH of {} triangles)", scene.triangle_count());
+                return Err(Error::internal(what));
             }
             s
         };
@@ -222,19 +278,28 @@ impl<'a> EmbreeAccel<'a> {
 #[repr(C, align(64))]
 struct Valid16([i32; 16]);
 
+/// Embree's answer for one ray, as its hit structures hold it.
+struct Found {
+    geom: u32,
+    prim: u32,
+    t: f32,
+    u: f32,
+    v: f32,
+    /// Embree's unnormalised geometric normal.
+    ng: Vec3,
+}
+
 impl EmbreeAccel<'_> {
-    /// The hit record for Embree's (geom, prim, t, u, v, Ng) answer to `ray`.
-    #[allow(clippy::too_many_arguments)]
-    fn finish(&self, ray: &Ray, geom: u32, prim: u32, t: f32, u: f32, v: f32, ng: [f32; 3]) -> Option<Hit> {
-        let mesh = &self.meshes.meshes[geom as usize];
+    /// The hit record for Embree's answer to `ray`.
+    fn finish(&self, ray: &Ray, f: Found) -> Option<Hit> {
+        let mesh = &self.meshes.meshes[f.geom as usize];
         // Our own triangle test gives the answer so both backends agree to the bit; Embree's own
         // numbers stand in on the rare edge where the two tests disagree about a grazing hit.
-        refine_hit(mesh, geom, prim, ray).or_else(|| {
-            let ng = glam::Vec3::from(ng);
-            let [p0, p1, p2] = mesh.triangle(prim as usize);
+        refine_hit(mesh, f.geom, f.prim, ray).or_else(|| {
+            let [p0, p1, p2] = mesh.triangle(f.prim as usize);
             let own = (p1 - p0).cross(p2 - p0);
-            let ng = if own.dot(ng) < 0.0 { -ng } else { ng };
-            Some(Hit { t, geom, prim, u, v, ng: ng.normalize_or_zero() })
+            let ng = if own.dot(f.ng) < 0.0 { -f.ng } else { f.ng };
+            Some(Hit { t: f.t, geom: f.geom, prim: f.prim, u: f.u, v: f.v, ng: ng.normalize_or_zero() })
         })
     }
 
@@ -243,6 +308,7 @@ impl EmbreeAccel<'_> {
         let mut valid = Valid16([0; 16]);
         let mut rh = sys::RTCRayHit16::default();
         for (i, r) in rays.iter().take(n).enumerate() {
+            debug_assert!(r.is_valid(), "a ray no backend may trace reached Embree: {r:?}");
             valid.0[i] = -1;
             rh.ray.org_x[i] = r.org.x;
             rh.ray.org_y[i] = r.org.y;
@@ -274,8 +340,8 @@ impl EmbreeAccel<'_> {
             *o = if g == INVALID_ID {
                 None
             } else {
-                let ng = [rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]];
-                self.finish(r, g, p, rh.ray.tfar[i], rh.hit.u[i], rh.hit.v[i], ng)
+                let ng = Vec3::new(rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]);
+                self.finish(r, Found { geom: g, prim: p, t: rh.ray.tfar[i], u: rh.hit.u[i], v: rh.hit.v[i], ng })
             };
         }
     }
@@ -283,13 +349,15 @@ impl EmbreeAccel<'_> {
 
 impl Accel for EmbreeAccel<'_> {
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        debug_assert!(ray.is_valid(), "a ray no backend may trace reached Embree: {ray:?}");
         let mut rh = Self::ray_hit(ray);
         self.raw_intersect(&mut rh);
         if rh.hit.geomID == INVALID_ID {
             return None;
         }
         let h = &rh.hit;
-        self.finish(ray, h.geomID, h.primID, rh.ray.tfar, h.u, h.v, [h.Ng_x, h.Ng_y, h.Ng_z])
+        let ng = Vec3::new(h.Ng_x, h.Ng_y, h.Ng_z);
+        self.finish(ray, Found { geom: h.geomID, prim: h.primID, t: rh.ray.tfar, u: h.u, v: h.v, ng })
     }
 
     fn intersect_packet(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
@@ -303,6 +371,7 @@ impl Accel for EmbreeAccel<'_> {
     }
 
     fn occluded(&self, ray: &Ray) -> bool {
+        debug_assert!(ray.is_valid(), "a ray no backend may trace reached Embree: {ray:?}");
         let mut r = Self::ray_hit(ray).ray;
         // SAFETY: the scene is committed; r is a properly aligned RTCRay owned by this frame.
         #[cfg(embree3)]
@@ -347,6 +416,30 @@ impl Drop for EmbreeAccel<'_> {
 mod tests {
     use super::*;
     use crate::scene::Mesh;
+
+    #[test]
+    fn headers_and_library_must_agree_on_major_and_minor() {
+        assert!(check_version((3, 13, 5), (3, 13, 5)).is_ok());
+        assert!(check_version((4, 3, 3), (4, 3, 1)).is_ok(), "a patch release keeps the layouts");
+        for (headers, loaded) in
+            [((4, 2, 0), (4, 3, 3)), ((4, 3, 3), (4, 4, 0)), ((3, 13, 5), (4, 3, 3)), ((4, 3, 3), (3, 13, 5))]
+        {
+            let msg = check_version(headers, loaded).expect_err("must refuse");
+            let v = |x: Version| format!("{}.{}.{}", x.0, x.1, x.2);
+            assert!(msg.contains(&v(headers)) && msg.contains(&v(loaded)), "{msg}");
+            assert!(msg.contains("cargo clean -p embrace && cargo build"), "{msg}");
+        }
+        // This binary passed the check, so its headers match the library it loaded.
+        let loaded = version().expect("device");
+        assert!(loaded.starts_with(&format!("{}.{}.", HEADERS.0, HEADERS.1)), "{loaded} against {HEADERS:?}");
+    }
+
+    #[test]
+    fn error_codes_read_as_sentences() {
+        let msg = describe(sys::RTCError::RTC_ERROR_OUT_OF_MEMORY, " allocation failed ");
+        assert_eq!(msg, "Embree ran out of memory: allocation failed (RTC_ERROR_OUT_OF_MEMORY)");
+        assert!(describe(sys::RTCError::RTC_ERROR_UNKNOWN, "").starts_with("Embree failed ("));
+    }
 
     #[test]
     fn a_mesh_without_the_spare_vertex_is_copied_not_overread() {
