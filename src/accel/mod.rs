@@ -38,11 +38,11 @@ impl Ray {
     /// asserts (aborting the process) on every ray.
     #[inline]
     pub fn is_valid(&self) -> bool {
-        let limit = Vec3::splat(RAY_LIMIT);
-        self.org.abs().cmple(limit).all()
-            && self.dir.abs().cmple(limit).all()
-            && !self.tnear.is_nan()
-            && !self.tfar.is_nan()
+        // Four-wide: a handful of instructions on the hot path (`!(x <= limit)` also catches NaN).
+        let limit = glam::Vec3A::splat(RAY_LIMIT);
+        let org = glam::Vec3A::from(self.org).abs().cmple(limit);
+        let dir = glam::Vec3A::from(self.dir).abs().cmple(limit);
+        (org & dir).all() && !self.tnear.is_nan() && !self.tfar.is_nan()
     }
 }
 

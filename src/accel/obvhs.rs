@@ -50,6 +50,8 @@ pub const PRESET: fn() -> BvhBuildParams = BvhBuildParams::very_fast_build;
 const LEAF: u32 = 1 << 31;
 const COUNT_SHIFT: u32 = 27;
 const FIRST_MASK: u32 = (1 << COUNT_SHIFT) - 1;
+/// "No child" from [`ObvhsAccel::enter`]: node 0, the root, is nobody's child.
+const NONE: u32 = 0;
 /// Groups one leaf may hold (the presets cap leaves at 8 triangles, i.e. 2 groups).
 const MAX_GROUPS: u32 = 16;
 /// Stack entries kept on the machine stack; deeper trees use a heap stack of the exact bound.
@@ -135,16 +137,16 @@ impl Clusters {
     }
 
     /// Counts boxes per bucket of a hash (a few ns a triangle, where the exact clustering's sort
-    /// would add a fifth to the build): a bucket far above the mean (by 8 standard deviations of
+    /// costs more than a tenth of the build): a bucket far above the mean (by 8 standard deviations of
     /// a uniform hash, plus [`MIN_CLUSTER`]) may hold a big cluster. Clusters smaller than that
     /// may go undetected; their chains are at most that deep.
     fn may_have_big_ones(tris: &[Triangle]) -> bool {
         const BUCKETS: usize = 4096;
         let mut count = vec![0u32; BUCKETS];
         for t in tris {
-            let h = box_bits(t)
-                .iter()
-                .fold(0u64, |h, &w| (h.rotate_left(5) ^ w as u64).wrapping_mul(0x517c_c1b7_2722_0a95));
+            // The minimum corner is enough for a pre-check (identical boxes share it).
+            let [x, y, z] = t.v0.min(t.v1).min(t.v2).to_array().map(|c| c.to_bits() as u64);
+            let h = (x ^ y.rotate_left(21) ^ z.rotate_left(42)).wrapping_mul(0x517c_c1b7_2722_0a95);
             count[(h >> 52) as usize] += 1;
         }
         let mean = tris.len() as f64 / BUCKETS as f64;
@@ -333,9 +335,12 @@ impl<'a> ObvhsAccel<'a> {
         loop {
             if cur & LEAF != 0 {
                 self.nearest_in_leaf(&r, cur, &mut tfar, &mut best);
-            } else if let Some(next) = self.enter(&r, cur, tfar, stack, &mut sp) {
-                cur = next;
-                continue;
+            } else {
+                let next = self.enter(&r, cur, tfar, stack, &mut sp);
+                if next != NONE {
+                    cur = next;
+                    continue;
+                }
             }
             // Pop the next entry that is not beyond the closest hit so far (with the same widening
             // as the box test, so nothing the box test kept is dropped here).
@@ -372,19 +377,19 @@ impl<'a> ObvhsAccel<'a> {
     }
 
     /// The nearest child of node `node` that the ray meets, the others pushed farthest first
-    /// (their entry distances with them); None when it meets none.
+    /// (their entry distances with them); [`NONE`] when it meets none.
     #[inline(always)]
-    fn enter(&self, r: &Ray4, node: u32, tfar: f32, stack: &mut [(u32, f32)], sp: &mut usize) -> Option<u32> {
+    fn enter(&self, r: &Ray4, node: u32, tfar: f32, stack: &mut [(u32, f32)], sp: &mut usize) -> u32 {
         let n = &self.nodes[node as usize];
         let (mut m, near) = r.boxes(n, tfar);
         if m == 0 {
-            return None;
+            return NONE;
         }
         let tn = near.to_array();
         let a = (m.trailing_zeros() & 3) as usize;
         m &= m - 1;
         if m == 0 {
-            return Some(n.child[a]);
+            return n.child[a];
         }
         let b = (m.trailing_zeros() & 3) as usize;
         m &= m - 1;
@@ -392,7 +397,7 @@ impl<'a> ObvhsAccel<'a> {
             let (near, far) = if tn[a] <= tn[b] { (a, b) } else { (b, a) };
             stack[*sp] = (n.child[far], tn[far]);
             *sp += 1;
-            return Some(n.child[near]);
+            return n.child[near];
         }
         // Three or four children: insertion sort by entry distance, farthest first.
         let mut order = [a, b, 0, 0];
@@ -413,7 +418,7 @@ impl<'a> ObvhsAccel<'a> {
             stack[*sp] = (n.child[c], tn[c]);
             *sp += 1;
         }
-        Some(n.child[order[k - 1]])
+        n.child[order[k - 1]]
     }
 
     /// Whether any triangle meets the ray over its interval.
