@@ -2,7 +2,7 @@
 CARGO ?= cargo
 OUT   ?= out
 
-.PHONY: setup build render test test-embree test-rust lint scenes
+.PHONY: setup build render test test-embree test-rust test-embree4 lint scenes
 
 setup:
 	@./scripts/setup.sh
@@ -24,6 +24,12 @@ test-embree:
 
 test-rust:
 	$(CARGO) test --no-default-features --features obvhs
+
+# Embree 4 (Debian trixie's libembree-dev) in a cached debootstrap chroot: the test suite, the
+# linked library and a render byte-identical to this machine's Embree 3 one. Needs root (as a user:
+# `sudo -E env PATH="$PATH" make test-embree4`).
+test-embree4:
+	./scripts/test-embree4.sh
 
 lint:
 	$(CARGO) fmt --all -- --check
