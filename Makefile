@@ -2,7 +2,7 @@
 CARGO ?= cargo
 OUT   ?= out
 
-.PHONY: setup build render test test-embree test-rust test-embree4 lint scenes
+.PHONY: setup build render test test-embree test-rust test-slurm test-embree4 lint scenes
 
 setup:
 	@./scripts/setup.sh
@@ -30,6 +30,11 @@ test-rust:
 # `sudo -E env PATH="$PATH" make test-embree4`).
 test-embree4:
 	./scripts/test-embree4.sh
+
+# A real one-node Slurm cluster renders a 4-task job array of partial files and merges them
+# (as root; installs slurm-wlm and munge when missing; skips only when slurmctld cannot start).
+test-slurm:
+	./scripts/test-slurm.sh
 
 lint:
 	$(CARGO) fmt --all -- --check

@@ -5,7 +5,7 @@
 //! Run: `cargo run --release --example convergence`. Needs the DejaVu Sans font of Debian's
 //! `fonts-dejavu-core` (`EMBRACE_FONT` overrides the path); nothing is downloaded.
 
-use embrace::sampling::convergence::{
+use embrace::sampling::study::convergence::{
     disk_2d, log_log_slope, rmse_curve, smooth_2d, ConvergencePoint, DISK_2D_INTEGRAL, SMOOTH_2D_INTEGRAL,
 };
 use embrace::sampling::SamplerKind;
@@ -106,7 +106,7 @@ fn main() -> anyhow::Result<()> {
     ];
     for (title, f, exact) in cases {
         let mut curves = Vec::new();
-        for kind in SamplerKind::ALL {
+        for &kind in SamplerKind::all() {
             let c = rmse_curve(kind, SEED, 2, &f, exact, &ns, PIXELS);
             let s = log_log_slope(&c);
             println!("{title}: {:<10} slope {s:+.3}", kind.name());

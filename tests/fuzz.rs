@@ -27,12 +27,12 @@ use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 
 use embrace::accel;
-use embrace::cli::{environment_from, EnvFlags};
 use embrace::env::{Environment, Mapping};
 use embrace::error::Error;
 use embrace::integrator::{Integrator, Settings};
 use embrace::scene::procedural::{glb_bytes, ground, to_gltf, uv_sphere, MaterialData, SceneSpec};
 use embrace::scene::Scene;
+use embrace::Rgb;
 use glam::Vec3;
 use rand_core::{RngCore, SeedableRng};
 use rand_pcg::Pcg64;
@@ -399,14 +399,22 @@ type Renders = usize;
 fn scene_case(path: &Path) -> Result<Renders, String> {
     let Some(scene) = verdict(Scene::load(path))? else { return Ok(0) };
     let _ = (scene.bounding_sphere(), scene.memory_bytes(), scene.triangle_count());
-    let Some((env, _, _)) = verdict(environment_from(&EnvFlags::default(), &scene))? else { return Ok(0) };
+    let Some(env) = verdict(scene_environment(&scene))? else { return Ok(0) };
     let mut renders = 0;
-    for backend in accel::COMPILED {
-        let Some(accel) = verdict(accel::build(&scene, Some(backend)))? else { continue };
+    for &backend in accel::COMPILED {
+        let Some(accel) = verdict(accel::build(&scene, backend))? else { continue };
         let Some(camera) = verdict(scene.camera(None, 1.0))? else { return Ok(renders) };
         renders += render(&scene, accel.as_ref(), &env, camera)?;
     }
     Ok(renders)
+}
+
+/// The environment `embrace render` lights the scene with when no flag names one: the scene's
+/// `extras.environment` with its own values, else the uniform sky.
+fn scene_environment(scene: &Scene) -> embrace::error::Result<Environment> {
+    let Some(e) = &scene.environment else { return Ok(Environment::uniform(Rgb::ONE)) };
+    let mapping = e.mapping.unwrap_or_default();
+    Ok(Environment::load(&e.path, mapping, e.scale.unwrap_or(1.0), e.rotate_deg.unwrap_or(0.0), false)?.0)
 }
 
 fn render(
@@ -430,8 +438,8 @@ fn map_case(path: &Path, target: &Scene, mapping: Mapping, sanitize: bool) -> Re
     let Some((env, _)) = verdict(Environment::load(path, mapping, 1.0, 30.0, sanitize))? else { return Ok(0) };
     let Some(camera) = verdict(target.camera(None, 1.0))? else { return Ok(0) };
     let mut renders = 0;
-    for backend in accel::COMPILED {
-        let Some(accel) = verdict(accel::build(target, Some(backend)))? else { continue };
+    for &backend in accel::COMPILED {
+        let Some(accel) = verdict(accel::build(target, backend))? else { continue };
         renders += render(target, accel.as_ref(), &env, camera)?;
     }
     Ok(renders)
@@ -581,8 +589,8 @@ fn run_cli(seeds: &[Seed], cases: u64, run_seed: u64) -> (Vec<String>, u64) {
         let case = make_case(seed, i, run_seed);
         let file = case.path.to_str().expect("utf-8 path");
         let cwd = case.path.parent().expect("case folder");
-        let backend = accel::COMPILED[(i % accel::COMPILED.len() as u64) as usize];
-        let small = ["--width", "8", "--height", "8", "--spp", "1", "--quiet", "--backend", backend, "-o", "out.exr"];
+        let backend = accel::COMPILED[(i % accel::COMPILED.len() as u64) as usize].name();
+        let small = ["--width", "8", "--height", "8", "--spp", "1", "--quiet", "--backend", &backend, "-o", "out.exr"];
         let mut runs: Vec<Vec<&str>> = Vec::new();
         if seed.is_scene() {
             runs.push(vec!["info", file]);
@@ -643,7 +651,8 @@ fn assert_cli_clean(path: &Path, what: &str) {
     let file = path.to_str().expect("utf-8 path");
     let cwd = path.parent().expect("folder");
     let mut runs = vec![vec!["info", file]];
-    for backend in accel::COMPILED {
+    let backends: Vec<String> = accel::COMPILED.iter().map(|b| b.name()).collect();
+    for backend in &backends {
         runs.push(vec![
             "render",
             file,
@@ -656,7 +665,7 @@ fn assert_cli_clean(path: &Path, what: &str) {
             "-o",
             "o.exr",
             "--backend",
-            backend,
+            backend.as_str(),
         ]);
     }
     for args in runs {
@@ -731,7 +740,7 @@ fn regression_obvhs_stack_overflow_on_corrupted_data() {
     let positions = accessor_offset(&json, 0);
     let bytes = glb_with(&spec, |_| {}, |bin| bin[positions..positions + 4].copy_from_slice(&1e20f32.to_le_bytes()));
     let path = write_case(dir.path(), "far-vertex.glb", &bytes);
-    if accel::COMPILED.contains(&"obvhs") {
+    if accel::COMPILED.contains(&accel::Backend::Obvhs) {
         let file = path.to_str().expect("utf-8 path");
         let args =
             ["render", file, "--width", "16", "--height", "16", "--spp", "1", "-o", "o.exr", "--backend", "obvhs"];

@@ -10,10 +10,11 @@
 
 use std::f64::consts::PI;
 
-use embrace::accel::{self, Accel};
+use embrace::accel::{self, Accel, Backend};
 use embrace::env::{Environment, Mapping};
 use embrace::integrator::{Integrator, Rendered, Settings, Strategy};
-use embrace::sampling::{measure_rejection_efficiency, rejection_sample, PowerDensity, SamplerKind};
+use embrace::sampling::study::{measure_rejection_efficiency, rejection_sample, PowerDensity};
+use embrace::sampling::SamplerKind;
 use embrace::scene::procedural::{ground, uv_sphere, write_glb, MaterialData, MeshData, SceneSpec};
 use embrace::scene::{Camera, Scene};
 use embrace::{luminance, Rgb};
@@ -251,7 +252,7 @@ fn plane_strategy_errors(what: &str, w: usize, h: usize, texels: Vec<Rgb>) -> [f
     let reference = rho as f64 / PI * plane_irradiance(w, h, &texels);
     let env = Environment::from_texels(w, h, texels, Mapping::LatLong, 1.0, 0.0).expect("map");
     let (_dir, scene) = plane_from_above(MaterialData::phong("diffuse", [rho; 3], [0.0; 3], 0.0));
-    let acc = accel::build(&scene, None).expect("accel");
+    let acc = accel::build(&scene, Backend::default()).expect("accel");
     let (size, spp) = (32, 16);
     let reference = vec![reference; (size * size) as usize];
     let mut err = [0.0; 3];
@@ -328,7 +329,7 @@ fn case2_near_mirror_defeats_env_sampling() {
     });
     let (_dir, scene) =
         plane(MaterialData::phong("mirror", [0.0; 3], [0.9; 3], 1e4), 20.0, Vec3::new(0.0, 1.0, 2.0), Vec3::ZERO, 40.0);
-    let acc = accel::build(&scene, None).expect("accel");
+    let acc = accel::build(&scene, Backend::default()).expect("accel");
     let (size, spp) = (32, 16);
     let reference =
         render(&scene, acc.as_ref(), &env, settings(&scene, size, 1024, Strategy::Bsdf, SamplerKind::Random, 1000));
@@ -464,7 +465,7 @@ fn case4_unscrambled_qmc_gives_structured_error() {
         camera: Some((Vec3::new(0.0, 0.0, 2.6), Vec3::ZERO, 40.0)),
         environment: None,
     });
-    let acc = accel::build(&scene, None).expect("accel");
+    let acc = accel::build(&scene, Backend::default()).expect("accel");
     let size = 32;
     let cam = scene.camera(None, 1.0).expect("camera");
     // Interior pixels: all four corners' rays hit the sphere (convex, so the whole pixel does).
@@ -563,8 +564,8 @@ fn case5_degenerate_triangles() {
     scene.meshes.push(embrace::scene::Mesh::new(as_vec3(&degenerate.positions), tris, normals, 0));
     assert_eq!(scene.triangle_count(), kept + 48);
     let env = Environment::uniform(Rgb::ONE);
-    for backend in accel::COMPILED {
-        let acc = accel::build(&scene, Some(backend)).expect("accel");
+    for &backend in accel::COMPILED {
+        let acc = accel::build(&scene, backend).expect("accel");
         for strategy in STRATEGIES {
             let out = extreme(&scene, acc.as_ref(), &env, strategy, 1);
             check_exact(
@@ -593,8 +594,8 @@ fn case5_grazing_rays() {
     );
     let env = Environment::uniform(Rgb::ONE);
     let half = EXTREME_SIZE / 2;
-    for backend in accel::COMPILED {
-        let acc = accel::build(&scene, Some(backend)).expect("accel");
+    for &backend in accel::COMPILED {
+        let acc = accel::build(&scene, backend).expect("accel");
         for strategy in STRATEGIES {
             let out = extreme(&scene, acc.as_ref(), &env, strategy, 2);
             let what = format!("grazing {backend} {}", strategy.name());
@@ -637,7 +638,7 @@ fn case5_shading_normals_facing_away() {
         environment: None,
     });
     let env = Environment::uniform(Rgb::ONE);
-    let acc = accel::build(&scene, None).expect("accel");
+    let acc = accel::build(&scene, Backend::default()).expect("accel");
     let cam = scene.camera(None, 1.0).expect("camera");
     let lit = rho * (1.0 + tau.cos()) / 2.0;
     let expected = |x, y| {
@@ -675,7 +676,7 @@ fn case5_all_black_map() {
         camera: Some((Vec3::new(0.0, 1.0, 2.5), Vec3::new(0.0, 0.35, 0.0), 40.0)),
         environment: None,
     });
-    let acc = accel::build(&scene, None).expect("accel");
+    let acc = accel::build(&scene, Backend::default()).expect("accel");
     for strategy in STRATEGIES {
         let out = extreme(&scene, acc.as_ref(), &env, strategy, 4);
         assert_eq!(out.fell_back, strategy != Strategy::Bsdf);
@@ -699,7 +700,7 @@ fn case5_one_texel_map_is_a_furnace() {
         materials: vec![MaterialData::phong("diffuse", [rho; 3], [0.0; 3], 0.0)],
         ..Default::default()
     });
-    let acc = accel::build(&scene, None).expect("accel");
+    let acc = accel::build(&scene, Backend::default()).expect("accel");
     let cam = scene.camera(None, 1.0).expect("camera");
     let hits = |x, y| {
         corners(&cam, EXTREME_SIZE, x, y).map(|d| acc.intersect(&embrace::accel::Ray::new(cam.position, d)).is_some())
@@ -740,7 +741,7 @@ fn case5_dynamic_range_1e8() {
     let (w, h) = (64, 32);
     let rho = 0.8f32;
     let (_dir, scene) = plane_from_above(MaterialData::phong("diffuse", [rho; 3], [0.0; 3], 0.0));
-    let acc = accel::build(&scene, None).expect("accel");
+    let acc = accel::build(&scene, Backend::default()).expect("accel");
     for (name, row) in [("above", 10usize), ("below", 22usize)] {
         let mut texels = vec![Rgb::splat(1e-4); w * h];
         texels[row * w + 20] = Rgb::splat(1e4);
@@ -775,7 +776,7 @@ fn check_phong_furnace(name: &str, rd: f32, rs: f32, n: f32, strategies: &[(Stra
     let p = scene.materials[0].phong_at(None);
     assert_eq!((p.rho_d().x, p.rho_s().x, p.exponent()), (rd, rs, n), "{name}: the material was changed");
     let env = Environment::uniform(Rgb::ONE);
-    let acc = accel::build(&scene, None).expect("accel");
+    let acc = accel::build(&scene, Backend::default()).expect("accel");
     let cam = scene.camera(None, 1.0).expect("camera");
     let expected: Vec<f32> = (0..EXTREME_SIZE * EXTREME_SIZE)
         .map(|k| {

@@ -1,0 +1,322 @@
+//! The tile layer: the only place that knows the order in which samples are accumulated, the
+//! blocks and passes of a render, its time budget and the thread pool.
+//!
+//! The image is cut into [`TILE`]-sided square tiles. A render is a sequence of blocks: a block
+//! adds sample indices `next..next + count` to every pixel of every tile (tiles in parallel), and
+//! between blocks the caller may checkpoint the sums or stop (a signal). A tile's work in a block
+//! is the sequence of (pixel, sample) items — pixels in row order, each pixel's samples in index
+//! order — handed to the path layer (`Paths::radiance`) in batches. Radiance goes into exact
+//! fixed-point sums ([`crate::film::sums`]), which do not depend on the order or the split of
+//! the samples, so blocks are sized by time alone: the image is the same bits for any block
+//! sizes, thread count, `--time` pass schedule, resume point or partial split.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::path::{Paths, WorkItem};
+use super::rendered::{Accumulated, Progressive, RayCounts};
+use super::settings::{Budget, Settings};
+use crate::accel::PACKET;
+use crate::error::{Error, Result};
+use crate::film::{PixelSum, Sums};
+use crate::sampling::SamplerKind;
+use crate::Rgb;
+
+/// Side length of the square tiles the image is split into.
+pub const TILE: u32 = 16;
+
+/// Work items per call of the path layer: a whole number of camera packets, so that packets are
+/// the same runs of [`PACKET`] consecutive items of a tile whatever the batch.
+const BATCH: usize = 64 * PACKET;
+
+/// The most samples per pixel in one block: 64 keeps a block of a small image short enough to
+/// answer a signal at once and fills the path layer's batches ([`BATCH`] items are 4 samples
+/// of a full 16×16 tile).
+pub const BLOCK: u32 = 64;
+
+/// A block is sized (from the last block's rate) to take about this long, so that a stop request
+/// (SIGINT, or Slurm's SIGTERM with its 30 s grace) or a checkpoint waits for at most about a
+/// second — or one sample of every pixel, on an image so large that one sample takes longer.
+pub const BLOCK_SECONDS: f64 = 1.0;
+
+/// How far a render has come, for a progress display.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Progress {
+    /// A sample range: `done` of `total` tile-samples (a tile taking one more sample in every
+    /// pixel) of this run; `spp` samples per pixel are complete.
+    Tiles {
+        /// Tile-samples finished.
+        done: u64,
+        /// All tile-samples of the range.
+        total: u64,
+        /// Samples per pixel of the completed blocks (those of a resumed checkpoint included).
+        spp: u32,
+    },
+    /// A time budget: a pass finished with `spp` samples per pixel after `elapsed` seconds.
+    Pass {
+        /// Samples per pixel so far.
+        spp: u32,
+        /// Seconds since the render started.
+        elapsed: f64,
+    },
+}
+
+/// What a render adds to its sums.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Work {
+    /// Sample indices `first..end` of every pixel (none when `first == end`).
+    Samples {
+        /// The first index.
+        first: u32,
+        /// One past the last index.
+        end: u32,
+    },
+    /// Sample indices from `first` on, in passes, until `seconds` are spent (at least one
+    /// pass). A pass that is predicted to end past the budget is not started.
+    Seconds {
+        /// The first index.
+        first: u32,
+        /// The time budget of this run.
+        seconds: f64,
+    },
+}
+
+/// What the caller wants after a block.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Flow {
+    /// Render the next block.
+    Continue,
+    /// Stop now with the blocks done (a signal).
+    Stop,
+}
+
+/// The state between two blocks, for a checkpoint.
+pub struct BlockEnd<'t> {
+    tiles: &'t Tiles<'t>,
+    sums: &'t [TileSums],
+    base_saturated: u64,
+    /// The sample index after the last one rendered.
+    pub next: u32,
+    /// Seconds since this run started.
+    pub elapsed: f64,
+}
+
+impl BlockEnd<'_> {
+    /// The exact sums so far and what they took (gathered into image order: O(pixels)).
+    pub fn accumulated(&self) -> Accumulated {
+        self.tiles.gather(self.sums, self.base_saturated, self.next, self.elapsed, false)
+    }
+}
+
+/// Called between blocks (on the calling thread): may checkpoint, and says whether to go on.
+pub type AfterBlock<'a> = dyn FnMut(&BlockEnd) -> Flow + 'a;
+
+/// Running per-pixel sums of one tile.
+struct TileSums {
+    tx: u32,
+    ty: u32,
+    /// Exact sums per pixel, pixels in row order within the tile.
+    px: Vec<PixelSum>,
+    rays: RayCounts,
+    invalid: u64,
+    saturated: u64,
+}
+
+/// The image's tiles, the paths that fill them and the threads that run them.
+pub(crate) struct Tiles<'a> {
+    paths: &'a Paths<'a>,
+    settings: &'a Settings,
+}
+
+impl<'a> Tiles<'a> {
+    /// Tiles of `settings`' image, filled by `paths`.
+    pub fn new(paths: &'a Paths<'a>, settings: &'a Settings) -> Self {
+        Tiles { paths, settings }
+    }
+
+    /// Renders within `budget` from nothing; `progress` is called after each tile and pass.
+    pub fn render(&self, budget: Budget, progress: &(dyn Fn(Progress) + Sync)) -> Result<Progressive> {
+        budget.validate()?;
+        let work = match budget {
+            Budget::Spp(n) => Work::Samples { first: 0, end: n },
+            Budget::Seconds(t) => Work::Seconds { first: 0, seconds: t },
+        };
+        let done = self.run(work, None, progress, &mut |_| Flow::Continue)?;
+        let spp = done.sums.uniform_count().unwrap_or(0);
+        Ok(Progressive { rendered: done.rendered(self.paths.gathering().fell_back()), spp })
+    }
+
+    /// Adds `work`'s samples to `start` (empty sums when `None`) block by block, calling
+    /// `after_block` between blocks, and returns the sums.
+    ///
+    /// Under a time budget the samplers whose values do not depend on the total count (random,
+    /// halton, sobol) take passes of any size; stratified and nrooks, built for `settings.spp`
+    /// samples ([`Budget::strata`]), take passes of whole multiples of it. Either way an image
+    /// that reached N samples per pixel is bit-identical to a render of N samples.
+    pub fn run(
+        &self,
+        work: Work,
+        start: Option<&Sums>,
+        progress: &(dyn Fn(Progress) + Sync),
+        after_block: &mut AfterBlock,
+    ) -> Result<Accumulated> {
+        let s = self.settings;
+        if let Work::Seconds { seconds, .. } = work {
+            Budget::Seconds(seconds).validate()?;
+        }
+        let unit = match (work, s.sampler) {
+            (Work::Seconds { .. }, SamplerKind::Stratified | SamplerKind::NRooks) => s.spp.max(1),
+            _ => 1,
+        };
+        let (first, end) = match work {
+            Work::Samples { first, end } if first > end => {
+                return Err(Error::input(format!("--samples {first}..{end}: the range is empty")))
+            }
+            Work::Samples { first, end } => (first, end),
+            Work::Seconds { first, .. } => (first, u32::MAX),
+        };
+        let pool = self.pool()?;
+        let mut tiles = self.tiles(start)?;
+        let base_saturated = start.map_or(0, |s| s.saturated);
+        let base_spp = start.map_or(0, |s| s.uniform_count().unwrap_or(0));
+        let total = tiles.len() as u64 * u64::from(end - first);
+        let done = AtomicU64::new(0);
+        let t0 = Instant::now();
+        let mut next = first;
+        let mut count = unit.min(end - first);
+        let mut stopped = false;
+        while count > 0 {
+            let t_block = Instant::now();
+            let spp = base_spp + (next - first);
+            pool.install(|| {
+                tiles.par_iter_mut().for_each(|t| {
+                    self.add_samples(t, next, count);
+                    if let Work::Samples { .. } = work {
+                        let done = done.fetch_add(u64::from(count), Ordering::Relaxed) + u64::from(count);
+                        progress(Progress::Tiles { done, total, spp });
+                    }
+                })
+            });
+            next += count;
+            let block_s = t_block.elapsed().as_secs_f64();
+            let elapsed = t0.elapsed().as_secs_f64();
+            let spp = base_spp + (next - first);
+            match work {
+                Work::Samples { .. } => progress(Progress::Tiles { done: done.load(Ordering::Relaxed), total, spp }),
+                Work::Seconds { .. } => progress(Progress::Pass { spp, elapsed }),
+            }
+            let at = BlockEnd { tiles: self, sums: &tiles, base_saturated, next, elapsed };
+            if after_block(&at) == Flow::Stop {
+                stopped = true;
+                break;
+            }
+            // The last block's rate predicts the next one best (the first also pays for warm-up).
+            let per_unit = (block_s / f64::from(count / unit)).max(1e-12);
+            let units = ((BLOCK_SECONDS / per_unit).floor()).clamp(1.0, f64::from((BLOCK / unit).max(1)));
+            count = match work {
+                Work::Samples { .. } => (units as u32 * unit).min(end - next),
+                Work::Seconds { seconds, .. } => {
+                    // Passes at most double the samples of this run, so that the rate is
+                    // re-measured often, and never run past the budget.
+                    let affordable = ((seconds - elapsed) / per_unit).floor();
+                    let growth = f64::from((next - first) / unit) * 2.0;
+                    let room = f64::from((u32::MAX - next) / unit);
+                    let n = units.min(affordable).min(growth).min(room);
+                    if n < 1.0 {
+                        0
+                    } else {
+                        n as u32 * unit
+                    }
+                }
+            };
+        }
+        Ok(self.gather(&tiles, base_saturated, next, t0.elapsed().as_secs_f64(), stopped))
+    }
+
+    fn pool(&self) -> Result<rayon::ThreadPool> {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(self.settings.threads)
+            .build()
+            .map_err(|e| Error::internal(format!("cannot start worker threads: {e}")))
+    }
+
+    /// The running sums of every tile, in the fixed order the image is assembled in, from
+    /// `start` (which must be of this image's size) or empty.
+    fn tiles(&self, start: Option<&Sums>) -> Result<Vec<TileSums>> {
+        let s = self.settings;
+        if let Some(st) = start.filter(|st| (st.width, st.height) != (s.width, s.height)) {
+            return Err(Error::internal(format!(
+                "sums of {}×{} cannot continue a {}×{} render",
+                st.width, st.height, s.width, s.height
+            )));
+        }
+        let (tiles_x, tiles_y) = (s.width.div_ceil(TILE), s.height.div_ceil(TILE));
+        Ok((0..tiles_y)
+            .flat_map(|ty| (0..tiles_x).map(move |tx| (tx, ty)))
+            .map(|(tx, ty)| {
+                let px =
+                    self.tile_pixels(tx, ty).map(|i| start.map_or(PixelSum::default(), |st| st.pixels[i])).collect();
+                TileSums { tx, ty, px, rays: RayCounts::default(), invalid: 0, saturated: 0 }
+            })
+            .collect())
+    }
+
+    /// Row-major image indices of tile (tx, ty)'s pixels, in the tile's own order.
+    fn tile_pixels(&self, tx: u32, ty: u32) -> impl Iterator<Item = usize> {
+        let (w, h) = (self.settings.width, self.settings.height);
+        (ty * TILE..((ty + 1) * TILE).min(h))
+            .flat_map(move |y| (tx * TILE..((tx + 1) * TILE).min(w)).map(move |x| (y * w + x) as usize))
+    }
+
+    /// Adds samples `first..first + count` of every pixel of a tile to its running sums: the
+    /// tile's items in order, in batches, through the path layer.
+    fn add_samples(&self, t: &mut TileSums, first: u32, count: u32) {
+        let tile_w = TILE.min(self.settings.width - t.tx * TILE);
+        let per_pixel = count as usize;
+        let total = t.px.len() * per_pixel;
+        let mut items = Vec::with_capacity(BATCH.min(total));
+        let mut out = vec![Rgb::ZERO; BATCH.min(total)];
+        for start in (0..total).step_by(BATCH) {
+            let n = BATCH.min(total - start);
+            items.clear();
+            items.extend((start..start + n).map(|k| {
+                let pixel = (k / per_pixel) as u32;
+                WorkItem {
+                    x: t.tx * TILE + pixel % tile_w,
+                    y: t.ty * TILE + pixel / tile_w,
+                    sample: first + (k % per_pixel) as u32,
+                }
+            }));
+            self.paths.radiance(&items, &mut out[..n], &mut t.rays);
+            for (k, &l) in (start..start + n).zip(&out[..n]) {
+                let l = if l.is_finite() {
+                    l
+                } else {
+                    t.invalid += 1;
+                    Rgb::ZERO
+                };
+                t.saturated += u64::from(t.px[k / per_pixel].add(l));
+            }
+        }
+    }
+
+    /// The tiles' sums in image order, with their rays and counts.
+    fn gather(&self, tiles: &[TileSums], base_saturated: u64, next: u32, seconds: f64, stopped: bool) -> Accumulated {
+        let s = self.settings;
+        let mut sums = Sums::new(s.width, s.height);
+        sums.saturated = base_saturated;
+        let mut rays = RayCounts::default();
+        let mut invalid = 0;
+        for t in tiles {
+            rays.add(&t.rays);
+            invalid += t.invalid;
+            sums.saturated += t.saturated;
+            for (i, p) in self.tile_pixels(t.tx, t.ty).zip(&t.px) {
+                sums.pixels[i] = *p;
+            }
+        }
+        Accumulated { sums, next, rays, invalid_samples: invalid, seconds, stopped }
+    }
+}
