@@ -88,3 +88,40 @@ fn crate_relative(file: &str) -> &str {
         None => file,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn catch_input_turns_a_panic_into_an_input_error_naming_the_file() {
+        let path = Path::new("scenes/broken.glb");
+        let err =
+            catch_input::<()>(path, "invalid glTF", || panic!("index out of bounds:\n the len is 3")).unwrap_err();
+        assert!(matches!(err, Error::Input(_)), "{err}");
+        // One line: the panic's message with its whitespace runs folded.
+        assert_eq!(err.to_string(), "scenes/broken.glb: invalid glTF: index out of bounds: the len is 3");
+        let err = catch_input::<()>(path, "invalid glTF", || std::panic::panic_any(7u8)).unwrap_err();
+        assert_eq!(err.to_string(), "scenes/broken.glb: invalid glTF: a library failed on this file");
+        // The hook is silent only inside: the depth is back to 0 after a panic and nested calls.
+        assert_eq!(CATCHING.with(|c| c.get()), 0);
+        let inner = catch_input(path, "outer", || catch_input(path, "inner", || -> Result<u8> { panic!("deep") }));
+        assert_eq!(inner.unwrap_err().to_string(), "scenes/broken.glb: inner: deep");
+        assert_eq!(CATCHING.with(|c| c.get()), 0);
+    }
+
+    #[test]
+    fn catch_input_passes_results_through() {
+        let path = Path::new("x.hdr");
+        assert_eq!(catch_input(path, "w", || Ok(5)).unwrap(), 5);
+        let err = catch_input::<()>(path, "w", || Err(Error::internal("out of memory"))).unwrap_err();
+        assert!(matches!(err, Error::Internal(_)), "{err}");
+    }
+
+    #[test]
+    fn registry_paths_lose_the_home_folder() {
+        let file = "/home/u/.cargo/registry/src/index.crates.io-1949cf8c6b5b557f/gltf-json-1.4.1/src/mesh.rs";
+        assert_eq!(crate_relative(file), "gltf-json-1.4.1/src/mesh.rs");
+        assert_eq!(crate_relative("src/scene/gltf.rs"), "src/scene/gltf.rs");
+    }
+}

@@ -751,23 +751,164 @@ fn regression_obvhs_stack_overflow_on_corrupted_data() {
 }
 
 #[test]
-fn dependency_panics_while_loading_are_input_errors() {
-    // gltf 1.4.1 computes `count - 1` for a sparse accessor (accessor/util.rs:337): with count 0
-    // that panics where overflow checks are on (this test profile) and reads nothing in release.
-    // Either way it is bad input: exit 2 with one line, never "internal error" or a panic's 101.
+fn regression_gltf_reader_panics_are_refused_before_reading() {
+    // gltf 1.4.1's reader computes `count - 1` for a sparse accessor (accessor/util.rs:337) and
+    // only debug-asserts that a view's byte stride holds an element: a sparse count of 0 panicked
+    // with overflow checks on (and read nothing without), a stride of 4 under VEC3 positions
+    // panicked on the assertion (and read overlapping floats without). Both are refused before the
+    // reader runs, the same in every profile: exit 2 with one line naming the accessor.
     let dir = tempfile::tempdir().expect("tempdir");
     let spec = SceneSpec { camera: None, environment: None, ..small_spec() };
     let sparse = json!({"count": 0, "indices": {"bufferView": 2, "componentType": 5125}, "values": {"bufferView": 0}});
-    let bytes = glb_with(&spec, |j| j["accessors"][0]["sparse"] = sparse, |_| {});
-    let path = write_case(dir.path(), "sparse-count-0.glb", &bytes);
-    let err = Scene::load(&path).expect_err("must refuse");
-    assert!(matches!(err, Error::Input(_)), "{err}");
-    let out = Command::new(common::bin()).args(["info", path.to_str().expect("utf-8")]).output().expect("run");
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
-    assert!(stderr.starts_with(&format!("embrace: {}: ", path.display())) && !stderr.contains("internal"), "{stderr}");
-    if cfg!(debug_assertions) {
-        assert!(stderr.contains("invalid glTF: attempt to subtract with overflow (at gltf-1.4.1/src/"), "{stderr}");
+    let cases = [
+        ("sparse-count-0.glb", glb_with(&spec, |j| j["accessors"][0]["sparse"] = sparse, |_| {}), "sparse count 0"),
+        (
+            "stride-4.glb",
+            glb_with(
+                &spec,
+                |j| {
+                    let view = j["accessors"][0]["bufferView"].as_u64().expect("view") as usize;
+                    j["bufferViews"][view]["byteStride"] = json!(4);
+                },
+                |_| {},
+            ),
+            "byte stride 4, less than the element size 12",
+        ),
+    ];
+    for (name, bytes, what) in cases {
+        let path = write_case(dir.path(), name, &bytes);
+        let err = Scene::load(&path).expect_err("must refuse");
+        assert!(matches!(err, Error::Input(_)), "{name}: {err}");
+        assert!(err.to_string().contains("POSITION (accessor 0)") && err.to_string().contains(what), "{name}: {err}");
+        let out = Command::new(common::bin()).args(["info", path.to_str().expect("utf-8")]).output().expect("run");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {stderr}");
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{name}: {stderr}");
+        let named = stderr.starts_with(&format!("embrace: {}: ", path.display()));
+        assert!(named && stderr.contains(what) && !stderr.contains("internal"), "{name}: {stderr}");
+    }
+}
+
+/// What the loader refuses (README "Bad input"), one case each: exit 2 naming the accessor or node.
+#[test]
+fn loader_refusals_name_the_accessor_or_node() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let spec = SceneSpec { environment: None, ..small_spec() };
+    let (json, _) = to_gltf(&spec);
+    let (positions, normals) = (accessor_offset(&json, 0), accessor_offset(&json, 1));
+    let float_at =
+        |at: usize, value: f32| move |bin: &mut Vec<u8>| bin[at..at + 4].copy_from_slice(&value.to_le_bytes());
+    type Edit = Box<dyn Fn(&mut Value)>;
+    let json_case = |name: &'static str, edit: Edit, what: &'static str| (name, glb_with(&spec, edit, |_| {}), what);
+    let cases = [
+        (
+            "nan-position",
+            glb_with(&spec, |_| {}, float_at(positions + 4, f32::NAN)),
+            "POSITION (accessor 0): element 0 is not finite",
+        ),
+        (
+            "inf-normal",
+            glb_with(&spec, |_| {}, float_at(normals, f32::INFINITY)),
+            "NORMAL (accessor 1): element 0 is not finite",
+        ),
+        json_case(
+            "vec2-positions",
+            Box::new(|j| j["accessors"][0]["type"] = json!("VEC2")),
+            "POSITION (accessor 0): is Vec2 of F32, expected Vec3",
+        ),
+        json_case(
+            "past-the-view",
+            Box::new(|j| j["accessors"][1]["byteOffset"] = json!(4)),
+            "NORMAL (accessor 1): 35 elements run past the end of buffer view 1",
+        ),
+        json_case(
+            "infinite-scale",
+            Box::new(|j| j["nodes"][0]["scale"] = json!([1e39, 1, 1])),
+            "node 0 \"mesh0\" has a non-finite transform",
+        ),
+        json_case("far-vertex", Box::new(|j| j["nodes"][1]["scale"] = json!([1e13, 1, 1])), "beyond ±1e12"),
+        json_case(
+            "node-twice",
+            Box::new(|j| j["nodes"][1]["children"] = json!([0])),
+            "node 0 \"mesh0\" is reached twice",
+        ),
+        json_case(
+            "flat-camera",
+            Box::new(|j| j["nodes"][2]["scale"] = json!([1, 0, 1])),
+            "(camera 0): the camera's transform is singular",
+        ),
+        json_case(
+            "wide-camera",
+            Box::new(|j| j["cameras"][0]["perspective"]["yfov"] = json!(3.5)),
+            "(camera 0): yfov 3.5 is not in (0, π)",
+        ),
+        json_case(
+            "far-camera",
+            Box::new(|j| j["nodes"][2]["translation"] = json!([2e12, 0, 0])),
+            "(camera 0): position",
+        ),
+    ];
+    for (name, bytes, what) in cases {
+        let path = write_case(dir.path(), &format!("{name}.glb"), &bytes);
+        let err = Scene::load(&path).err().unwrap_or_else(|| panic!("{name} loaded"));
+        let msg = err.to_string();
+        assert!(matches!(err, Error::Input(_)), "{name}: {msg}");
+        assert!(msg.starts_with(&format!("{}: ", path.display())) && msg.contains(what), "{name}: {msg}");
+    }
+}
+
+#[test]
+fn dependency_panics_while_loading_are_input_errors() {
+    // The long session (FUZZ_CASES=20000 FUZZ_SEED=1) found gltf 1.4.1's import panicking on an
+    // image in a buffer view beyond its buffer (import.rs:196, slicing) and on an image in a
+    // buffer view without a mimeType (image.rs:128, unwrap), in every build profile. They are
+    // caught where the file is read: exit 2 with one line that names the file and where the
+    // library gave up, never "internal error" or a panic's 101.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let spec = SceneSpec { camera: None, environment: None, ..small_spec() };
+    let image_in = |view: Value, image: Value| {
+        move |j: &mut Value| {
+            let views = j["bufferViews"].as_array_mut().expect("views");
+            views.push(view);
+            let mut image = image;
+            image["bufferView"] = json!(views.len() - 1);
+            j["images"] = json!([image]);
+        }
+    };
+    let cases = [
+        (
+            "image-beyond-buffer.glb",
+            glb_with(
+                &spec,
+                image_in(
+                    json!({"buffer": 0, "byteOffset": 4294967295u64, "byteLength": 16}),
+                    json!({"mimeType": "image/png"}),
+                ),
+                |_| {},
+            ),
+            "out of range for slice",
+            "gltf-1.4.1/src/import.rs",
+        ),
+        (
+            "image-without-mime-type.glb",
+            glb_with(&spec, image_in(json!({"buffer": 0, "byteLength": 16}), json!({})), |_| {}),
+            "called `Option::unwrap()` on a `None` value",
+            "gltf-1.4.1/src/image.rs",
+        ),
+    ];
+    for (name, bytes, what, at) in cases {
+        let path = write_case(dir.path(), name, &bytes);
+        let err = Scene::load(&path).expect_err("must refuse");
+        assert!(matches!(err, Error::Input(_)), "{name}: {err}");
+        let msg = err.to_string();
+        assert!(msg.contains("invalid glTF: ") && msg.contains(what), "{name}: {msg}");
+        let out = Command::new(common::bin()).args(["info", path.to_str().expect("utf-8")]).output().expect("run");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {stderr}");
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{name}: {stderr}");
+        // The CLI's hook records where it happened, crate-relative (no home folder).
+        let named =
+            stderr.starts_with(&format!("embrace: {}: invalid glTF: ", path.display())) && stderr.contains(what);
+        assert!(named && stderr.contains(&format!("(at {at}:")) && !stderr.contains("internal"), "{name}: {stderr}");
     }
 }

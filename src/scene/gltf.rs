@@ -403,16 +403,49 @@ impl Loader<'_> {
         if count == 0 || count > MAX_ELEMENTS {
             return fail(format!("count {count} is not in 1..={MAX_ELEMENTS}"));
         }
-        let Some(view) = a.view() else { return Ok(()) };
-        let stride = view.stride().unwrap_or(a.size());
-        let end =
-            stride.checked_mul(count - 1).and_then(|n| n.checked_add(a.offset())).and_then(|n| n.checked_add(a.size()));
+        if let Some(view) = a.view() {
+            self.view_holds(&view, a.offset(), count, a.size()).or_else(fail)?;
+        }
+        // The reader computes `count - 1` for the sparse part too: a count of 0 panics with
+        // overflow checks and reads nothing without them.
+        if let Some(sparse) = a.sparse() {
+            let n = sparse.count();
+            if n == 0 || n > count {
+                return fail(format!("sparse count {n} is not in 1..={count}"));
+            }
+            let (indices, values) = (sparse.indices(), sparse.values());
+            self.view_holds(&indices.view(), indices.offset(), n, indices.index_type().size())
+                .or_else(|what| fail(format!("sparse indices: {what}")))?;
+            self.view_holds(&values.view(), values.offset(), n, a.size())
+                .or_else(|what| fail(format!("sparse values: {what}")))?;
+        }
+        Ok(())
+    }
+
+    /// Ok when `count` elements of `size` bytes from `offset` lie inside `view` and the view
+    /// inside its buffer; else what runs past which end.
+    fn view_holds(
+        &self,
+        view: &gltf::buffer::View,
+        offset: usize,
+        count: usize,
+        size: usize,
+    ) -> std::result::Result<(), String> {
+        let stride = view.stride().unwrap_or(size);
+        // The reader only debug-asserts this (a panic in a test build, overlapping reads without).
+        if stride < size {
+            return Err(format!(
+                "buffer view {} has byte stride {stride}, less than the element size {size}",
+                view.index()
+            ));
+        }
+        let end = stride.checked_mul(count - 1).and_then(|n| n.checked_add(offset)).and_then(|n| n.checked_add(size));
         if end.is_none_or(|e| e > view.length()) {
-            return fail(format!("{count} elements run past the end of buffer view {}", view.index()));
+            return Err(format!("{count} elements run past the end of buffer view {}", view.index()));
         }
         let have = self.buffers.get(view.buffer().index()).map_or(0, |b| b.len());
         if view.offset().checked_add(view.length()).is_none_or(|e| e > have) {
-            return fail(format!("buffer view {} runs past the end of buffer {}", view.index(), view.buffer().index()));
+            return Err(format!("buffer view {} runs past the end of buffer {}", view.index(), view.buffer().index()));
         }
         Ok(())
     }
