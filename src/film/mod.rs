@@ -63,16 +63,18 @@ pub fn srgb8(linear: f32) -> u8 {
     (s * 255.0 + 0.5) as u8
 }
 
-/// Writes an RGB f32 OpenEXR image.
+/// Writes an RGB f32 OpenEXR image, its blocks in increasing order so that the same pixels
+/// always give the same bytes (exr's default order is the order its threads finish the blocks in).
 pub fn write_exr(path: &Path, width: u32, height: u32, pixels: &[Rgb]) -> Result<()> {
+    use exr::prelude::{Encoding, Image, LineOrder, SpecificChannels, Vec2, WritableImage};
     let w = width as usize;
-    atomically(path, |tmp| {
-        exr::prelude::write_rgb_file(tmp, w, height as usize, |x, y| {
-            let p = pixels[y * w + x];
-            (p.x, p.y, p.z)
-        })
-        .map_err(|e| e.to_string())
-    })
+    let encoding = Encoding { line_order: LineOrder::Increasing, ..Encoding::FAST_LOSSLESS };
+    let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
+        let p: Rgb = pixels[y * w + x];
+        (p.x, p.y, p.z)
+    });
+    let image = Image::from_encoded_channels((w, height as usize), encoding, channels);
+    atomically(path, |tmp| image.write().to_file(tmp).map_err(|e| e.to_string()))
 }
 
 /// Reads the RGB channels of an OpenEXR file as (width, height, row-major pixels).
@@ -191,6 +193,28 @@ pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn exr_bytes_depend_only_on_the_pixels() {
+        // 300×200 is 5×4 tiles of 64², compressed on several threads: written in the order the
+        // threads finished, two writes of one image differed in their bytes.
+        let dir = tempfile::tempdir().expect("tempdir");
+        let (w, h) = (300u32, 200u32);
+        let pixels: Vec<Rgb> =
+            (0..w * h).map(|i| Rgb::new((i % 97) as f32, (i % 13) as f32 * 0.5, (i / w) as f32)).collect();
+        let files: Vec<Vec<u8>> = (0..4)
+            .map(|k| {
+                let p = dir.path().join(format!("{k}.exr"));
+                write_exr(&p, w, h, &pixels).expect("write");
+                std::fs::read(&p).expect("read")
+            })
+            .collect();
+        assert!(files.windows(2).all(|f| f[0] == f[1]), "two writes of one image differ");
+        let meta = exr::meta::MetaData::read_from_file(dir.path().join("0.exr"), false).expect("meta");
+        assert_eq!(meta.headers[0].line_order, exr::meta::attribute::LineOrder::Increasing);
+        let (_, _, back) = read_exr(&dir.path().join("0.exr")).expect("read back");
+        assert_eq!(back, pixels);
+    }
 
     #[test]
     fn written_files_go_unless_kept() {
