@@ -83,6 +83,8 @@ pub struct PixelSum {
     pub sum: [i128; 3],
     /// Σ trunc(v² · 2^40) per channel.
     pub sq: [i128; 3],
+    /// Σ trunc(Y² · 2^40) of the samples' luminance Y = [`crate::luminance`] (as the channels' squares).
+    pub lum_sq: i128,
     /// Samples added (per pixel, so that a render may stop pixels at different counts).
     pub count: u32,
 }
@@ -92,9 +94,11 @@ impl PixelSum {
     #[inline]
     pub fn add(&mut self, l: Rgb) -> bool {
         let terms = [fixed(l.x), fixed(l.y), fixed(l.z)];
+        let y = fixed(crate::luminance(l));
         let mut sum = self.sum;
         let mut sq = self.sq;
-        let mut any = false;
+        let (lum_sq, mut any) = self.lum_sq.overflowing_add(y.1);
+        any |= y.2;
         for c in 0..3 {
             let (s, q, sat) = terms[c];
             let (x, a) = sum[c].overflowing_add(s);
@@ -103,22 +107,23 @@ impl PixelSum {
             any |= sat | a | b;
         }
         if any {
-            return self.add_saturating(terms);
+            return self.add_saturating(terms, y.1);
         }
-        (self.sum, self.sq) = (sum, sq);
+        (self.sum, self.sq, self.lum_sq) = (sum, sq, lum_sq);
         self.count += 1;
         false
     }
 
     /// [`PixelSum::add`] when a term or a total saturated: totals stick at the end they ran past.
     #[cold]
-    fn add_saturating(&mut self, terms: [(i128, i128, bool); 3]) -> bool {
+    fn add_saturating(&mut self, terms: [(i128, i128, bool); 3], lum_sq: i128) -> bool {
         for (c, (s, q, _)) in terms.into_iter().enumerate() {
             let (sum, a) = self.sum[c].overflowing_add(s);
             let (sq, b) = self.sq[c].overflowing_add(q);
             self.sum[c] = if a { saturate(self.sum[c]) } else { sum };
             self.sq[c] = if b { i128::MAX } else { sq };
         }
+        self.lum_sq = self.lum_sq.checked_add(lum_sq).unwrap_or(i128::MAX);
         self.count += 1;
         true
     }
@@ -133,8 +138,10 @@ impl PixelSum {
             self.sq[c] = if b { i128::MAX } else { sq };
             saturated |= a | b;
         }
+        let (lum_sq, c) = self.lum_sq.overflowing_add(o.lum_sq);
+        self.lum_sq = if c { i128::MAX } else { lum_sq };
         self.count = self.count.saturating_add(o.count);
-        saturated
+        saturated | c
     }
 
     /// The mean of the samples, (sum as f64) · 2^-64 / n per channel (0 with no sample).
@@ -157,6 +164,39 @@ impl PixelSum {
             let sq = self.sq[c] as f64 / SQ_SCALE;
             ((sq - n * mean[c] * mean[c]) / (n - 1.0)).max(0.0) / n
         })
+    }
+}
+
+impl PixelSum {
+    /// The mean luminance of the samples: Y of the channel means (Y is linear).
+    pub fn luminance_mean(&self) -> f64 {
+        let m = self.mean();
+        0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2]
+    }
+
+    /// The variance of the mean luminance, (Σ Y² − n·Ȳ²) / (n − 1) / n (0 below 2 samples).
+    pub fn luminance_variance_of_mean(&self) -> f64 {
+        if self.count < 2 {
+            return 0.0;
+        }
+        let n = self.count as f64;
+        let mean = self.luminance_mean();
+        ((self.lum_sq as f64 / SQ_SCALE - n * mean * mean) / (n - 1.0)).max(0.0) / n
+    }
+
+    /// The standard error of the mean luminance relative to max(Ȳ, `floor`): what
+    /// `--noise-threshold` compares against its T (a floor > 0 keeps near-black pixels from
+    /// needing endless samples).
+    pub fn luminance_rel_error(&self, floor: f64) -> f64 {
+        let scale = self.luminance_mean().max(floor);
+        let se = self.luminance_variance_of_mean().sqrt();
+        if scale > 0.0 {
+            se / scale
+        } else if se > 0.0 {
+            f64::INFINITY
+        } else {
+            0.0
+        }
     }
 }
 
@@ -211,6 +251,11 @@ impl Sums {
             pixels: self.pixels.iter().map(|p| to_rgb(p.mean())).collect(),
             variance: self.pixels.iter().map(|p| to_rgb(p.variance_of_mean())).collect(),
         }
+    }
+
+    /// The most samples of any pixel (the count of all of them, unless adaptive).
+    pub fn max_count(&self) -> u32 {
+        self.pixels.iter().map(|p| p.count).max().unwrap_or(0)
     }
 
     /// The sample count of every pixel, if they all have the same one.

@@ -2,13 +2,14 @@
 //! built from the command line's typed options (or by hand) and checked here, once, for every
 //! caller (`render`, `compare`, `bench`, tests).
 
+use super::adaptive::Adaptive;
 use super::strategy::{Heuristic, Strategy};
 use crate::error::{Error, Result};
 use crate::sampling::SamplerKind;
 use crate::scene::Camera;
 
 /// The largest image, in pixels: pixel indices and sample counts then stay well inside u32, and the
-/// film's exact sums (112 bytes a pixel in memory, 100 in a partial file) inside 30 GiB.
+/// film's exact sums (128 bytes a pixel in memory, 116 in a partial file) inside 34 GiB.
 pub const MAX_PIXELS: u64 = 1 << 28;
 
 /// The default of `--max-depth`.
@@ -44,6 +45,8 @@ pub struct Settings {
     pub threads: usize,
     /// The camera.
     pub camera: Camera,
+    /// `--noise-threshold`: pixels stop sampling once below it (None: every pixel takes every sample).
+    pub adaptive: Option<Adaptive>,
 }
 
 impl Settings {
@@ -62,6 +65,7 @@ impl Settings {
             seed: 0,
             threads: all_cores(),
             camera,
+            adaptive: None,
         }
     }
 
@@ -85,6 +89,9 @@ impl Settings {
         }
         if self.threads == 0 {
             return Err(Error::input("--threads 0: need at least one thread"));
+        }
+        if let Some(t) = self.adaptive.map(|a| a.threshold).filter(|t| !(t.is_finite() && *t > 0.0 && *t <= 1.0)) {
+            return Err(Error::input(format!("--noise-threshold {t}: need a relative error in (0, 1]")));
         }
         Ok(())
     }

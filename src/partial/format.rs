@@ -1,12 +1,13 @@
-//! The partial file, version 1: little-endian, fixed-width, checked end to end.
+//! The partial file, version 2: little-endian, fixed-width, checked end to end.
 //!
 //! ```text
 //! bytes 0..8     magic "EMBRPART"
-//! 8..12          format version, u32 (1)
+//! 8..12          format version, u32 (2)
 //! 12..16         header length H, u32
 //! 16..16+H       header, UTF-8 JSON (super::Header)
-//! then           width × height pixel records, row-major, PIXEL_BYTES (100) each:
-//!                sum[3] as i128, sum of squares[3] as i128, sample count as u32
+//! then           width × height pixel records, row-major, PIXEL_BYTES (116) each:
+//!                sum[3] as i128, sum of squares[3] as i128, sum of luminance squares as
+//!                i128, sample count as u32 (per pixel: adaptive renders stop pixels apart)
 //! last 32        BLAKE3 of every byte before it
 //! ```
 //!
@@ -25,9 +26,9 @@ use crate::integrator::MAX_PIXELS;
 /// The first eight bytes of every partial file.
 pub const MAGIC: &[u8; 8] = b"EMBRPART";
 /// The format version this embrace writes and reads.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 /// Bytes of one pixel record.
-pub const PIXEL_BYTES: usize = 100;
+pub const PIXEL_BYTES: usize = 116;
 const FIXED: usize = 16;
 const CHECKSUM: usize = 32;
 /// A header longer than this is not one of ours.
@@ -61,7 +62,7 @@ pub fn write(path: &Path, header: &Header, sums: &Sums) -> Result<()> {
 }
 
 fn encode(p: &PixelSum, out: &mut Vec<u8>) {
-    for v in p.sum.iter().chain(&p.sq) {
+    for v in p.sum.iter().chain(&p.sq).chain([&p.lum_sq]) {
         out.extend_from_slice(&v.to_le_bytes());
     }
     out.extend_from_slice(&p.count.to_le_bytes());
@@ -72,7 +73,8 @@ fn decode(b: &[u8]) -> PixelSum {
     PixelSum {
         sum: [word(0), word(1), word(2)],
         sq: [word(3), word(4), word(5)],
-        count: u32::from_le_bytes(b[96..100].try_into().unwrap_or([0; 4])),
+        lum_sq: word(6),
+        count: u32::from_le_bytes(b[112..116].try_into().unwrap_or([0; 4])),
     }
 }
 
@@ -250,7 +252,7 @@ mod tests {
     }
 
     #[test]
-    fn round_trips_and_is_100_bytes_a_pixel() {
+    fn round_trips_and_is_116_bytes_a_pixel() {
         let dir = tempfile::tempdir().expect("tempdir");
         let p = dir.path().join("a.part");
         let part = partial(5, 3);
