@@ -5,7 +5,11 @@
 //! - `glossy.glb`: one glossy Phong sphere, n = 2000 (for a smooth map);
 //! - `sphere_ground.glb`: a glossy and a matte sphere on a ground (for a real HDRI);
 //! - `sun.hdr`: a generated sky with a 0.5°-radius sun, used when the shared quarry map is absent;
-//! - `smooth.hdr`: a generated smooth sky, used when the shared blouberg map is absent.
+//! - `smooth.hdr`: a generated smooth sky, used when the shared blouberg map is absent;
+//! - `plane_sun.glb` + `small_sun.hdr`: stability case 1 (a diffuse plane seen from above under
+//!   a grey sky with a 2×2-texel sun of 5600: BRDF sampling fails);
+//! - `mirror.glb` + `mirror_sky.hdr`: stability case 2 (a near-mirror Phong plane, n = 10⁴, under
+//!   a smooth sky: environment sampling fails).
 //!
 //! The scenes name no environment: the script passes the maps with `--env`.
 
@@ -76,6 +80,37 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let t = d.y.clamp(-1.0, 1.0) * 0.5 + 0.5;
         Vec3::new(1.2, 0.8, 0.5).lerp(Vec3::new(0.3, 0.5, 1.0), t) * (0.5 + d.x.abs())
     })?;
-    println!("wrote diffuse_sun.glb, glossy.glb, sphere_ground.glb, sun.hdr and smooth.hdr in {}", out.display());
+    // The stability suite's two failure cases (tests/stability.rs, docs/stability.md).
+    let plane = |material: MaterialData, half: f32, eye: Vec3| SceneSpec {
+        meshes: vec![ground(Vec3::ZERO, half, 0)],
+        materials: vec![material],
+        camera: Some((eye, Vec3::ZERO, 40.0)),
+        environment: None,
+    };
+    let diffuse_plane = plane(MaterialData::phong("diffuse", [0.8; 3], [0.0; 3], 0.0), 1.5, Vec3::new(0.0, 2.0, 0.0));
+    write_glb(&diffuse_plane, &out.join("plane_sun.glb"))?;
+    let (w, h) = (256.0, 128.0);
+    write_latlong_hdr(&out.join("small_sun.hdr"), 256, 128, |d| {
+        // The texel of direction d (SPEC section 3): the 2×2 cluster at columns 64..66, rows 40..42.
+        let phi = d.x.atan2(-d.z).rem_euclid(std::f32::consts::TAU);
+        let (x, y) = (
+            (phi / std::f32::consts::TAU * w).floor(),
+            (d.y.clamp(-1.0, 1.0).acos() / std::f32::consts::PI * h).floor(),
+        );
+        if (64.0..66.0).contains(&x) && (40.0..42.0).contains(&y) {
+            Vec3::splat(5600.0)
+        } else {
+            Vec3::splat(0.02)
+        }
+    })?;
+    let mirror = plane(MaterialData::phong("mirror", [0.0; 3], [0.9; 3], 1e4), 20.0, Vec3::new(0.0, 1.0, 2.0));
+    write_glb(&mirror, &out.join("mirror.glb"))?;
+    write_latlong_hdr(&out.join("mirror_sky.hdr"), 64, 32, |d| {
+        Vec3::new(0.6 + 0.3 * d.y, 0.7 + 0.2 * d.y + 0.1 * d.x, 0.9 + 0.1 * d.y - 0.1 * d.z).max(Vec3::splat(0.05))
+    })?;
+    println!(
+        "wrote diffuse_sun.glb, glossy.glb, sphere_ground.glb, plane_sun.glb, mirror.glb, sun.hdr, smooth.hdr, small_sun.hdr and mirror_sky.hdr in {}",
+        out.display()
+    );
     Ok(())
 }

@@ -214,6 +214,11 @@ impl BenchConfig {
 
 /// Runs the benchmark over every scene and compiled backend; returns the JSON report.
 pub fn run(cfg: &BenchConfig) -> Result<Value> {
+    if cfg.method.strategy.is_auto() || cfg.method.sampler.is_auto() {
+        return Err(Error::input(
+            "bench measures one method: name a --strategy and a --sampler (auto is for render and compare)",
+        ));
+    }
     let mut scenes = Vec::new();
     let mut env_file = None;
     for path in &cfg.scenes {
@@ -249,7 +254,7 @@ pub fn run(cfg: &BenchConfig) -> Result<Value> {
         }));
     }
     Ok(json!({"scenes": scenes, "peak_rss_bytes": peak_rss(), "image": cfg.image, "spp": cfg.spp,
-        "strategy": cfg.method.strategy.name(), "sampler": cfg.method.sampler.name(), "max_depth": DEFAULT_MAX_DEPTH,
+        "strategy": cfg.method.strategy.to_string(), "sampler": cfg.method.sampler.to_string(), "max_depth": DEFAULT_MAX_DEPTH,
         "env": env_file.map(|p| p.display().to_string())}))
 }
 

@@ -112,7 +112,7 @@ fn header(identity: &Identity, integrator: &Integrator, samples: Ranges, a: &Acc
 }
 
 /// The checkpoint `path` as a start for `target`: its partial and the index it ends at.
-fn resume_from(path: &Path, identity: &Identity, target: Target) -> Result<(Partial, u32)> {
+fn resume_from(path: &Path, identity: &Identity, target: Target, adaptive: bool) -> Result<(Partial, u32)> {
     let part = Partial::read(path)?;
     let p = path.display().to_string();
     check_same_render(identity, "this render", &part.header.identity, &p, "cannot resume from it")?;
@@ -141,7 +141,12 @@ fn resume_from(path: &Path, identity: &Identity, target: Target) -> Result<(Part
             ));
         }
     }
-    if part.sums.uniform_count() != Some(next - start) {
+    // An adaptive render's pixels hold prefixes of its range, the longest all of it.
+    let consistent = match adaptive {
+        false => part.sums.uniform_count() == Some(next - start),
+        true => part.sums.max_count() == next - start,
+    };
+    if !consistent {
         return Err(Error::file(path, "cannot resume: its pixels do not all hold the same samples"));
     }
     Ok((part, next))
@@ -155,7 +160,7 @@ pub fn run(integrator: &Integrator, plan: &Plan, progress: &(dyn Fn(Progress) + 
     };
     let (resumed, start_sums, next) = match (plan.resume, plan.identity) {
         (Some(path), Some(id)) => {
-            let (part, next) = resume_from(path, id, plan.target)?;
+            let (part, next) = resume_from(path, id, plan.target, integrator.settings().adaptive.is_some())?;
             let r = Resumed {
                 file: path.to_path_buf(),
                 samples: part.header.samples.clone(),

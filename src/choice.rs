@@ -50,3 +50,53 @@ macro_rules! named_choice {
     };
 }
 pub(crate) use named_choice;
+
+/// A choice the user names, or leaves to embrace (`auto`: decided from pilot renders).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Pick<T> {
+    /// This value.
+    Fixed(T),
+    /// Chosen by pilot renders ([`crate::auto`]).
+    Auto,
+}
+
+impl<T: Copy> Pick<T> {
+    /// The fixed value, or `otherwise` for `auto`.
+    pub fn or(self, otherwise: T) -> T {
+        match self {
+            Pick::Fixed(v) => v,
+            Pick::Auto => otherwise,
+        }
+    }
+
+    /// True for `auto`.
+    pub fn is_auto(self) -> bool {
+        matches!(self, Pick::Auto)
+    }
+}
+
+impl<T: Default> Default for Pick<T> {
+    fn default() -> Self {
+        Pick::Fixed(T::default())
+    }
+}
+
+impl<T: ValueEnum> std::fmt::Display for Pick<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Pick::Fixed(v) => f.write_str(&name(v)),
+            Pick::Auto => f.write_str("auto"),
+        }
+    }
+}
+
+/// `auto`, or one of `T`'s names; the error lists them all.
+pub fn parse_pick<T: ValueEnum>(what: &str, text: &str) -> Result<Pick<T>> {
+    if text.trim().eq_ignore_ascii_case("auto") {
+        return Ok(Pick::Auto);
+    }
+    T::from_str(text.trim(), true).map(Pick::Fixed).map_err(|_| {
+        let all: Vec<String> = T::value_variants().iter().map(name).collect();
+        Error::input(format!("unknown {what} '{text}' (expected {} or auto)", all.join(", ")))
+    })
+}

@@ -11,9 +11,10 @@ use clap::{Args, Parser, Subcommand};
 use serde_json::json;
 
 use crate::checkpoint::{self, Outcome, Plan, Target};
+use crate::choice::Pick;
 use crate::error::{Error, Result};
 use crate::film::{self, Written};
-use crate::integrator::{Budget, Gathering, Progress, Rendered, Strategy};
+use crate::integrator::{AdaptiveSummary, Budget, Gathering, Progress, Rendered, Strategy};
 use crate::job::{EnvironmentOptions, ImageOptions, MethodOptions, RenderJob, RenderOptions};
 use crate::partial::{self, Identity, Ranges};
 use crate::sampling::SamplerKind;
@@ -120,6 +121,9 @@ pub struct RenderArgs {
     /// Write the per-pixel variance of the mean as OpenEXR.
     #[arg(long)]
     pub variance: Option<PathBuf>,
+    /// Write the samples each pixel took as OpenEXR (the count in every channel).
+    #[arg(long, value_name = "FILE")]
+    pub spp_map: Option<PathBuf>,
     /// Write render statistics as JSON.
     #[arg(long)]
     pub stats: Option<PathBuf>,
@@ -261,11 +265,22 @@ impl RenderArgs {
         if let Some(t) = self.time {
             return Ok((Target::Seconds(t), Budget::new(1, Some(t))?));
         }
+        if let (Some((a, b)), Some(t)) = (self.samples.filter(|s| s.0 > 0), self.render.noise_threshold) {
+            return Err(Error::input(format!(
+                "--samples {a}..{b} with --noise-threshold {t}: which pixels take samples {a}.. depends on the decisions made at samples 0..{a}, so an adaptive render cannot be split by sample ranges (render 0..{b}, or use --checkpoint and --resume)"
+            )));
+        }
         let Some((a, b)) = self.samples else {
             let n = self.spp.unwrap_or(64);
             return Ok((Target::Samples { start: 0, end: n }, Budget::new(n, None)?));
         };
-        let stratified = matches!(self.render.method.sampler, SamplerKind::Stratified | SamplerKind::NRooks);
+        if self.render.method.strategy.is_auto() || self.render.method.sampler.is_auto() {
+            return Err(Error::input(format!(
+                "--samples {a}..{b} with --strategy/--sampler auto: the parts of one render must share one method, and auto chooses by measured time; name the method (an auto render's stats say which it chose)"
+            )));
+        }
+        let stratified =
+            matches!(self.render.method.sampler, Pick::Fixed(SamplerKind::Stratified | SamplerKind::NRooks));
         match self.spp {
             Some(n) if b > n => {
                 Err(Error::input(format!("--samples {a}..{b} runs past --spp {n}, the render's total")))
@@ -302,8 +317,14 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
         (o, _) => Some(o.clone().unwrap_or_else(|| default_output(&args.scene))),
     };
     let checkpoint_file = args.checkpoint_file();
-    let outputs =
-        [output.as_ref(), args.png.as_ref(), args.variance.as_ref(), args.stats.as_ref(), args.partial.as_ref()];
+    let outputs = [
+        output.as_ref(),
+        args.png.as_ref(),
+        args.variance.as_ref(),
+        args.spp_map.as_ref(),
+        args.stats.as_ref(),
+        args.partial.as_ref(),
+    ];
     let mut check: Vec<&Path> = outputs.into_iter().flatten().map(PathBuf::as_path).collect();
     check.extend(checkpoint_file.as_deref());
     film::check_outputs(&check)?;
@@ -311,16 +332,23 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
         return Err(Error::file(r, "cannot resume: no such checkpoint file"));
     }
     let job = RenderJob::load(&args.scene, &args.image, &args.environment, &args.render, budget)?;
+    if let (Some(r), true) = (&args.resume, job.auto.any()) {
+        return Err(Error::file(
+            r,
+            "cannot resume with --strategy/--sampler auto: auto chooses by measured time; name the method the checkpoint was rendered with (its stats say which)",
+        ));
+    }
     if !args.quiet {
         print_notes(&job);
     }
-    let needs_identity = args.partial.is_some() || checkpoint_file.is_some() || args.resume.is_some();
-    let identity = if needs_identity { Some(Identity::of(&job)?) } else { None };
 
     let tb = Instant::now();
     let accel = job.accel()?;
     let seconds_build = tb.elapsed().as_secs_f64();
-    let integrator = job.integrator(accel.as_ref(), job.settings.clone())?;
+    let (settings, auto, target) = choose_method(&job, accel.as_ref(), target, args.quiet)?;
+    let needs_identity = args.partial.is_some() || checkpoint_file.is_some() || args.resume.is_some();
+    let identity = if needs_identity { Some(Identity::of_settings(&job, &settings)?) } else { None };
+    let integrator = job.integrator(accel.as_ref(), settings.clone())?;
     let stop = StopRequest::install()?;
     let bar = progress_bar(args.quiet, target);
     let plan = Plan {
@@ -346,6 +374,9 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
     if let Some(p) = &args.variance {
         written.add(p, rendered.film.write_variance_exr(p))?;
     }
+    if let Some(p) = &args.spp_map {
+        written.add(p, write_spp_map(p, &outcome.done.sums))?;
+    }
     if let (Some(p), Some(id)) = (&args.partial, &identity) {
         written.add(p, outcome.partial(id, &integrator, "render").write(p))?;
     }
@@ -354,8 +385,11 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
         accel: accel.as_ref(),
         rendered: &rendered,
         outcome: &outcome,
+        settings: &settings,
+        auto: auto.as_ref(),
         outputs: [output.as_deref(), args.partial.as_deref()],
         checkpoint: checkpoint_file.as_deref(),
+        spp_map: args.spp_map.as_deref(),
         seconds_build,
     };
     let stats = run.stats(t0.elapsed().as_secs_f64());
@@ -368,6 +402,40 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
         eprintln!("{}", run.summary());
     }
     Ok(RenderReport { stats, signal: outcome.signal })
+}
+
+/// The job's settings, or under `--strategy/--sampler auto` those of the pilots' choice (and
+/// the choice), with the target left for the final render (a time budget less the pilots').
+fn choose_method(
+    job: &RenderJob,
+    accel: &dyn crate::accel::Accel,
+    target: Target,
+    quiet: bool,
+) -> Result<(crate::integrator::Settings, Option<crate::auto::Choice>, Target)> {
+    if !job.auto.any() {
+        return Ok((job.settings.clone(), None, target));
+    }
+    let choice = crate::auto::choose(job, accel, &job.settings, job.auto, job.budget)?;
+    let mut settings = job.settings.clone();
+    crate::job::check_cap(job.budget, choice.sampler, settings.adaptive.is_some())?;
+    settings.strategy = choice.strategy;
+    settings.sampler = choice.sampler;
+    settings.spp = crate::job::strata(job.budget, choice.sampler, settings.adaptive.is_some());
+    if !quiet {
+        eprintln!("embrace: {}", choice.describe());
+    }
+    let target = match target {
+        // The pilots' seconds count against the budget (at least a pass is always rendered).
+        Target::Seconds(t) => Target::Seconds((t - choice.seconds).max(1e-3)),
+        t => t,
+    };
+    Ok((settings, Some(choice), target))
+}
+
+/// The samples of each pixel as an OpenEXR image (the count in R, G and B).
+pub fn write_spp_map(path: &Path, sums: &crate::film::Sums) -> Result<()> {
+    let counts: Vec<crate::Rgb> = sums.pixels.iter().map(|p| crate::Rgb::splat(p.count as f32)).collect();
+    film::write_exr(path, sums.width, sums.height, &counts)
 }
 
 fn warn_saturated(n: u64) {
@@ -404,6 +472,11 @@ struct Run<'a> {
     /// The EXR and the partial file written, where they are.
     outputs: [Option<&'a Path>; 2],
     checkpoint: Option<&'a Path>,
+    spp_map: Option<&'a Path>,
+    /// The settings rendered with (after an automatic choice).
+    settings: &'a crate::integrator::Settings,
+    /// The pilots' choice, under `auto`.
+    auto: Option<&'a crate::auto::Choice>,
     seconds_build: f64,
 }
 
@@ -417,14 +490,30 @@ fn path_json(p: Option<&Path>) -> serde_json::Value {
 
 impl Run<'_> {
     fn spp(&self) -> u32 {
-        self.outcome.done.sums.uniform_count().unwrap_or(0)
+        self.outcome.done.sums.max_count()
+    }
+
+    fn adaptive(&self) -> Option<AdaptiveSummary> {
+        self.settings.adaptive.map(|a| a.summary(&self.outcome.done.sums))
     }
 
     /// The `--stats` JSON (SPEC section 6's keys and more).
     fn stats(&self, seconds_total: f64) -> serde_json::Value {
-        let (job, r, s, o) = (self.job, self.rendered, &self.job.settings, self.outcome);
+        let (job, r, s, o) = (self.job, self.rendered, self.settings, self.outcome);
         let rays = r.rays.total();
         let strategy_used = if r.fell_back { Strategy::Bsdf } else { s.strategy };
+        let adaptive = self.adaptive().map(|a| {
+            json!({
+                "threshold": a.threshold,
+                "mean_spp": a.mean_spp,
+                "min_spp": a.min_spp,
+                "max_spp": a.max_spp,
+                "pixels_converged": a.pixels_converged,
+                "pixels": a.pixels,
+                "near_black_floor": a.floor,
+                "min_spp_before_stopping": crate::integrator::adaptive::MIN_SPP,
+            })
+        });
         json!({
             "backend": self.accel.name(),
             "embree_version": self.accel.version(),
@@ -467,18 +556,31 @@ impl Run<'_> {
                 "seconds_render": r.seconds_render,
             })),
             "interrupted_by": o.signal.map(stop::name),
+            "spp_map": path_json(self.spp_map),
+            "adaptive": adaptive,
+            "auto": self.auto.map(|c| c.json(job.budget.seconds())),
         })
     }
 
     /// The line on stderr after a render.
     fn summary(&self) -> String {
-        let (r, s, o) = (self.rendered, &self.job.settings, self.outcome);
+        let (r, s, o) = (self.rendered, self.settings, self.outcome);
         let mut notes = String::new();
         if o.samples.0.first().is_some_and(|&(a, _)| a > 0) {
             let _ = write!(notes, " (samples {})", o.samples.describe());
         }
         if let Some(t) = self.job.budget.seconds() {
             let _ = write!(notes, " (reached within --time {t})");
+        }
+        if let Some(c) = self.auto {
+            let _ = write!(notes, " ({}: {}/{})", "auto", c.strategy, c.sampler);
+        }
+        if let Some(a) = self.adaptive() {
+            let _ = write!(
+                notes,
+                " (adaptive to {}: mean {:.1} spp, {} of {} pixels converged)",
+                a.threshold, a.mean_spp, a.pixels_converged, a.pixels
+            );
         }
         if let Some(res) = &o.resumed {
             let _ = write!(notes, " (resumed from {} at {} spp)", res.file.display(), res.samples.count());

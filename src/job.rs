@@ -13,10 +13,12 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 
 use crate::accel::{self, Accel, Backend};
+use crate::choice::{parse_pick, Pick};
 use crate::env::{Environment, Mapping};
 use crate::error::{Error, Result};
 use crate::integrator::{
-    all_cores, Budget, Heuristic, Integrator, Progress, Progressive, Settings, Strategy, DEFAULT_MAX_DEPTH,
+    all_cores, Adaptive, Budget, Heuristic, Integrator, Progress, Progressive, Settings, Strategy, DEFAULT_MAX_DEPTH,
+    PROGRESSIVE_STRATA,
 };
 use crate::sampling::SamplerKind;
 use crate::scene::Scene;
@@ -69,18 +71,35 @@ pub struct EnvironmentOptions {
 /// How light is gathered and sampled.
 #[derive(Args, Clone, Debug, Default, PartialEq, Eq)]
 pub struct MethodOptions {
-    /// Light-gathering strategy.
-    #[arg(long, value_enum, default_value_t)]
-    pub strategy: Strategy,
+    /// Light-gathering strategy: bsdf, env, mis, or auto (chosen by short pilot renders).
+    #[arg(long, value_name = "STRATEGY", default_value_t, value_parser = parse_strategy)]
+    pub strategy: Pick<Strategy>,
     /// MIS heuristic.
     #[arg(long = "mis", value_name = "HEURISTIC", value_enum, default_value_t)]
     pub heuristic: Heuristic,
-    /// Sample generator.
-    #[arg(long, value_enum, default_value_t)]
-    pub sampler: SamplerKind,
+    /// Sample generator: random, stratified, nrooks, halton, sobol, or auto (chosen by pilots).
+    #[arg(long, value_name = "SAMPLER", default_value_t, value_parser = parse_sampler)]
+    pub sampler: Pick<SamplerKind>,
     /// Use the same sample sequence in every pixel (shows the artefact decorrelation removes).
     #[arg(long)]
     pub no_scramble: bool,
+}
+
+fn parse_strategy(text: &str) -> Result<Pick<Strategy>> {
+    parse_pick("strategy", text)
+}
+
+fn parse_sampler(text: &str) -> Result<Pick<SamplerKind>> {
+    parse_pick("sampler", text)
+}
+
+/// Samples per pixel that `sampler`'s strata are built for ([`Settings::spp`]): whole sets of
+/// [`PROGRESSIVE_STRATA`] for adaptive stratified and nrooks renders, else [`Budget::strata`].
+pub fn strata(budget: Budget, sampler: SamplerKind, adaptive: bool) -> u32 {
+    match sampler {
+        SamplerKind::Stratified | SamplerKind::NRooks if adaptive => PROGRESSIVE_STRATA,
+        _ => budget.strata(sampler),
+    }
 }
 
 /// How far paths go and how many threads trace them.
@@ -101,7 +120,7 @@ impl Default for TraceOptions {
 }
 
 /// Everything about a render besides the image and the environment.
-#[derive(Args, Clone, Debug, Default, PartialEq, Eq)]
+#[derive(Args, Clone, Debug, Default, PartialEq)]
 pub struct RenderOptions {
     /// Strategy and sampler.
     #[command(flatten)]
@@ -115,6 +134,11 @@ pub struct RenderOptions {
     /// Intersection backend [default: the first compiled].
     #[arg(long, value_enum)]
     pub backend: Option<Backend>,
+    /// Adaptive sampling: a pixel stops once the standard error of its mean luminance is below
+    /// T times max(its mean, 10 % of the image's mean), after at least 16 samples; --spp is the
+    /// cap (or --time the budget).
+    #[arg(long, value_name = "T", allow_hyphen_values = true)]
+    pub noise_threshold: Option<f64>,
 }
 
 /// A scene ready to render: loaded, lit, with checked settings and a compiled backend.
@@ -137,6 +161,25 @@ pub struct RenderJob {
     pub backend: Backend,
     /// What the render may spend.
     pub budget: Budget,
+    /// `--strategy auto` / `--sampler auto`: which of the two pilot renders choose (the
+    /// settings hold mis and sobol until they have).
+    pub auto: AutoRequest,
+}
+
+/// Which choices are left to pilot renders.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct AutoRequest {
+    /// `--strategy auto`.
+    pub strategy: bool,
+    /// `--sampler auto`.
+    pub sampler: bool,
+}
+
+impl AutoRequest {
+    /// True when anything is left to choose.
+    pub fn any(self) -> bool {
+        self.strategy || self.sampler
+    }
 }
 
 impl RenderJob {
@@ -156,15 +199,20 @@ impl RenderJob {
         let scene = Scene::load(scene)?;
         let camera = scene.camera(image.camera, image.width as f32 / image.height as f32)?;
         let method = &render.method;
+        let auto = AutoRequest { strategy: method.strategy.is_auto(), sampler: method.sampler.is_auto() };
+        let (strategy, sampler) = (method.strategy.or(Strategy::Mis), method.sampler.or(SamplerKind::Sobol));
+        let adaptive = render.noise_threshold.map(|threshold| Adaptive { threshold });
+        check_cap(budget, sampler, adaptive.is_some())?;
         let settings = Settings {
             max_depth: render.trace.max_depth,
-            strategy: method.strategy,
+            strategy,
             heuristic: method.heuristic,
-            sampler: method.sampler,
+            sampler,
             scramble: !method.no_scramble,
             seed: render.seed,
             threads: render.trace.threads.unwrap_or_else(all_cores),
-            ..Settings::new(camera, image.width, image.height, budget.strata(method.sampler))
+            adaptive,
+            ..Settings::new(camera, image.width, image.height, strata(budget, sampler, adaptive.is_some()))
         };
         settings.validate()?;
         let map = environment.choose(&scene);
@@ -185,7 +233,17 @@ impl RenderJob {
             settings,
             backend,
             budget,
+            auto,
         })
+    }
+
+    /// The job with `strategy` and `sampler` (a pilot's choice), its strata made for them.
+    pub fn with_method(&mut self, strategy: Strategy, sampler: SamplerKind) -> Result<()> {
+        check_cap(self.budget, sampler, self.settings.adaptive.is_some())?;
+        self.settings.strategy = strategy;
+        self.settings.sampler = sampler;
+        self.settings.spp = strata(self.budget, sampler, self.settings.adaptive.is_some());
+        Ok(())
     }
 
     /// The backend's BVH over the scene.
@@ -202,6 +260,17 @@ impl RenderJob {
     /// Renders the job as it was asked for.
     pub fn render(&self, accel: &dyn Accel, progress: &(dyn Fn(Progress) + Sync)) -> Result<Progressive> {
         self.integrator(accel, self.settings.clone())?.run(self.budget, progress)
+    }
+}
+
+/// Refuses an adaptive stratified or nrooks cap that is not a whole number of their sets.
+pub fn check_cap(budget: Budget, sampler: SamplerKind, adaptive: bool) -> Result<()> {
+    let stratified = matches!(sampler, SamplerKind::Stratified | SamplerKind::NRooks);
+    match budget {
+        Budget::Spp(n) if adaptive && stratified && n % PROGRESSIVE_STRATA != 0 => Err(Error::input(format!(
+            "--spp {n} with --noise-threshold and --sampler {sampler}: the cap must be a multiple of {PROGRESSIVE_STRATA} (its pixels stop after whole stratified sets of {PROGRESSIVE_STRATA})"
+        ))),
+        _ => Ok(()),
     }
 }
 

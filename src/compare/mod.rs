@@ -15,9 +15,11 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 
 use crate::accel::{self, Accel, Backend};
+use crate::choice::{parse_pick, Pick};
 use crate::error::{Error, Result};
 use crate::film::{self, Film};
-use crate::integrator::{Budget, Progressive, Settings, Strategy};
+use crate::integrator::{Adaptive, Budget, Flow, Progressive, Settings, Strategy, Work};
+use crate::job::AutoRequest;
 use crate::job::{EnvironmentOptions, ImageOptions, RenderJob, RenderOptions, TraceOptions};
 use crate::sampling::SamplerKind;
 use crate::Rgb;
@@ -32,7 +34,15 @@ pub const DEFAULT_REFERENCE_SPP: u32 = 4096;
 pub const REFERENCE_SEED: u64 = 0x7265_6665_7265_6e63;
 
 /// The method a rendered reference uses.
-pub const REFERENCE: Method = Method { strategy: Strategy::Mis, sampler: SamplerKind::Sobol, backend: None };
+pub const REFERENCE: Method = Method {
+    strategy: Pick::Fixed(Strategy::Mis),
+    sampler: Pick::Fixed(SamplerKind::Sobol),
+    backend: None,
+    adaptive: false,
+};
+
+/// `--noise-threshold`'s default: the T of the `+adaptive` methods.
+pub const DEFAULT_NOISE_THRESHOLD: f64 = 0.02;
 
 /// Arguments of `embrace compare`: methods × budgets × seeds measured against a reference.
 #[derive(Args, Debug, Clone)]
@@ -46,9 +56,14 @@ pub struct CompareArgs {
     /// Samples per pixel of the rendered reference (mis/sobol) [default: 4096].
     #[arg(long)]
     pub reference_spp: Option<u32>,
-    /// Comma-separated methods strategy/sampler[/backend], e.g. mis/sobol,bsdf/random/obvhs.
+    /// Comma-separated methods strategy/sampler[/backend][+adaptive], e.g.
+    /// mis/sobol,bsdf/random/obvhs,mis/sobol+adaptive,auto/auto (auto: chosen by pilot renders
+    /// within each budget; +adaptive: --noise-threshold with the budget as cap or time).
     #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = parse_method)]
     pub methods: Vec<Method>,
+    /// The noise threshold T of the +adaptive methods.
+    #[arg(long, value_name = "T", default_value_t = DEFAULT_NOISE_THRESHOLD, allow_hyphen_values = true)]
+    pub noise_threshold: f64,
     /// Comma-separated sample counts per pixel, e.g. 1,4,16,64.
     #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = parse_spp, conflicts_with = "times")]
     pub spp: Vec<u32>,
@@ -99,42 +114,60 @@ pub const CSV_COLUMNS: [&str; 14] = [
     "rel_bias",
 ];
 
-/// One method of `--methods`: a strategy, a sampler and optionally a backend.
+/// One method of `--methods`: a strategy, a sampler (either may be `auto`), optionally a
+/// backend, and whether it samples adaptively.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Method {
     /// Light-gathering strategy.
-    pub strategy: Strategy,
+    pub strategy: Pick<Strategy>,
     /// Sample generator.
-    pub sampler: SamplerKind,
+    pub sampler: Pick<SamplerKind>,
     /// Intersection backend; None is the first compiled.
     pub backend: Option<Backend>,
+    /// `+adaptive`: renders with `--noise-threshold`, the budget being the cap or the time.
+    pub adaptive: bool,
 }
 
 impl std::fmt::Display for Method {
-    /// `strategy/sampler[/backend]`, the label of charts and CSVs.
+    /// `strategy/sampler[/backend][+adaptive]`, the label of charts and CSVs.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "{}/{}", self.strategy, self.sampler)?;
-        match self.backend {
-            Some(b) => write!(f, "/{b}"),
-            None => Ok(()),
+        if let Some(b) = self.backend {
+            write!(f, "/{b}")?;
         }
+        if self.adaptive {
+            write!(f, "+adaptive")?;
+        }
+        Ok(())
     }
 }
 
 impl std::str::FromStr for Method {
     type Err = Error;
 
-    /// Parses `strategy/sampler[/backend]`; the error says what is wrong.
+    /// Parses `strategy/sampler[/backend][+adaptive]`; the error says what is wrong.
     fn from_str(text: &str) -> Result<Self> {
-        let parts: Vec<&str> = text.trim().split('/').map(str::trim).collect();
+        let text = text.trim();
+        let (text, adaptive) = match text.strip_suffix("+adaptive") {
+            Some(t) => (t, true),
+            None => (text, false),
+        };
+        let parts: Vec<&str> = text.split('/').map(str::trim).collect();
         if !(2..=3).contains(&parts.len()) || parts.iter().any(|p| p.is_empty()) {
-            return Err(Error::input("expected strategy/sampler[/backend], e.g. mis/sobol or bsdf/random/obvhs"));
+            return Err(Error::input(
+                "expected strategy/sampler[/backend][+adaptive], e.g. mis/sobol, bsdf/random/obvhs, mis/sobol+adaptive or auto/auto",
+            ));
         }
         let backend: Option<Backend> = parts.get(2).map(|b| b.parse()).transpose()?;
         if let Some(b) = backend {
             b.check_compiled()?;
         }
-        Ok(Method { strategy: parts[0].parse()?, sampler: parts[1].parse()?, backend })
+        Ok(Method {
+            strategy: parse_pick("strategy", parts[0])?,
+            sampler: parse_pick("sampler", parts[1])?,
+            backend,
+            adaptive,
+        })
     }
 }
 
@@ -354,6 +387,10 @@ impl Plan {
         if args.reference_spp == Some(0) {
             return Err(Error::input("--reference-spp 0: need at least one sample per pixel"));
         }
+        let t = args.noise_threshold;
+        if !(t.is_finite() && t > 0.0 && t <= 1.0) {
+            return Err(Error::input(format!("--noise-threshold {t}: need a relative error in (0, 1]")));
+        }
         if !(args.target.is_finite() && args.target > 0.0) {
             return Err(Error::input(format!("--target {}: need a positive relative MSE", args.target)));
         }
@@ -406,20 +443,68 @@ fn build_accels<'a>(job: &'a RenderJob, methods: &[Method]) -> Result<BTreeMap<B
         let backend = m.backend.unwrap_or_default();
         if let std::collections::btree_map::Entry::Vacant(slot) = accels.entry(backend) {
             let a = accel::build(&job.scene, backend)?;
-            render_method(job, a.as_ref(), m, Budget::Spp(1), 0)?;
+            render_method(job, a.as_ref(), &REFERENCE, Budget::Spp(1), 0, None)?;
             slot.insert(a);
         }
     }
     Ok(accels)
 }
 
-/// The job's settings for method `m` at `budget` and `seed`.
-fn settings_for(job: &RenderJob, m: &Method, budget: Budget, seed: u64) -> Settings {
-    Settings { strategy: m.strategy, sampler: m.sampler, seed, spp: budget.strata(m.sampler), ..job.settings.clone() }
+/// The job's settings for method `m` (auto standing for mis/sobol) at `budget` and `seed`,
+/// adaptive to `threshold` when `m` is.
+fn settings_for(job: &RenderJob, m: &Method, budget: Budget, seed: u64, threshold: Option<f64>) -> Settings {
+    let (strategy, sampler) = (m.strategy.or(Strategy::Mis), m.sampler.or(SamplerKind::Sobol));
+    let adaptive = threshold.filter(|_| m.adaptive).map(|threshold| Adaptive { threshold });
+    Settings {
+        strategy,
+        sampler,
+        seed,
+        spp: crate::job::strata(budget, sampler, adaptive.is_some()),
+        adaptive,
+        ..job.settings.clone()
+    }
 }
 
-fn render_method(job: &RenderJob, acc: &dyn Accel, m: &Method, budget: Budget, seed: u64) -> Result<Progressive> {
-    job.integrator(acc, settings_for(job, m, budget, seed))?.run(budget, &|_| {})
+/// Renders method `m` at `budget`; an auto method first runs its pilots within the budget
+/// (their seconds are part of the render's, and under a time budget come out of it). Returns
+/// the render and the mean samples per pixel.
+fn render_method(
+    job: &RenderJob,
+    acc: &dyn Accel,
+    m: &Method,
+    budget: Budget,
+    seed: u64,
+    threshold: Option<f64>,
+) -> Result<(Progressive, f64)> {
+    let mut settings = settings_for(job, m, budget, seed, threshold);
+    let request = AutoRequest { strategy: m.strategy.is_auto(), sampler: m.sampler.is_auto() };
+    let mut pilot_seconds = 0.0;
+    let mut budget = budget;
+    if request.any() {
+        let choice = crate::auto::choose(job, acc, &settings, request, budget)?;
+        crate::job::check_cap(budget, choice.sampler, settings.adaptive.is_some())?;
+        settings.strategy = choice.strategy;
+        settings.sampler = choice.sampler;
+        settings.spp = crate::job::strata(budget, choice.sampler, settings.adaptive.is_some());
+        pilot_seconds = choice.seconds;
+        if let Budget::Seconds(t) = budget {
+            budget = Budget::Seconds((t - pilot_seconds).max(1e-3));
+        }
+    }
+    let mut p = job.integrator(acc, settings)?.run_from(
+        match budget {
+            Budget::Spp(n) => Work::Samples { first: 0, end: n },
+            Budget::Seconds(t) => Work::Seconds { first: 0, seconds: t },
+        },
+        None,
+        &|_| {},
+        &mut |_| Flow::Continue,
+    )?;
+    p.seconds += pilot_seconds;
+    let n = p.sums.pixels.len().max(1) as f64;
+    let mean_spp = p.sums.pixels.iter().map(|q| f64::from(q.count)).sum::<f64>() / n;
+    let spp = p.sums.max_count();
+    Ok((Progressive { rendered: p.rendered(false), spp }, mean_spp))
 }
 
 /// The CSV rows of every (method, budget, seed) and each (method, budget)'s seed-0 image.
@@ -445,7 +530,9 @@ fn measure(
                 Budgets::Times(_) => Budget::Seconds(b),
             };
             for seed in 0..seeds_for(b, &values, args.seeds) as u64 {
-                let Progressive { rendered, spp } = render_method(job, acc, m, budget, seed)?;
+                let (Progressive { rendered, .. }, mean_spp) =
+                    render_method(job, acc, m, budget, seed, Some(args.noise_threshold))?;
+                let spp = mean_spp.round() as u32;
                 let e = errors(&rendered.film.pixels, &reference.pixels);
                 if !args.quiet {
                     eprintln!(
@@ -553,7 +640,7 @@ fn cached_reference(job: &RenderJob, args: &CompareArgs, spp: u32) -> Result<Fil
     }
     let acc = accel::build(&job.scene, REFERENCE.backend.unwrap_or_default())?;
     let budget = Budget::Spp(spp);
-    let settings = Settings { seed: REFERENCE_SEED, ..settings_for(job, &REFERENCE, budget, 0) };
+    let settings = Settings { seed: REFERENCE_SEED, ..settings_for(job, &REFERENCE, budget, 0, None) };
     let r = job.integrator(acc.as_ref(), settings)?.run(budget, &|_| {})?.rendered;
     if !args.quiet {
         eprintln!("compare: rendered the reference ({spp} spp {REFERENCE}) in {:.2} s → {}", r.seconds, path.display());
@@ -573,8 +660,8 @@ pub fn results_csv(o: &Outcome) -> String {
             s,
             "{},{},{},{},{},{},{},{},{:.6},{},{:.6e},{:.6e},{:.6e},{:.6e}",
             m,
-            m.strategy.name(),
-            m.sampler.name(),
+            m.strategy,
+            m.sampler,
             r.backend,
             o.budgets.kind(),
             r.budget,

@@ -14,6 +14,7 @@
 //! (fixed point), so the image is bit-identical for any thread count, block or pass schedule,
 //! resume point or split into partial renders.
 
+pub mod adaptive;
 mod path;
 mod rendered;
 mod settings;
@@ -21,6 +22,7 @@ mod shading;
 mod strategy;
 mod tiles;
 
+pub use adaptive::{Adaptive, AdaptiveSummary};
 pub use path::WorkItem;
 pub use rendered::{Accumulated, Progressive, RayCounts, Rendered};
 pub use settings::{all_cores, Budget, Settings, DEFAULT_MAX_DEPTH, MAX_PIXELS, PROGRESSIVE_STRATA};

@@ -9,12 +9,17 @@
 //! fixed-point sums ([`crate::film::sums`]), which do not depend on the order or the split of
 //! the samples, so blocks are sized by time alone: the image is the same bits for any block
 //! sizes, thread count, `--time` pass schedule, resume point or partial split.
+//!
+//! Under `--noise-threshold` ([`super::adaptive`]) each tile keeps the list of its pixels still
+//! sampling; the lists change only at the decision points, which blocks never cross, and are
+//! computed from the exact sums alone, so the same holds of adaptive images.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use rayon::prelude::*;
 
+use super::adaptive::Adaptive;
 use super::path::{Paths, WorkItem};
 use super::rendered::{Accumulated, Progressive, RayCounts};
 use super::settings::{Budget, Settings};
@@ -119,6 +124,9 @@ struct TileSums {
     ty: u32,
     /// Exact sums per pixel, pixels in row order within the tile.
     px: Vec<PixelSum>,
+    /// The pixels (indices into `px`, ascending) that take the next samples: all of them, or
+    /// under a noise threshold those still above it.
+    active: Vec<u32>,
     rays: RayCounts,
     invalid: u64,
     saturated: u64,
@@ -144,7 +152,7 @@ impl<'a> Tiles<'a> {
             Budget::Seconds(t) => Work::Seconds { first: 0, seconds: t },
         };
         let done = self.run(work, None, progress, &mut |_| Flow::Continue)?;
-        let spp = done.sums.uniform_count().unwrap_or(0);
+        let spp = done.sums.max_count();
         Ok(Progressive { rendered: done.rendered(self.paths.gathering().fell_back()), spp })
     }
 
@@ -155,6 +163,11 @@ impl<'a> Tiles<'a> {
     /// halton, sobol) take passes of any size; stratified and nrooks, built for `settings.spp`
     /// samples ([`Budget::strata`]), take passes of whole multiples of it. Either way an image
     /// that reached N samples per pixel is bit-identical to a render of N samples.
+    ///
+    /// Under a noise threshold, only the pixels still sampling ([`TileSums::active`]) take the
+    /// samples, blocks end at every decision point, and the render ends early once no pixel is
+    /// left; stratified and nrooks take whole sets of their (16) strata. An adaptive `--time`
+    /// image that reached decision point N is that of an adaptive render capped at N.
     pub fn run(
         &self,
         work: Work,
@@ -166,8 +179,11 @@ impl<'a> Tiles<'a> {
         if let Work::Seconds { seconds, .. } = work {
             Budget::Seconds(seconds).validate()?;
         }
-        let unit = match (work, s.sampler) {
-            (Work::Seconds { .. }, SamplerKind::Stratified | SamplerKind::NRooks) => s.spp.max(1),
+        let adaptive = s.adaptive;
+        let stratified = matches!(s.sampler, SamplerKind::Stratified | SamplerKind::NRooks);
+        let unit = match work {
+            Work::Seconds { .. } if stratified => s.spp.max(1),
+            Work::Samples { .. } if stratified && adaptive.is_some() => s.spp.max(1),
             _ => 1,
         };
         let (first, end) = match work {
@@ -180,14 +196,23 @@ impl<'a> Tiles<'a> {
         let pool = self.pool()?;
         let mut tiles = self.tiles(start)?;
         let base_saturated = start.map_or(0, |s| s.saturated);
-        let base_spp = start.map_or(0, |s| s.uniform_count().unwrap_or(0));
+        let base_spp = start.map_or(0, |s| s.max_count());
+        // Which pixels sample first: at a decision point (a fresh render, or a checkpoint taken
+        // at one) the threshold decides; between two (a checkpoint mid-pass) those at `first`.
+        let mut decide_at = u32::MAX;
+        if let Some(a) = adaptive {
+            self.choose_active(&mut tiles, first, Adaptive::is_decision(first, s.sampler).then_some(&a));
+            decide_at = Adaptive::next_decision(first, s.sampler);
+        }
         let total = tiles.len() as u64 * u64::from(end - first);
         let done = AtomicU64::new(0);
         let t0 = Instant::now();
         let mut next = first;
-        let mut count = unit.min(end - first);
+        let mut active = Self::active_pixels(&tiles);
+        let mut count = if active == 0 { 0 } else { unit.min(end - first).min(decide_at - first) };
         let mut stopped = false;
         while count > 0 {
+            let items = u64::from(count) * active;
             let t_block = Instant::now();
             let spp = base_spp + (next - first);
             pool.install(|| {
@@ -200,6 +225,10 @@ impl<'a> Tiles<'a> {
                 })
             });
             next += count;
+            if let Some(a) = adaptive.filter(|_| next == decide_at) {
+                self.choose_active(&mut tiles, next, Some(&a));
+                decide_at = Adaptive::next_decision(next, s.sampler);
+            }
             let block_s = t_block.elapsed().as_secs_f64();
             let elapsed = t0.elapsed().as_secs_f64();
             let spp = base_spp + (next - first);
@@ -212,11 +241,17 @@ impl<'a> Tiles<'a> {
                 stopped = true;
                 break;
             }
-            // The last block's rate predicts the next one best (the first also pays for warm-up).
-            let per_unit = (block_s / f64::from(count / unit)).max(1e-12);
+            // The last block's rate predicts the next one best (the first also pays for warm-up),
+            // per item, since an adaptive render's next block may have fewer pixels.
+            let per_item = block_s / items.max(1) as f64;
+            active = Self::active_pixels(&tiles);
+            if active == 0 {
+                break;
+            }
+            let per_unit = (per_item * (active * u64::from(unit)) as f64).max(1e-12);
             let units = ((BLOCK_SECONDS / per_unit).floor()).clamp(1.0, f64::from((BLOCK / unit).max(1)));
             count = match work {
-                Work::Samples { .. } => (units as u32 * unit).min(end - next),
+                Work::Samples { .. } => (units as u32 * unit).min(end - next).min(decide_at - next),
                 Work::Seconds { seconds, .. } => {
                     // Passes at most double the samples of this run, so that the rate is
                     // re-measured often, and never run past the budget.
@@ -227,7 +262,7 @@ impl<'a> Tiles<'a> {
                     if n < 1.0 {
                         0
                     } else {
-                        n as u32 * unit
+                        (n as u32 * unit).min(decide_at - next)
                     }
                 }
             };
@@ -256,11 +291,41 @@ impl<'a> Tiles<'a> {
         Ok((0..tiles_y)
             .flat_map(|ty| (0..tiles_x).map(move |tx| (tx, ty)))
             .map(|(tx, ty)| {
-                let px =
+                let px: Vec<PixelSum> =
                     self.tile_pixels(tx, ty).map(|i| start.map_or(PixelSum::default(), |st| st.pixels[i])).collect();
-                TileSums { tx, ty, px, rays: RayCounts::default(), invalid: 0, saturated: 0 }
+                let active = (0..px.len() as u32).collect();
+                TileSums { tx, ty, px, active, rays: RayCounts::default(), invalid: 0, saturated: 0 }
             })
             .collect())
+    }
+
+    /// Pixels that still take samples, over all tiles.
+    fn active_pixels(tiles: &[TileSums]) -> u64 {
+        tiles.iter().map(|t| t.active.len() as u64).sum()
+    }
+
+    /// Sets every tile's pixels that sample from index `next` on: those holding `next` samples
+    /// that, when `decide` is given, have not met its threshold ([`Adaptive::decide`], on the
+    /// sums gathered in image order: the same bits for any thread count).
+    fn choose_active(&self, tiles: &mut [TileSums], next: u32, decide: Option<&Adaptive>) {
+        let s = self.settings;
+        let converged = match decide {
+            Some(a) => {
+                let mut image = vec![PixelSum::default(); s.width as usize * s.height as usize];
+                for t in tiles.iter() {
+                    for (i, p) in self.tile_pixels(t.tx, t.ty).zip(&t.px) {
+                        image[i] = *p;
+                    }
+                }
+                a.decide(s.width, s.height, &image)
+            }
+            None => Vec::new(),
+        };
+        for t in tiles {
+            let image: Vec<usize> = self.tile_pixels(t.tx, t.ty).collect();
+            let keep = |i: usize| t.px[i].count == next && !converged.get(image[i]).copied().unwrap_or(false);
+            t.active = (0..t.px.len()).filter(|&i| keep(i)).map(|i| i as u32).collect();
+        }
     }
 
     /// Row-major image indices of tile (tx, ty)'s pixels, in the tile's own order.
@@ -270,19 +335,19 @@ impl<'a> Tiles<'a> {
             .flat_map(move |y| (tx * TILE..((tx + 1) * TILE).min(w)).map(move |x| (y * w + x) as usize))
     }
 
-    /// Adds samples `first..first + count` of every pixel of a tile to its running sums: the
-    /// tile's items in order, in batches, through the path layer.
+    /// Adds samples `first..first + count` of every active pixel of a tile to its running sums:
+    /// the tile's items in order, in batches, through the path layer.
     fn add_samples(&self, t: &mut TileSums, first: u32, count: u32) {
         let tile_w = TILE.min(self.settings.width - t.tx * TILE);
         let per_pixel = count as usize;
-        let total = t.px.len() * per_pixel;
+        let total = t.active.len() * per_pixel;
         let mut items = Vec::with_capacity(BATCH.min(total));
         let mut out = vec![Rgb::ZERO; BATCH.min(total)];
         for start in (0..total).step_by(BATCH) {
             let n = BATCH.min(total - start);
             items.clear();
             items.extend((start..start + n).map(|k| {
-                let pixel = (k / per_pixel) as u32;
+                let pixel = t.active[k / per_pixel];
                 WorkItem {
                     x: t.tx * TILE + pixel % tile_w,
                     y: t.ty * TILE + pixel / tile_w,
@@ -297,7 +362,7 @@ impl<'a> Tiles<'a> {
                     t.invalid += 1;
                     Rgb::ZERO
                 };
-                t.saturated += u64::from(t.px[k / per_pixel].add(l));
+                t.saturated += u64::from(t.px[t.active[k / per_pixel] as usize].add(l));
             }
         }
     }

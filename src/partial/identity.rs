@@ -47,7 +47,11 @@ pub struct Identity {
 impl Identity {
     /// The identity of `job` (reads and hashes its scene and map files).
     pub fn of(job: &RenderJob) -> Result<Identity> {
-        let s = &job.settings;
+        Self::of_settings(job, &job.settings)
+    }
+
+    /// The identity of `job` rendered with `s` (its settings after an automatic choice).
+    pub fn of_settings(job: &RenderJob, s: &crate::integrator::Settings) -> Result<Identity> {
         let mut settings = BTreeMap::new();
         let mut set = |k: &str, v: Value| settings.insert(k.to_string(), v);
         set("width", json!(s.width));
@@ -63,6 +67,9 @@ impl Identity {
         set("max_depth", json!(s.max_depth));
         set("seed", json!(s.seed));
         set("backend", json!(job.backend.name()));
+        if let Some(a) = s.adaptive {
+            set("noise_threshold", json!(a.threshold));
+        }
         if let Some(m) = &job.map {
             set("env_mapping", json!(m.mapping.name()));
             set("env_scale", json!(m.scale));
