@@ -14,17 +14,24 @@
 //! a small sun, env on a near mirror) rarely sees it in a short pilot, so its pilot images are
 //! both dark and alike — a LOW variance. The guard: the mean luminance of a candidate's pilot
 //! images must not lie significantly below that of mis (by more than [`GUARD_SIGMAS`] standard
-//! errors of the difference, from the pixels' exact sums). Missing light is what makes those
-//! methods fail, and it shows as a darker image before it shows as variance; a candidate that
-//! did catch the source shows its huge variance instead. mis itself is always a candidate when
-//! the strategy is chosen.
+//! errors). The comparison is paired: the candidates of the strategy stage share mis's sampler
+//! and seeds, hence its camera rays, so pixels whose value does not depend on the strategy (the
+//! sky seen directly) cancel exactly, and the standard error of the mean difference comes from
+//! the spread of the per-pixel differences (independent across pixels; under the hypothesis that
+//! the candidate is unbiased each has mean zero). Missing light is what makes those methods
+//! fail, and it shows as a darker image before it shows as variance; a candidate that did catch
+//! the source shows its huge variance instead. mis itself is always a candidate when the
+//! strategy is chosen. (The sampler stage keeps the chosen strategy: a sampler does not miss
+//! light, and its candidates are not paired, so it has no guard.)
 //!
 //! Cost: with both choices left open, the strategy is chosen first (bsdf, env, mis with sobol),
 //! then the sampler for it (sobol, halton, random, stratified, nrooks): 7 candidates, 14 pilot
 //! images. Their size is set so that they take about [`PILOT_SHARE`] of the budget: of the time
 //! budget, or of the time the full render is predicted to take (from a first 1-spp probe);
 //! every pilot image takes [`PILOT_SPP`] samples per pixel over at least [`MIN_PILOT_PIXELS`]
-//! pixels, so for tiny budgets the pilots may take a larger share (the stats say how much).
+//! pixels (smaller ones measure thread start-up rather than paths). A budget too small for all 7
+//! candidates at that size keeps to the strategy stage (sobol stays the sampler); for tiny
+//! budgets the pilots still take a larger share (the stats say how much).
 //! Under `--time` the final render gets what is left of the budget.
 //!
 //! The choice depends on measured time, so it may differ between runs where two candidates are
@@ -41,14 +48,14 @@ use crate::film::Sums;
 use crate::integrator::{Budget, Flow, Settings, Strategy, Work};
 use crate::job::{strata, AutoRequest, RenderJob};
 use crate::sampling::SamplerKind;
-use crate::Rgb;
+use crate::{luminance, Rgb};
 
 /// Share of the budget the pilots aim at.
 pub const PILOT_SHARE: f64 = 0.1;
 /// Samples per pixel of a pilot image (a power of two for sobol, one stratified set).
 pub const PILOT_SPP: u32 = 16;
 /// Fewest pixels of a pilot image.
-pub const MIN_PILOT_PIXELS: u64 = 64;
+pub const MIN_PILOT_PIXELS: u64 = 256;
 /// A candidate whose pilot mean luminance lies more than this many standard errors below mis's
 /// is disqualified.
 pub const GUARD_SIGMAS: f64 = 4.0;
@@ -76,6 +83,9 @@ pub struct Pilot {
     pub mean: f64,
     /// Standard error of `mean` (from the pixels' exact sums).
     pub se: f64,
+    /// The paired difference of mean luminance from the robust method's, in its standard
+    /// errors (None where not paired: the robust method itself, and the sampler stage).
+    pub guard_z: Option<f64>,
     /// `rel_mse × seconds`: proportional to its time to a given error (lower is better).
     pub score: f64,
     /// Why it cannot be chosen, if it cannot.
@@ -97,6 +107,8 @@ pub struct Choice {
     pub height: u32,
     /// Seconds of all pilots (the probe included).
     pub seconds: f64,
+    /// `--sampler auto` kept sobol without pilots: the budget was too small for them.
+    pub sampler_stage_skipped: bool,
 }
 
 impl Choice {
@@ -111,6 +123,7 @@ impl Choice {
             "pilot_seconds": self.seconds,
             "pilot_share_of_time_budget": budget_seconds.map(|t| self.seconds / t),
             "guard_sigmas": GUARD_SIGMAS,
+            "sampler_stage_skipped": self.sampler_stage_skipped,
             "pilots": self.pilots.iter().map(|p| json!({
                 "strategy": p.strategy.name(),
                 "sampler": p.sampler.name(),
@@ -118,6 +131,7 @@ impl Choice {
                 "rel_mse": p.rel_mse,
                 "mean_luminance": p.mean,
                 "mean_se": p.se,
+                "guard_z": p.guard_z,
                 "score": p.score,
                 "disqualified": p.disqualified,
             })).collect::<Vec<_>>(),
@@ -158,7 +172,6 @@ pub fn choose(
     let t0 = Instant::now();
     let strategies: Vec<Strategy> = if request.strategy { STRATEGIES.to_vec() } else { vec![s.strategy] };
     let first_sampler = if request.sampler { SamplerKind::Sobol } else { s.sampler };
-    let stages = strategies.len() + if request.sampler { SAMPLERS.len() - 1 } else { 0 };
 
     // A 1-spp probe sizes the pilots: seconds per pixel-sample of the first candidate.
     let (w0, h0) = scaled(s.width, s.height, (u64::from(s.width) * u64::from(s.height) / 16).max(MIN_PILOT_PIXELS));
@@ -170,24 +183,33 @@ pub fn choose(
         Budget::Seconds(t) => t,
         Budget::Spp(n) => per_sample * f64::from(n) * f64::from(s.width) * f64::from(s.height),
     };
-    let per_image = PILOT_SHARE * full_seconds / (2 * stages) as f64;
-    let pixels = (per_image / per_sample.max(1e-12) / f64::from(PILOT_SPP)) as u64;
+    let affordable = |stages: usize| {
+        let per_image = PILOT_SHARE * full_seconds / (2 * stages) as f64;
+        (per_image / per_sample.max(1e-12) / f64::from(PILOT_SPP)) as u64
+    };
+    // A budget too small for every candidate at the smallest pilot size keeps to the strategy
+    // stage (the sampler changes the error far less than the strategy can).
+    let sampler_stage = request.sampler && affordable(strategies.len() + SAMPLERS.len() - 1) >= MIN_PILOT_PIXELS;
+    let stages = strategies.len() + if sampler_stage { SAMPLERS.len() - 1 } else { 0 };
+    let pixels = affordable(stages);
     let full = u64::from(s.width) * u64::from(s.height);
     let (w, h) = scaled(s.width, s.height, pixels.clamp(MIN_PILOT_PIXELS.min(full), (full / 4).max(1)));
 
     let mut pilots = Vec::new();
-    let mut robust: Option<(Vec<Rgb>, f64, f64)> = None;
+    let mut robust: Option<Robust> = None;
     for &strategy in &strategies {
         pilots.push(run_pilot(job, accel, s, (strategy, first_sampler), (w, h), &mut robust)?);
     }
     let strategy = best(&pilots).map_or(s.strategy, |p| p.strategy);
-    if request.sampler {
+    if sampler_stage {
         for &sampler in &SAMPLERS[1..] {
             pilots.push(run_pilot(job, accel, s, (strategy, sampler), (w, h), &mut robust)?);
         }
     }
     let sampler = best(pilots.iter().filter(|p| p.strategy == strategy)).map_or(first_sampler, |p| p.sampler);
-    Ok(Choice { strategy, sampler, pilots, width: w, height: h, seconds: t0.elapsed().as_secs_f64() })
+    let seconds = t0.elapsed().as_secs_f64();
+    let sampler_stage_skipped = request.sampler && !sampler_stage;
+    Ok(Choice { strategy, sampler, pilots, width: w, height: h, seconds, sampler_stage_skipped })
 }
 
 /// The candidate with the lowest score that is not disqualified (the first on ties).
@@ -248,7 +270,7 @@ fn run_pilot(
     s: &Settings,
     (strategy, sampler): (Strategy, SamplerKind),
     (w, h): (u32, u32),
-    robust: &mut Option<(Vec<Rgb>, f64, f64)>,
+    robust: &mut Option<Robust>,
 ) -> Result<Pilot> {
     let mut images = Vec::new();
     // The faster of the two images: the other machine load only ever adds time.
@@ -265,20 +287,47 @@ fn run_pilot(
     let (ma, sa) = mean_and_se(&images[0]);
     let (mb, sb) = mean_and_se(&images[1]);
     let (mean, se) = ((ma + mb) / 2.0, (sa * sa + sb * sb).sqrt() / 2.0);
-    let (reference, r_mean, r_se) = robust.get_or_insert_with(|| (mean_image.clone(), mean, se)).clone();
+    let first = robust.is_none();
+    let r = robust.get_or_insert_with(|| Robust { image: mean_image.clone(), sampler, mean });
+    // Paired: same sampler and seeds, so the same camera rays (see the module's guard).
+    let guard_z = (!first && r.sampler == sampler).then(|| {
+        let d: Vec<f64> =
+            mean_image.iter().zip(&r.image).map(|(c, m)| f64::from(luminance(*c)) - f64::from(luminance(*m))).collect();
+        let n = d.len().max(2) as f64;
+        let mean_d = d.iter().sum::<f64>() / n;
+        let var = d.iter().map(|x| (x - mean_d).powi(2)).sum::<f64>() / (n - 1.0);
+        let se_d = (var / n).sqrt();
+        if se_d > 0.0 {
+            mean_d / se_d
+        } else if mean_d < 0.0 {
+            f64::NEG_INFINITY
+        } else {
+            0.0
+        }
+    });
+    let r_mean = r.mean;
+    let reference = &r.image;
     let mut rel = 0.0;
-    for ((a, b), r) in fa.pixels.iter().zip(&fb.pixels).zip(&reference) {
+    for ((a, b), r) in fa.pixels.iter().zip(&fb.pixels).zip(reference) {
         for c in 0..3 {
             let d = f64::from(a[c]) - f64::from(b[c]);
             rel += d * d / 2.0 / (f64::from(r[c]).powi(2) + REL_EPS);
         }
     }
     let rel_mse = rel / (3 * fa.pixels.len()).max(1) as f64;
-    let gap = (r_mean - mean) / (se * se + r_se * r_se).sqrt().max(1e-300);
-    let disqualified = (gap > GUARD_SIGMAS).then(|| {
+    let disqualified = guard_z.filter(|z| *z < -GUARD_SIGMAS).map(|z| {
         format!(
-            "its pilot mean luminance {mean:.4} is {gap:.1} standard errors below {r_mean:.4}, the robust method's: it misses light"
+            "its pilot mean luminance {mean:.4} is {:.1} standard errors below {r_mean:.4}, the robust method's: it misses light",
+            -z
         )
     });
-    Ok(Pilot { strategy, sampler, seconds, rel_mse, mean, se, score: rel_mse * seconds, disqualified })
+    Ok(Pilot { strategy, sampler, seconds, rel_mse, mean, se, guard_z, score: rel_mse * seconds, disqualified })
+}
+
+/// The first candidate's pilot (mis, when the strategy is chosen): the reference of the relative
+/// error and of the guard.
+struct Robust {
+    image: Vec<Rgb>,
+    sampler: SamplerKind,
+    mean: f64,
 }

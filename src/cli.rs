@@ -121,7 +121,8 @@ pub struct RenderArgs {
     /// Write the per-pixel variance of the mean as OpenEXR.
     #[arg(long)]
     pub variance: Option<PathBuf>,
-    /// Write the samples each pixel took as OpenEXR (the count in every channel).
+    /// Write the samples each pixel took as OpenEXR (the count in every channel), or as a
+    /// picture when FILE ends in .png (log scale, black the fewest, white the most).
     #[arg(long, value_name = "FILE")]
     pub spp_map: Option<PathBuf>,
     /// Write render statistics as JSON.
@@ -432,10 +433,30 @@ fn choose_method(
     Ok((settings, Some(choice), target))
 }
 
-/// The samples of each pixel as an OpenEXR image (the count in R, G and B).
+/// The samples of each pixel as an OpenEXR image (the count in R, G and B), or, for a `.png`
+/// name, as a picture: log₂ of the count from the fewest (black) to the most (white) through
+/// blue, red and yellow.
 pub fn write_spp_map(path: &Path, sums: &crate::film::Sums) -> Result<()> {
-    let counts: Vec<crate::Rgb> = sums.pixels.iter().map(|p| crate::Rgb::splat(p.count as f32)).collect();
-    film::write_exr(path, sums.width, sums.height, &counts)
+    use crate::Rgb;
+    let png = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    if !png {
+        let counts: Vec<Rgb> = sums.pixels.iter().map(|p| Rgb::splat(p.count as f32)).collect();
+        return film::write_exr(path, sums.width, sums.height, &counts);
+    }
+    let lo = sums.pixels.iter().map(|p| p.count).min().unwrap_or(0).max(1) as f32;
+    let hi = (sums.max_count().max(1) as f32).max(lo * 2.0);
+    let stops = [Rgb::ZERO, Rgb::new(0.1, 0.1, 0.8), Rgb::new(0.85, 0.15, 0.15), Rgb::new(1.0, 0.85, 0.1), Rgb::ONE];
+    let pixels = sums
+        .pixels
+        .iter()
+        .map(|p| {
+            let t = ((p.count.max(1) as f32 / lo).log2() / (hi / lo).log2()).clamp(0.0, 1.0) * 4.0;
+            let i = (t.floor() as usize).min(3);
+            stops[i].lerp(stops[i + 1], t - i as f32)
+        })
+        .collect();
+    let variance = vec![Rgb::ZERO; sums.pixels.len()];
+    film::Film { width: sums.width, height: sums.height, pixels, variance }.write_png(path)
 }
 
 fn warn_saturated(n: u64) {
@@ -573,7 +594,7 @@ impl Run<'_> {
             let _ = write!(notes, " (reached within --time {t})");
         }
         if let Some(c) = self.auto {
-            let _ = write!(notes, " ({}: {}/{})", "auto", c.strategy, c.sampler);
+            let _ = write!(notes, " (auto: {}/{})", c.strategy, c.sampler);
         }
         if let Some(a) = self.adaptive() {
             let _ = write!(

@@ -38,20 +38,24 @@ fn case(
     [scene.to_string_lossy().into_owned(), hdr.to_string_lossy().into_owned()]
 }
 
-/// Stability case 1: a diffuse plane from above, grey 0.02 sky with a 2×2-texel sun of 5600.
-fn small_sun(dir: &Path) -> [String; 2] {
+/// Stability case 1: a diffuse plane from above, grey 0.02 sky with a 2×2-texel sun of 5600 in a
+/// 256×128 map; with `tiny`, one texel of a 512×256 map 16× as bright (the same power in a
+/// sixteenth of the solid angle: bsdf's short pilot then mostly misses it altogether).
+fn small_sun(dir: &Path, tiny: bool) -> [String; 2] {
+    let (w, h, texels, radiance) = if tiny { (512, 256, 1.0, 89_600.0) } else { (256, 128, 2.0, 5600.0) };
+    let (x0, y0) = (64.0 * w as f32 / 256.0, 40.0 * h as f32 / 128.0);
     let sun = |d: Vec3| {
         let phi = d.x.atan2(-d.z).rem_euclid(std::f32::consts::TAU);
-        let x = (phi / std::f32::consts::TAU * 256.0).floor();
-        let y = (d.y.clamp(-1.0, 1.0).acos() / std::f32::consts::PI * 128.0).floor();
-        if (64.0..66.0).contains(&x) && (40.0..42.0).contains(&y) {
-            Vec3::splat(5600.0)
+        let x = (phi / std::f32::consts::TAU * w as f32).floor();
+        let y = (d.y.clamp(-1.0, 1.0).acos() / std::f32::consts::PI * h as f32).floor();
+        if (x0..x0 + texels).contains(&x) && (y0..y0 + texels).contains(&y) {
+            Vec3::splat(radiance)
         } else {
             Vec3::splat(0.02)
         }
     };
     let diffuse = MaterialData::phong("diffuse", [0.8; 3], [0.0; 3], 0.0);
-    case(dir, diffuse, 1.5, Vec3::new(0.0, 2.0, 0.0), (256, 128, &sun))
+    case(dir, diffuse, 1.5, Vec3::new(0.0, 2.0, 0.0), (w, h, &sun))
 }
 
 /// Stability case 2: a near-mirror Phong plane (n = 10⁴) under a smooth sky.
@@ -74,13 +78,14 @@ fn choose(files: &[String; 2], budget: Budget) -> Choice {
     let c = auto::choose(&job, acc.as_ref(), &job.settings, job.auto, budget).expect("pilots");
     for p in &c.pilots {
         eprintln!(
-            "  {:<5} {:<10} {:.4} s  relMSE {:.3e}  mean {:.4} ± {:.1e}  score {:.3e}{}",
+            "  {:<5} {:<10} {:.4} s  relMSE {:.3e}  mean {:.4} ± {:.1e}  guard z {:>8}  score {:.3e}{}",
             p.strategy.name(),
             p.sampler.name(),
             p.seconds,
             p.rel_mse,
             p.mean,
             p.se,
+            p.guard_z.map(|z| format!("{z:.1}")).unwrap_or_default(),
             p.score,
             p.disqualified.as_ref().map(|d| format!("  OUT: {d}")).unwrap_or_default()
         );
@@ -92,12 +97,25 @@ fn choose(files: &[String; 2], budget: Budget) -> Choice {
 #[test]
 fn auto_never_picks_a_failing_method_on_the_stability_cases() {
     let dir = tempfile::tempdir().expect("tempdir");
-    for budget in [Budget::Spp(16), Budget::Spp(256), Budget::Seconds(0.5)] {
-        let sun = choose(&small_sun(dir.path()), budget);
+    let mut refused = 0;
+    let budgets = [Budget::Spp(16), Budget::Spp(64), Budget::Spp(256), Budget::Seconds(0.2), Budget::Seconds(0.5)];
+    for budget in budgets {
+        eprintln!("{budget:?}:");
+        let tiny = choose(&small_sun(dir.path(), true), budget);
+        assert_ne!(tiny.strategy, Strategy::Bsdf, "tiny sun, {budget:?}: bsdf chosen");
+        let bsdf = tiny.pilots.iter().find(|p| p.strategy == Strategy::Bsdf).expect("bsdf pilot");
+        refused += usize::from(bsdf.disqualified.is_some());
+        let sun = choose(&small_sun(dir.path(), false), budget);
         assert_ne!(sun.strategy, Strategy::Bsdf, "small sun, {budget:?}: bsdf chosen");
-        // The guard, not luck: bsdf's pilot looked quiet (it rarely sees the sun) and was refused.
+        // Not luck: bsdf's pilot either missed the sun — dark and quiet — and the guard refused it,
+        // or caught it in a few samples and showed its huge variance.
         let bsdf = sun.pilots.iter().find(|p| p.strategy == Strategy::Bsdf).expect("bsdf pilot");
-        assert!(bsdf.disqualified.is_some(), "small sun: bsdf's pilot was not disqualified: {bsdf:?}");
+        let chosen =
+            sun.pilots.iter().find(|p| (p.strategy, p.sampler) == (sun.strategy, sun.sampler)).expect("chosen");
+        assert!(
+            bsdf.disqualified.is_some() || bsdf.score > 100.0 * chosen.score,
+            "small sun: bsdf's pilot was neither refused nor far worse: {bsdf:?}"
+        );
         let mirror = choose(&near_mirror(dir.path()), budget);
         assert_ne!(mirror.strategy, Strategy::Env, "near mirror, {budget:?}: env chosen");
         let env = mirror.pilots.iter().find(|p| p.strategy == Strategy::Env).expect("env pilot");
@@ -105,15 +123,20 @@ fn auto_never_picks_a_failing_method_on_the_stability_cases() {
             env.score > mirror.pilots[0].score || env.disqualified.is_some(),
             "near mirror: env looked best: {env:?}"
         );
-        assert_eq!(sun.pilots.len(), 7, "3 strategies, then 4 more samplers");
+        let stages = if budget == Budget::Spp(256) { [7, 7] } else { [3, 7] };
+        assert!(stages.contains(&sun.pilots.len()), "3 strategies, then (budget permitting) 4 more samplers");
     }
+    // Under the tiny sun the guard is what refuses bsdf most of the time: its quiet, dark pilot
+    // would win on variance alone (the small sun's bsdf pilot mostly catches the sun a few times
+    // and loses on its huge variance instead).
+    assert!(refused >= 3, "the guard refused bsdf under the tiny sun in only {refused} of {} budgets", budgets.len());
 }
 
 #[test]
 fn cli_names_the_choice_and_refuses_splits_and_resumes() {
     let dir = tempfile::tempdir().expect("tempdir");
     let d = dir.path();
-    let [scene, map] = small_sun(d);
+    let [scene, map] = small_sun(d, false);
     let base = ["render", &scene, "--env", &map, "--width", "32", "--height", "32", "--threads", "2"];
     let run = |extra: &[&str]| Command::new(common::bin()).args(base).args(extra).current_dir(d).output().expect("run");
     let o = run(&["--spp", "64", "--strategy", "auto", "--sampler", "auto", "-o", "a.exr", "--stats", "a.json"]);
@@ -125,7 +148,8 @@ fn cli_names_the_choice_and_refuses_splits_and_resumes() {
     assert_eq!(stats["auto"]["strategy"], stats["strategy"]);
     assert_eq!(stats["auto"]["sampler"], stats["sampler"]);
     assert_ne!(stats["strategy"], "bsdf");
-    assert_eq!(stats["auto"]["pilots"].as_array().map(Vec::len), Some(7));
+    let pilots = stats["auto"]["pilots"].as_array().map_or(0, Vec::len);
+    assert!(pilots == 3 || pilots == 7, "{pilots} pilots");
     for (extra, says) in [
         (&["--samples", "0..32", "--partial", "p.part", "--strategy", "auto"][..], "share one method"),
         (&["--spp", "64", "--sampler", "auto", "--resume", "a.json"][..], "cannot resume"),
