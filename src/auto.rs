@@ -25,7 +25,8 @@
 //! light, and its candidates are not paired, so it has no guard.)
 //!
 //! Cost: with both choices left open, the strategy is chosen first (bsdf, env, mis with sobol),
-//! then the sampler for it (sobol, halton, random, stratified, nrooks): 7 candidates, 14 pilot
+//! then the sampler for it (sobol, halton, random, stratified, nrooks; another than sobol must
+//! score [`SAMPLER_MARGIN`] times better): 7 candidates, 14 pilot
 //! images. Their size is set so that they take about [`PILOT_SHARE`] of the budget: of the time
 //! budget, or of the time the full render is predicted to take (from a first 1-spp probe);
 //! every pilot image takes [`PILOT_SPP`] samples per pixel over at least [`MIN_PILOT_PIXELS`]
@@ -59,6 +60,11 @@ pub const MIN_PILOT_PIXELS: u64 = 256;
 /// A candidate whose pilot mean luminance lies more than this many standard errors below mis's
 /// is disqualified.
 pub const GUARD_SIGMAS: f64 = 4.0;
+
+/// In the sampler stage another sampler must beat sobol's score by this factor: a 16-spp pilot
+/// understates quasi-Monte Carlo's advantage, which grows with the sample count (sobol's error
+/// falls faster than 1/n), and pilot timings of a few milliseconds wobble by tens of percent.
+pub const SAMPLER_MARGIN: f64 = 1.5;
 
 /// Seeds of the two pilot images: far from the seeds of ordinary renders.
 const PILOT_SEEDS: [u64; 2] = [0x7069_6c6f_7400_0001, 0x7069_6c6f_7400_0002];
@@ -123,6 +129,7 @@ impl Choice {
             "pilot_seconds": self.seconds,
             "pilot_share_of_time_budget": budget_seconds.map(|t| self.seconds / t),
             "guard_sigmas": GUARD_SIGMAS,
+            "sampler_margin": SAMPLER_MARGIN,
             "sampler_stage_skipped": self.sampler_stage_skipped,
             "pilots": self.pilots.iter().map(|p| json!({
                 "strategy": p.strategy.name(),
@@ -206,7 +213,11 @@ pub fn choose(
             pilots.push(run_pilot(job, accel, s, (strategy, sampler), (w, h), &mut robust)?);
         }
     }
-    let sampler = best(pilots.iter().filter(|p| p.strategy == strategy)).map_or(first_sampler, |p| p.sampler);
+    let stage: Vec<&Pilot> = pilots.iter().filter(|p| p.strategy == strategy).collect();
+    let first = stage.iter().find(|p| p.sampler == first_sampler).map_or(f64::INFINITY, |p| p.score);
+    let sampler = best(stage.iter().copied())
+        .filter(|p| p.sampler == first_sampler || p.score * SAMPLER_MARGIN < first)
+        .map_or(first_sampler, |p| p.sampler);
     let seconds = t0.elapsed().as_secs_f64();
     let sampler_stage_skipped = request.sampler && !sampler_stage;
     Ok(Choice { strategy, sampler, pilots, width: w, height: h, seconds, sampler_stage_skipped })
