@@ -736,3 +736,20 @@ pub fn output_files(dir: &Path) -> Vec<PathBuf> {
     .map(|f| dir.join(f))
     .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn methods_parse_auto_and_adaptive_and_print_back() {
+        for text in ["mis/sobol", "auto/auto", "mis/sobol+adaptive", "bsdf/auto", "auto/random+adaptive"] {
+            let m: Method = text.parse().expect(text);
+            assert_eq!(m.to_string(), text);
+        }
+        let m: Method = "auto/auto".parse().expect("auto/auto");
+        assert!(m.strategy.is_auto() && m.sampler.is_auto() && !m.adaptive);
+        assert!("mis/sobol+adaptiv".parse::<Method>().is_err());
+        assert!("auto".parse::<Method>().is_err());
+    }
+}
