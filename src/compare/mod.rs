@@ -465,9 +465,12 @@ fn settings_for(job: &RenderJob, m: &Method, budget: Budget, seed: u64, threshol
     }
 }
 
+/// A method's render, its mean samples per pixel and, for an auto method, the pilots' choice.
+type MethodRender = (Progressive, f64, Option<(Strategy, SamplerKind)>);
+
 /// Renders method `m` at `budget`; an auto method first runs its pilots within the budget
 /// (their seconds are part of the render's, and under a time budget come out of it). Returns
-/// the render and the mean samples per pixel.
+/// the render, the mean samples per pixel and, for an auto method, the pilots' choice.
 fn render_method(
     job: &RenderJob,
     acc: &dyn Accel,
@@ -475,11 +478,12 @@ fn render_method(
     budget: Budget,
     seed: u64,
     threshold: Option<f64>,
-) -> Result<(Progressive, f64)> {
+) -> Result<MethodRender> {
     let mut settings = settings_for(job, m, budget, seed, threshold);
     let request = AutoRequest { strategy: m.strategy.is_auto(), sampler: m.sampler.is_auto() };
     let mut pilot_seconds = 0.0;
     let mut budget = budget;
+    let mut chosen = None;
     if request.any() {
         let choice = crate::auto::choose(job, acc, &settings, request, budget)?;
         crate::job::check_cap(budget, choice.sampler, settings.adaptive.is_some())?;
@@ -487,6 +491,7 @@ fn render_method(
         settings.sampler = choice.sampler;
         settings.spp = crate::job::strata(budget, choice.sampler, settings.adaptive.is_some());
         pilot_seconds = choice.seconds;
+        chosen = Some((choice.strategy, choice.sampler));
         if let Budget::Seconds(t) = budget {
             budget = Budget::Seconds((t - pilot_seconds).max(1e-3));
         }
@@ -504,7 +509,7 @@ fn render_method(
     let n = p.sums.pixels.len().max(1) as f64;
     let mean_spp = p.sums.pixels.iter().map(|q| f64::from(q.count)).sum::<f64>() / n;
     let spp = p.sums.max_count();
-    Ok((Progressive { rendered: p.rendered(false), spp }, mean_spp))
+    Ok((Progressive { rendered: p.rendered(false), spp }, mean_spp, chosen))
 }
 
 /// The CSV rows of every (method, budget, seed) and each (method, budget)'s seed-0 image.
@@ -530,18 +535,19 @@ fn measure(
                 Budgets::Times(_) => Budget::Seconds(b),
             };
             for seed in 0..seeds_for(b, &values, args.seeds) as u64 {
-                let (Progressive { rendered, .. }, mean_spp) =
+                let (Progressive { rendered, .. }, mean_spp, chosen) =
                     render_method(job, acc, m, budget, seed, Some(args.noise_threshold))?;
                 let spp = mean_spp.round() as u32;
                 let e = errors(&rendered.film.pixels, &reference.pixels);
                 if !args.quiet {
                     eprintln!(
-                        "compare: {:<22} {:>10} seed {seed}: {spp:>6} spp {:>8.3} s  rmse {:.4e}  relMSE {:.4e}",
+                        "compare: {:<22} {:>10} seed {seed}: {spp:>6} spp {:>8.3} s  rmse {:.4e}  relMSE {:.4e}{}",
                         m.to_string(),
                         plan.budgets.label(b),
                         rendered.seconds,
                         e.rmse,
-                        e.rel_mse
+                        e.rel_mse,
+                        chosen.map(|(st, sa)| format!("  (auto: {st}/{sa})")).unwrap_or_default()
                     );
                 }
                 rows.push(Row {
