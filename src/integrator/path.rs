@@ -172,12 +172,12 @@ pub const BYTES_PER_PATH: usize = std::mem::size_of::<u32>()
     + std::mem::size_of::<Rgb>()
     + std::mem::size_of::<bool>();
 
-/// Whether a backend may trace `ray` (a camera or mesh with broken values can make one it may
-/// not: Embree aborts on a non-finite ray). A path that makes such a ray ends there with NaN
-/// radiance, which the tile layer counts as an invalid sample.
+/// Whether a backend may trace `ray` ([`Ray::is_valid`]: a camera or mesh with broken values
+/// can make one it may not, and Embree aborts on it). A path that makes such a ray ends there
+/// with NaN radiance, which the tile layer counts as an invalid sample.
 #[inline]
 fn traceable(ray: &Ray) -> bool {
-    ray.org.is_finite() && ray.dir.is_finite()
+    ray.is_valid()
 }
 
 impl<'a> Paths<'a> {
@@ -214,8 +214,8 @@ impl<'a> Paths<'a> {
     }
 
     /// `out[i]` = the radiance of one path through `items[i]` (`out` as long as `items`); the
-    /// rays traced are added to `rays`. Non-finite values are returned as they are (a path
-    /// whose camera ray is not finite returns NaN, so that the tile layer counts it).
+    /// rays traced are added to `rays`. Non-finite values are returned as they are, and so is NaN
+    /// for a path that made a ray no backend may trace ([`Ray::is_valid`]; the path ends there).
     pub fn radiance(&self, items: &[WorkItem], out: &mut [Rgb], rays: &mut RayCounts) {
         self.accel.prepare_thread();
         out.fill(Rgb::ZERO);

@@ -36,7 +36,8 @@ pub struct Rendered {
     pub rays: RayCounts,
     /// Wall-clock seconds spent rendering.
     pub seconds: f64,
-    /// Samples whose radiance was not finite (counted as black; should be 0).
+    /// Samples whose radiance was not finite, or whose path made a ray no backend may trace
+    /// ([`crate::accel::Ray::is_valid`]; the path ends there): counted as black; should be 0.
     pub invalid_samples: u64,
     /// True when env/mis fell back to BRDF sampling because the map has no distribution.
     pub fell_back: bool,
@@ -60,7 +61,8 @@ pub struct Accumulated {
     pub next: u32,
     /// Rays traced by this run.
     pub rays: RayCounts,
-    /// Samples of this run whose radiance was not finite (counted as black; should be 0).
+    /// Samples of this run whose radiance was not finite or whose path made an invalid ray
+    /// (counted as black; should be 0).
     pub invalid_samples: u64,
     /// Wall-clock seconds of this run.
     pub seconds: f64,
