@@ -63,16 +63,20 @@ pub fn srgb8(linear: f32) -> u8 {
     (s * 255.0 + 0.5) as u8
 }
 
-/// Writes an RGB f32 OpenEXR image.
+/// Writes an RGB f32 OpenEXR image (RLE, 64×64 tiles, in increasing order).
 pub fn write_exr(path: &Path, width: u32, height: u32, pixels: &[Rgb]) -> Result<()> {
+    use exr::prelude::*;
     let w = width as usize;
-    atomically(path, |tmp| {
-        exr::prelude::write_rgb_file(tmp, w, height as usize, |x, y| {
-            let p = pixels[y * w + x];
-            (p.x, p.y, p.z)
-        })
-        .map_err(|e| e.to_string())
-    })
+    let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
+        let p = pixels[y * w + x];
+        (p.x, p.y, p.z)
+    });
+    // exr's default order is "unspecified": its threads append tiles as they finish compressing
+    // them, so the bytes of an image of several tiles changed from run to run. Increasing order
+    // makes it sort them: the same pixels give the same file.
+    let encoding = Encoding { line_order: LineOrder::Increasing, ..Encoding::FAST_LOSSLESS };
+    let layer = Layer::new((w, height as usize), LayerAttributes::default(), encoding, channels);
+    atomically(path, |tmp| Image::from_layer(layer).write().to_file(tmp).map_err(|e| e.to_string()))
 }
 
 /// Reads the RGB channels of an OpenEXR file as (width, height, row-major pixels).
@@ -191,6 +195,20 @@ pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn exr_files_are_written_in_increasing_tile_order() {
+        // Several 64×64 tiles, compressed in parallel: their order in the file must not depend on
+        // which thread finished first.
+        let dir = tempfile::tempdir().expect("tempdir");
+        let (w, h) = (200, 130);
+        let pixels: Vec<Rgb> = (0..w * h).map(|i| Rgb::new(i as f32, (i % 7) as f32, 0.5)).collect();
+        let path = dir.path().join("tiles.exr");
+        write_exr(&path, w, h, &pixels).expect("write");
+        let meta = exr::meta::MetaData::read_from_file(&path, false).expect("read header");
+        assert_eq!(meta.headers[0].line_order, exr::meta::attribute::LineOrder::Increasing);
+        assert_eq!(read_exr(&path).expect("read"), (w, h, pixels));
+    }
 
     #[test]
     fn written_files_go_unless_kept() {
