@@ -912,3 +912,48 @@ fn dependency_panics_while_loading_are_input_errors() {
         assert!(named && stderr.contains(&format!("(at {at}:")) && !stderr.contains("internal"), "{name}: {stderr}");
     }
 }
+
+/// The integrator's own guard, for scenes that did not come through the loader: a ray that no
+/// backend may trace (beyond Embree's ±1.844e18) ends its path and counts as an invalid sample,
+/// with every backend, and never reaches Embree (whose Debian build would abort the process).
+#[test]
+fn rays_no_backend_may_trace_end_their_paths_as_invalid_samples() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let spec = SceneSpec {
+        // Wide enough that every camera ray hits it.
+        meshes: vec![ground(Vec3::ZERO, 100.0, 0)],
+        materials: vec![MaterialData::phong("white", [0.5; 3], [0.0; 3], 1.0)],
+        camera: Some((Vec3::new(0.0, 2.0, 2.0), Vec3::ZERO, 40.0)),
+        environment: None,
+    };
+    let path = write_case(dir.path(), "plane.glb", &glb_with(&spec, |_| {}, |_| {}));
+    let near = Scene::load(&path).expect("plane");
+    // Bounds of ±1e30 (a far vertex the loader would refuse): the ray offset, 5e-5 of the scene's
+    // radius, puts every shadow and continuation ray's origin beyond the limit.
+    let mut far = Scene::load(&path).expect("plane");
+    far.bounds = (Vec3::splat(-1e30), Vec3::splat(1e30));
+    let camera = near.camera(None, 1.0).expect("camera");
+    let far_camera = embrace::scene::Camera { position: Vec3::new(1e19, 0.0, 0.0), ..camera };
+    let env = Environment::uniform(Rgb::ONE);
+    for &backend in accel::COMPILED {
+        for (what, scene, camera) in [("a huge scene", &far, camera), ("a far camera", &near, far_camera)] {
+            let acc = accel::build(scene, backend).expect("build");
+            let settings = Settings { threads: 1, ..Settings::new(camera, 8, 8, 2) };
+            let out = Integrator::new(scene, acc.as_ref(), &env, settings).expect("integrator");
+            let out = out.render(&|_, _| {}).expect("render");
+            assert_eq!(out.invalid_samples, 8 * 8 * 2, "{what}, {backend}");
+            assert!(
+                out.film.pixels.iter().all(|p| *p == Rgb::ZERO),
+                "{what}, {backend}: invalid samples count as black"
+            );
+        }
+        // The same scene where rays stay inside the limit renders without one.
+        let acc = accel::build(&near, backend).expect("build");
+        let out = Integrator::new(&near, acc.as_ref(), &env, Settings { threads: 1, ..Settings::new(camera, 8, 8, 2) })
+            .expect("integrator")
+            .render(&|_, _| {})
+            .expect("render");
+        assert_eq!(out.invalid_samples, 0, "{backend}");
+        assert!(out.film.pixels.iter().any(|p| *p != Rgb::ZERO), "{backend}");
+    }
+}

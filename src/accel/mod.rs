@@ -187,3 +187,25 @@ pub fn refine_hit(mesh: &Mesh, geom: u32, prim: u32, ray: &Ray) -> Option<Hit> {
     let ng = (p1 - p0).cross(p2 - p0).normalize_or_zero();
     Some(Hit { t, geom, prim, u, v, ng })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn is_valid_is_embrees_ray_valid() {
+        let ok = Ray::new(Vec3::new(1.0, -2.0, 3.0), Vec3::new(0.0, 0.0, -1.0));
+        assert!(ok.is_valid(), "an infinite tfar is allowed");
+        assert!(Ray { org: Vec3::splat(RAY_LIMIT), dir: Vec3::splat(-RAY_LIMIT), ..ok }.is_valid());
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 1.9e18, -1.9e18] {
+            for axis in 0..3 {
+                let mut v = Vec3::ONE;
+                v[axis] = bad;
+                assert!(!Ray { org: v, ..ok }.is_valid(), "origin {v}");
+                assert!(!Ray { dir: v, ..ok }.is_valid(), "direction {v}");
+            }
+        }
+        assert!(!Ray { tnear: f32::NAN, ..ok }.is_valid());
+        assert!(!Ray { tfar: f32::NAN, ..ok }.is_valid());
+    }
+}
