@@ -35,9 +35,9 @@ TARGET="$ROOT/target/embree4"
 # gcc and libc6-dev: rustc's linker; procps: the kill(1) that tests/partial.rs signals a render with;
 # ca-certificates: apt over https mirrors.
 PACKAGES=(libembree-dev libclang-dev pkg-config fonts-dejavu-core gcc libc6-dev procps ca-certificates)
-# A bundled scene with the map it names, several tiles and threads; the EXR's bytes do not depend
-# on the thread count (tests/cli.rs), so any difference is Embree's.
-SCENE_ARGS=(scenes/studio.glb --width 96 --height 64 --spp 16 --seed 7 --backend embree --quiet)
+# A bundled scene with the map it names, over several threads and four 64×64 EXR tiles (written
+# in increasing order, so the file's bytes are the pixels'): any difference is Embree's.
+SCENE_ARGS=(scenes/studio.glb --width 128 --height 128 --spp 8 --seed 7 --backend embree --quiet)
 
 now() { date +%s; }
 START=$(now)
