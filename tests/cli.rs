@@ -39,8 +39,9 @@ fn threads_one_and_two_give_identical_exr_files() {
                 scene,
                 "-o",
                 &out_name,
+                // Two 64-wide EXR tiles: their order in the file must not depend on the threads.
                 "--width",
-                "40",
+                "72",
                 "--height",
                 "24",
                 "--spp",
