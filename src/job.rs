@@ -138,9 +138,9 @@ pub struct RenderOptions {
     /// Intersection backend [default: the first compiled].
     #[arg(long, value_enum)]
     pub backend: Option<Backend>,
-    /// Adaptive sampling: a pixel stops once the standard error of its mean luminance is below
-    /// T times max(its mean, 10 % of the image's mean), after at least 16 samples; --spp is the
-    /// cap (or --time the budget).
+    /// Adaptive sampling: a pixel stops once the standard error of the mean luminance over its
+    /// 3×3 window is below T times max(that mean, 10 % of the image's mean), after at least 16
+    /// samples; --spp is the cap (or --time the budget).
     #[arg(long, value_name = "T", allow_hyphen_values = true)]
     pub noise_threshold: Option<f64>,
 }
