@@ -532,7 +532,7 @@ impl Run<'_> {
                 "min_spp_before_stopping": crate::integrator::adaptive::MIN_SPP,
             })
         });
-        json!({
+        let mut stats = json!({
             "backend": self.accel.name(),
             "embree_version": self.accel.version(),
             "width": s.width,
@@ -578,7 +578,10 @@ impl Run<'_> {
             "spp_map": path_json(self.spp_map),
             "adaptive": adaptive,
             "auto": self.auto.map(|c| c.json(job.budget.seconds())),
-        })
+        });
+        // Set apart: one more key in the literal above passes json!'s recursion limit.
+        stats["env_filter"] = json!(job.map.as_ref().map(|m| m.filter.name()));
+        stats
     }
 
     /// The line on stderr after a render.

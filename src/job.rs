@@ -14,7 +14,7 @@ use clap::Args;
 
 use crate::accel::{self, Accel, Backend};
 use crate::choice::{parse_pick, Pick};
-use crate::env::{Environment, Mapping};
+use crate::env::{Environment, Filter, Mapping};
 use crate::error::{Error, Result};
 use crate::integrator::{
     all_cores, Adaptive, Budget, Heuristic, Integrator, Progress, Progressive, Settings, Strategy, DEFAULT_MAX_DEPTH,
@@ -63,6 +63,11 @@ pub struct EnvironmentOptions {
     /// Zero non-finite or negative texels instead of refusing the map.
     #[arg(long = "env-sanitize")]
     pub sanitize: bool,
+    /// How radiance is looked up: bilinear between texel centres (seam, poles, cube edges and
+    /// the angular disk handled), or nearest (the texel containing the point, the
+    /// piecewise-constant map that exact references use). Sampling stays unbiased either way.
+    #[arg(long = "env-filter", value_name = "FILTER", value_enum, default_value_t)]
+    pub filter: Filter,
     /// Light the scene by the uniform sky of radiance 1, whatever map the scene names.
     #[arg(long = "uniform-env", conflicts_with = "env")]
     pub uniform: bool,
@@ -224,7 +229,8 @@ impl RenderJob {
         let (environment_file, environment, texels_zeroed) = match &map {
             None => (None, Environment::uniform(Rgb::ONE), 0),
             Some(map) => {
-                let (env, zeroed) = Environment::load(&map.path, map.mapping, map.scale, map.rotate, map.sanitize)?;
+                let (env, zeroed) =
+                    Environment::load_filtered(&map.path, map.mapping, map.scale, map.rotate, map.sanitize, map.filter)?;
                 (Some(map.path.clone()), env, zeroed)
             }
         };
@@ -292,6 +298,8 @@ pub struct MapChoice {
     pub rotate: f32,
     /// Whether non-finite or negative texels are zeroed.
     pub sanitize: bool,
+    /// How its radiance is looked up.
+    pub filter: Filter,
 }
 
 impl EnvironmentOptions {
@@ -323,6 +331,7 @@ impl EnvironmentOptions {
             scale: self.scale.or_else(|| from_scene.and_then(|e| e.scale)).unwrap_or(1.0),
             rotate: self.rotate.or_else(|| from_scene.and_then(|e| e.rotate_deg)).unwrap_or(0.0),
             sanitize: self.sanitize,
+            filter: self.filter,
         })
     }
 }

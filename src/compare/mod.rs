@@ -635,12 +635,13 @@ fn cached_reference(job: &RenderJob, args: &CompareArgs, spp: u32) -> Result<Fil
     );
     let _ = writeln!(
         description,
-        "env {:?} mapping {:?} scale {:?} rotate {:?} sanitize {}",
+        "env {:?} mapping {:?} scale {:?} rotate {:?} sanitize {} filter {}",
         job.environment_file.as_ref().map(|p| p.display().to_string()),
         flags.mapping.map(|m| m.name()),
         flags.scale,
         flags.rotate,
-        flags.sanitize
+        flags.sanitize,
+        flags.filter
     );
     let _ = writeln!(description, "method {REFERENCE} seed {REFERENCE_SEED} spp {spp}");
     let mut key = fnv1a(0xcbf2_9ce4_8422_2325, description.as_bytes());

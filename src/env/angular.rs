@@ -11,7 +11,7 @@ use glam::{Vec2, Vec3};
 use std::f64::consts::PI;
 
 use super::disk::{self, ClippedTexel};
-use super::mapping::{clamp01, floor_clamp};
+use super::mapping::{clamp01, TexelPoint};
 
 /// The direction at probe-plane point (x, y), in units of the disk radius with y up, clamped
 /// onto the disk: the centre is +Z, radius ρ is polar angle πρ.
@@ -81,8 +81,14 @@ pub(crate) fn jacobian_rho(rho: f64) -> f64 {
 
 /// The texel (floor(u·W), floor(v·H)), clamped, of a unit direction.
 pub(crate) fn texel(d: Vec3, width: usize, height: usize) -> (usize, usize) {
+    let p = texel_point(d, width, height);
+    (p.x, p.y)
+}
+
+/// [`texel`] with the point's place inside the texel.
+pub(crate) fn texel_point(d: Vec3, width: usize, height: usize) -> TexelPoint {
     let (u, v) = uv64(d);
-    (floor_clamp(u * width as f64, width), floor_clamp(v * height as f64, height))
+    TexelPoint::of(u * width as f64, v * height as f64, width, height)
 }
 
 /// A square W×W light probe.
@@ -104,6 +110,18 @@ impl Angular {
     fn texel_box(&self, x: usize, y: usize) -> (f64, f64, f64) {
         let r = self.width as f64 / 2.0;
         (x as f64 - r, y as f64 - self.height as f64 / 2.0, r)
+    }
+
+    /// Texel (x, y)'s neighbour at offset (dx, dy), if it is in the image and meets the disk's
+    /// interior (texels outside the disk are never read).
+    pub fn neighbour(&self, x: usize, y: usize, dx: i32, dy: i32) -> Option<(usize, usize)> {
+        let (nx, ny) = (x as i64 + dx as i64, y as i64 + dy as i64);
+        if nx < 0 || ny < 0 || nx >= self.width as i64 || ny >= self.height as i64 {
+            return None;
+        }
+        let (nx, ny) = (nx as usize, ny as usize);
+        let (x0, y0, r) = self.texel_box(nx, ny);
+        (!disk::texel_outside(x0, x0 + 1.0, y0, y0 + 1.0, r)).then_some((nx, ny))
     }
 
     /// The solid angle of texel (x, y)'s part of the disk: 4×4 Gauss–Legendre of the Jacobian

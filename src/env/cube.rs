@@ -9,7 +9,7 @@
 
 use glam::{Vec2, Vec3};
 
-use super::mapping::floor_clamp;
+use super::mapping::TexelPoint;
 
 /// A face of the horizontal cross.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -170,13 +170,18 @@ pub(crate) fn jacobian(uv: Vec2) -> f32 {
 
 /// The texel a direction falls in, found on its own face: column = (a+1)/2·S,
 /// row = (1−b)/2·S, clamped into that face.
-pub(crate) fn texel(d: Vec3, width: usize, _height: usize) -> (usize, usize) {
+pub(crate) fn texel(d: Vec3, width: usize, height: usize) -> (usize, usize) {
+    let p = texel_point(d, width, height);
+    (p.x, p.y)
+}
+
+/// [`texel`] with the point's place inside the texel.
+pub(crate) fn texel_point(d: Vec3, width: usize, _height: usize) -> TexelPoint {
     let s = width / 4;
     let (face, a, b) = face_of(d);
     let (fc, fr) = face.cell();
-    let cx = floor_clamp((a + 1.0) * 0.5 * s as f64, s);
-    let cy = floor_clamp((1.0 - b) * 0.5 * s as f64, s);
-    (fc * s + cx, fr * s + cy)
+    let p = TexelPoint::of((a + 1.0) * 0.5 * s as f64, (1.0 - b) * 0.5 * s as f64, s, s);
+    TexelPoint { x: fc * s + p.x, y: fr * s + p.y, ..p }
 }
 
 /// A cross of faces of side S.
@@ -202,6 +207,26 @@ impl Cube {
         let sf = s as f64;
         let (a, b) = ab(((x % s) as f64 + sx) / sf, ((y % s) as f64 + sy) / sf);
         Some((face, a, b))
+    }
+
+    /// Texel (x, y)'s neighbour at offset (dx, dy): on its own face, or across a face edge the
+    /// adjacent face's edge texel, found as the texel of the direction through the neighbour's
+    /// centre on the face's plane extended (that direction's coordinate along the edge, b·S/(S+1)
+    /// for row j's b, stays in row j: the row of the neighbour is (j+1)·S/(S+1) ∈ (j, j+1)).
+    /// At a cube corner the diagonal neighbour is none: three faces meet there, not four.
+    pub fn neighbour(&self, x: usize, y: usize, dx: i32, dy: i32) -> Option<(usize, usize)> {
+        let s = self.side as i64;
+        let face = Face::at_cell(x / self.side, y / self.side)?;
+        let (i, j) = ((x % self.side) as i64 + dx as i64, (y % self.side) as i64 + dy as i64);
+        let inside = |t: i64| (0..s).contains(&t);
+        match (inside(i), inside(j)) {
+            (true, true) => Some(((x as i64 + dx as i64) as usize, (y as i64 + dy as i64) as usize)),
+            (false, false) => None,
+            _ => {
+                let (a, b) = ab((i as f64 + 0.5) / s as f64, (j as f64 + 0.5) / s as f64);
+                Some(texel(face.ab_to_dir(a, b), self.width, self.height))
+            }
+        }
     }
 
     /// The exact solid angle of texel (x, y); 0 outside the cross.

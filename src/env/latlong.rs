@@ -9,7 +9,7 @@
 use glam::{Vec2, Vec3};
 use std::f64::consts::PI;
 
-use super::mapping::clamp01;
+use super::mapping::{clamp01, TexelPoint};
 use crate::fastmath;
 
 /// The map-frame direction at azimuth φ and polar angle θ (given as cos θ and sin θ).
@@ -68,13 +68,22 @@ pub(crate) fn jacobian(uv: Vec2) -> f32 {
 /// f32 code (NaN goes to texel (0, 0)), so that a loop of look-ups has no branch to mispredict.
 #[inline]
 pub(crate) fn texel(d: Vec3, width: usize, height: usize) -> (usize, usize) {
+    let p = texel_point(d, width, height);
+    (p.x, p.y)
+}
+
+/// [`texel`] with the point's place inside the texel (the same arithmetic, so the same texel).
+#[inline]
+pub(crate) fn texel_point(d: Vec3, width: usize, height: usize) -> TexelPoint {
     let (x, y, z) = (d.x, d.y, d.z);
     let u = fastmath::atan2(x, -z) * (0.5 * std::f32::consts::FRAC_1_PI);
     let u = if u < 0.0 { u + 1.0 } else { u };
     let v = fastmath::atan2((x * x + z * z).sqrt(), y) * std::f32::consts::FRAC_1_PI;
     // `max` maps NaN to 0; `as` saturates; for non-negative values truncation is floor.
     let cell = |t: f32, n: usize| ((t * n as f32).max(0.0) as u32).min(n as u32 - 1) as usize;
-    (cell(u, width), cell(v, height))
+    let (cx, cy) = (cell(u, width), cell(v, height));
+    let frac = |t: f32, n: usize, c: usize| (t * n as f32 - c as f32).clamp(0.0, 1.0);
+    TexelPoint { x: cx, y: cy, fx: frac(u, width, cx), fy: frac(v, height, cy) }
 }
 
 /// A W×H lat-long image: the cosines of its row edges and each row's texel solid angle.
@@ -136,6 +145,14 @@ impl LatLong {
     #[inline]
     pub fn pdf(&self, p: f64, y: usize) -> f64 {
         p / self.row_solid_angle[y]
+    }
+
+    /// Texel (x, y)'s neighbour at offset (dx, dy): columns wrap across the seam, rows clamp at
+    /// the poles.
+    #[inline]
+    pub fn neighbour(&self, x: usize, y: usize, dx: i32, dy: i32) -> (usize, usize) {
+        let (w, h) = (self.width as i64, self.row_solid_angle.len() as i64);
+        ((x as i64 + dx as i64).rem_euclid(w) as usize, (y as i64 + dy as i64).clamp(0, h - 1) as usize)
     }
 
     /// Bytes of the row tables.

@@ -88,6 +88,37 @@ impl Mapping {
             Mapping::Cube => cube::texel(d, width, height),
         }
     }
+
+    /// [`Mapping::texel`] with the direction's place inside the texel (the same texel).
+    #[inline]
+    pub(crate) fn texel_point(self, d: Vec3, width: usize, height: usize) -> TexelPoint {
+        match self {
+            Mapping::LatLong => latlong::texel_point(d, width, height),
+            Mapping::Angular => angular::texel_point(d, width, height),
+            Mapping::Cube => cube::texel_point(d, width, height),
+        }
+    }
+}
+
+/// Where a direction falls in the image: its texel (column `x`, row `y`, as [`Mapping::texel`])
+/// and its place inside it, (`fx`, `fy`) ∈ [0,1]² from the texel's top-left corner.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct TexelPoint {
+    pub x: usize,
+    pub y: usize,
+    pub fx: f32,
+    pub fy: f32,
+}
+
+impl TexelPoint {
+    /// The point at texel coordinates (`px`, `py`) of a `w`×`h` grid: texel (floor, floor)
+    /// clamped as [`floor_clamp`] does, the fractions clamped into [0,1].
+    #[inline]
+    pub(super) fn of(px: f64, py: f64, w: usize, h: usize) -> Self {
+        let (x, y) = (floor_clamp(px, w), floor_clamp(py, h));
+        let frac = |p: f64, c: usize| if p.is_nan() { 0.5 } else { (p - c as f64).clamp(0.0, 1.0) as f32 };
+        TexelPoint { x, y, fx: frac(px, x), fy: frac(py, y) }
+    }
 }
 
 /// A mapping at one image size: what an [`super::Environment`] asks of its texels.
@@ -137,6 +168,20 @@ impl Layout {
             Layout::LatLong(l) => l.pdf(p, y),
             Layout::Angular(a) => a.pdf(p, d, x, y),
             Layout::Cube(c) => c.pdf(p, d),
+        }
+    }
+
+    /// The texel (column, row) that texel (x, y)'s neighbour at offset (dx, dy) ∈ {−1, 0, 1}²
+    /// is for bilinear look-ups, or `None` where there is none: latlong columns wrap across the
+    /// seam and rows clamp at the poles; angular neighbours outside the disk (or the image) are
+    /// none; cube neighbours across a face edge are the adjacent face's edge texels, and the
+    /// diagonal neighbour at a cube corner (where three faces meet) is none.
+    #[inline]
+    pub fn neighbour(&self, x: usize, y: usize, dx: i32, dy: i32) -> Option<(usize, usize)> {
+        match self {
+            Layout::LatLong(l) => Some(l.neighbour(x, y, dx, dy)),
+            Layout::Angular(a) => a.neighbour(x, y, dx, dy),
+            Layout::Cube(c) => c.neighbour(x, y, dx, dy),
         }
     }
 

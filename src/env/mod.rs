@@ -1,13 +1,18 @@
 //! Environment maps: loading, mappings, lookups and luminance importance sampling (SPEC section 3).
 //!
-//! An [`Environment`] is a piecewise-constant radiance function on the sphere: the texel that a
-//! direction falls in (nearest-texel lookup), times `scale`, after the direction is rotated into
-//! the map frame by d_map = R_y(rotate_deg)·d (the right-handed rotation about +Y, glam's
-//! `Mat3::from_rotation_y`). So a map loaded with rotation DEG shows in world direction
-//! R_y(−DEG)·d what the unrotated map shows in d.
+//! An [`Environment`] is a radiance function on the sphere read from texels with a [`Filter`]:
+//! the texel that a direction falls in (`nearest`, a piecewise-constant function) or the bilinear
+//! interpolation of texel centres (`bilinear`, [`filter`]), times `scale`, after the direction
+//! is rotated into the map frame by d_map = R_y(rotate_deg)·d (the right-handed rotation about
+//! +Y, glam's `Mat3::from_rotation_y`). So a map loaded with rotation DEG shows in world
+//! direction R_y(−DEG)·d what the unrotated map shows in d. The constructors read `nearest`
+//! (what exact references integrate); the command line's default is `bilinear`.
 //!
 //! Importance sampling picks a texel from a [`Distribution2D`] whose weights are luminance × the
-//! texel's solid angle, then a point inside the texel:
+//! texel's solid angle (under `bilinear`, the mean of the interpolated luminance over the texel,
+//! so that every lit direction can be drawn), then a point inside the texel. The statements
+//! below about Y(L)/pdf are of `nearest`; under `bilinear` it varies within a texel as the
+//! interpolation does:
 //! - `latlong`: φ uniform across the texel and cos θ uniform between its row's edges, i.e. density
 //!   ∝ |dω/d(u,v)| inside the texel. The solid-angle pdf is then constant over the texel,
 //!   P(texel)/Ω(texel) with Ω = 2π/W·(cos θ₀ − cos θ₁) exact, so Y(L)/pdf equals the map's
@@ -31,10 +36,12 @@
 pub(crate) mod angular;
 pub(crate) mod cube;
 pub(crate) mod disk;
+pub mod filter;
 pub(crate) mod latlong;
 pub mod load;
 pub mod mapping;
 
+pub use filter::Filter;
 pub use mapping::Mapping;
 
 use crate::error::{Error, Result};
@@ -42,7 +49,7 @@ use crate::sampling::{CellDraw, Distribution2D};
 use crate::{luminance, Rgb};
 use glam::{Mat3, Vec2, Vec3};
 use load::Image;
-use mapping::Layout;
+use mapping::{Layout, TexelPoint};
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -85,6 +92,7 @@ struct Placement {
     mapping: Mapping,
     scale: f32,
     rotate_deg: f32,
+    filter: Filter,
 }
 
 /// An environment map with its mapping, scale, rotation and (when lit) sampling distribution.
@@ -93,6 +101,8 @@ pub struct Environment {
     width: usize,
     height: usize,
     mapping: Mapping,
+    /// How radiance is read from the texels; the distributions' weights follow it.
+    filter: Filter,
     /// The mapping at this image's size: texel solid angles, points in texels, pdfs.
     layout: Layout,
     /// Row-major texels with `scale` already applied.
@@ -123,6 +133,7 @@ impl Environment {
             width: 1,
             height: 1,
             mapping: Mapping::LatLong,
+            filter: Filter::Nearest,
             layout: Layout::new(Mapping::LatLong, 1, 1),
             texels: vec![Texel { radiance: texel, pdf: 0.0 }],
             to_map: Mat3::IDENTITY,
@@ -142,7 +153,8 @@ impl Environment {
         env
     }
 
-    /// Reads `path` (`.hdr` or `.exr`) as a map with `mapping`, `scale` and `rotate_deg`.
+    /// Reads `path` (`.hdr` or `.exr`) as a map with `mapping`, `scale` and `rotate_deg`, read
+    /// with [`Filter::Nearest`] (see [`Environment::load_filtered`]).
     ///
     /// Negative or non-finite texels are an input error unless `sanitize`, which zeroes the bad
     /// channels; the second value is the number of texels so changed. Every error names the file.
@@ -153,16 +165,29 @@ impl Environment {
         rotate_deg: f32,
         sanitize: bool,
     ) -> Result<(Environment, usize)> {
+        Self::load_filtered(path, mapping, scale, rotate_deg, sanitize, Filter::Nearest)
+    }
+
+    /// [`Environment::load`] with its radiance read with `filter`.
+    pub fn load_filtered(
+        path: &Path,
+        mapping: Mapping,
+        scale: f32,
+        rotate_deg: f32,
+        sanitize: bool,
+        filter: Filter,
+    ) -> Result<(Environment, usize)> {
         let mut img = load::read_image(path)?;
         check_shape(Some(path), img.width, img.height, mapping)?;
         let what = path.display().to_string();
         let zeroed = load::check_texels(&mut img.texels, img.width, sanitize, &what)?;
-        let env = Self::build(Some(path), img, Placement { mapping, scale, rotate_deg })?;
+        let env = Self::build(Some(path), img, Placement { mapping, scale, rotate_deg, filter })?;
         Ok((env, zeroed))
     }
 
-    /// A map from row-major `texels` (`width·height`, row 0 at the top); errors as for `load`
-    /// (a bad texel is always an error here: sanitize before calling).
+    /// A map from row-major `texels` (`width·height`, row 0 at the top), read with
+    /// [`Filter::Nearest`] (see [`Environment::with_filter`]); errors as for `load` (a bad texel
+    /// is always an error here: sanitize before calling).
     pub fn from_texels(
         width: usize,
         height: usize,
@@ -171,7 +196,22 @@ impl Environment {
         scale: f32,
         rotate_deg: f32,
     ) -> Result<Self> {
-        Self::build(None, Image { width, height, texels }, Placement { mapping, scale, rotate_deg })
+        let placement = Placement { mapping, scale, rotate_deg, filter: Filter::Nearest };
+        Self::build(None, Image { width, height, texels }, placement)
+    }
+
+    /// The map read with `filter`, its sampling distributions rebuilt for it.
+    pub fn with_filter(mut self, filter: Filter) -> Result<Self> {
+        if filter != self.filter && !(self.width == 1 && self.height == 1) {
+            self.filter = filter;
+            self.build_distributions()?;
+        }
+        Ok(self)
+    }
+
+    /// How radiance is read from the texels.
+    pub fn filter(&self) -> Filter {
+        self.filter
     }
 
     /// The map of `image` (from `source`, for messages) placed as `placement` says, with its
@@ -184,6 +224,7 @@ impl Environment {
             width,
             height,
             mapping: placement.mapping,
+            filter: placement.filter,
             layout: Layout::new(placement.mapping, width, height),
             texels: texels.iter().map(|&radiance| Texel { radiance, pdf: 0.0 }).collect(),
             to_map,
@@ -193,6 +234,22 @@ impl Environment {
             compensated_pdf: Vec::new(),
             luminance_integral: 0.0,
         };
+        env.build_distributions()?;
+        Ok(env)
+    }
+
+    /// The sampling distributions (and latlong per-texel pdfs) of the texels as read with the
+    /// map's filter; none when the map is black.
+    fn build_distributions(&mut self) -> Result<()> {
+        let (width, height) = (self.width, self.height);
+        self.dist = None;
+        self.compensated = None;
+        self.compensated_pdf = Vec::new();
+        self.luminance_integral = 0.0;
+        for t in &mut self.texels {
+            t.pdf = 0.0;
+        }
+        let env = self;
         let lum = env.texel_luminances();
         let (weights, total) = env.sampling_weights(&lum, 0.0);
         if total > 0.0 && total.is_finite() {
@@ -221,12 +278,33 @@ impl Environment {
                 }
             }
         }
-        Ok(env)
+        Ok(())
     }
 
-    /// Each texel's luminance as the sampling distributions weigh it (row-major): Y of its radiance.
+    /// Each texel's luminance as the sampling distributions weigh it (row-major): Y of its
+    /// radiance, or under `bilinear` the mean over the texel of the interpolated luminance
+    /// (so that every direction with radiance > 0 can be sampled: see [`filter`]).
     fn texel_luminances(&self) -> Vec<f64> {
-        self.texels.iter().map(|t| luminance(t.radiance) as f64).collect()
+        let own: Vec<f64> = self.texels.iter().map(|t| luminance(t.radiance) as f64).collect();
+        filter::texel_luminances(self.filter, &self.layout, self.width, self.height, &own)
+    }
+
+    /// The radiance at map-frame point `p` as the map's filter reads it.
+    #[inline]
+    fn radiance_at(&self, p: TexelPoint) -> Rgb {
+        filter::radiance(self.filter, &self.layout, self.width, p, |i| self.texels[i].radiance)
+    }
+
+    /// The radiance from map-frame direction `d` as the map's filter reads it.
+    #[inline]
+    fn radiance_in_map_frame(&self, d: Vec3) -> Rgb {
+        match self.filter {
+            Filter::Nearest => {
+                let (x, y) = self.mapping.texel(d, self.width, self.height);
+                self.texels[y * self.width + x].radiance
+            }
+            Filter::Bilinear => self.radiance_at(self.mapping.texel_point(d, self.width, self.height)),
+        }
     }
 
     /// The mean luminance over the sphere, Ȳ = Σ Y·Ω / Σ Ω over the texels' valid parts.
@@ -285,15 +363,13 @@ impl Environment {
         }
     }
 
-    /// Radiance from world direction `dir`: the texel it falls in after d_map = R_y(rotate)·dir,
-    /// times scale.
+    /// Radiance from world direction `dir`: at d_map = R_y(rotate)·dir, the texel it falls in
+    /// (`nearest`) or the bilinear interpolation of texel centres (`bilinear`), times scale.
     pub fn radiance(&self, dir: Vec3) -> Rgb {
         if let Some(t) = self.constant() {
             return t.radiance;
         }
-        let d = self.to_map * dir;
-        let (x, y) = self.mapping.texel(d, self.width, self.height);
-        self.texels[y * self.width + x].radiance
+        self.radiance_in_map_frame(self.to_map * dir)
     }
 
     /// Draws a direction with density [`Environment::pdf`] from two uniforms in [0,1)²;
@@ -350,7 +426,11 @@ impl Environment {
         if pending {
             for (c, o) in cells.iter().zip(out.iter_mut()) {
                 if let (Some(s), true) = (o.as_mut(), c.x != u32::MAX) {
-                    s.radiance = self.texels[c.y as usize * self.width + c.x as usize].radiance;
+                    s.radiance = match self.filter {
+                        Filter::Nearest => self.texels[c.y as usize * self.width + c.x as usize].radiance,
+                        // The look-up `radiance(dir)` makes, so that the two agree bit for bit.
+                        Filter::Bilinear => self.radiance_in_map_frame(self.to_map * s.dir),
+                    };
                 }
             }
         }
@@ -378,7 +458,11 @@ impl Environment {
         out: &mut Vec<(Rgb, f32)>,
     ) {
         out.clear();
-        if self.constant().is_some() || self.mapping != Mapping::LatLong || self.texels.len() > u32::MAX as usize {
+        if self.constant().is_some()
+            || self.mapping != Mapping::LatLong
+            || self.filter != Filter::Nearest
+            || self.texels.len() > u32::MAX as usize
+        {
             out.extend(dirs.iter().map(|&d| self.radiance_pdf_of(importance, d)));
             return;
         }
@@ -407,6 +491,10 @@ impl Environment {
                 let i = y * self.width + x;
                 let (radiance, pdf) = (self.texels[i].radiance, self.texel_pdf(importance, i));
                 let dir = (self.to_world * rows.point_in_texel_f32(x, y, s)).normalize();
+                let radiance = match self.filter {
+                    Filter::Nearest => radiance,
+                    Filter::Bilinear => self.radiance_in_map_frame(self.to_map * dir),
+                };
                 return (pdf > 0.0 && pdf.is_finite()).then_some(EnvSample { dir, radiance, pdf });
             }
         }
@@ -432,7 +520,7 @@ impl Environment {
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
         }
-        Some(EnvSample { dir, radiance: self.texels[ty * self.width + tx].radiance, pdf })
+        Some(EnvSample { dir, radiance: self.radiance_in_map_frame(d_map), pdf })
     }
 
     /// Density of [`Environment::sample`] per unit solid angle at world direction `dir`:
@@ -464,9 +552,17 @@ impl Environment {
             return (t.radiance, if sampled { self.texel_pdf(importance, 0) } else { 0.0 });
         }
         let d = self.to_map * dir;
-        let (x, y) = self.mapping.texel(d, self.width, self.height);
+        let (x, y, radiance) = match self.filter {
+            Filter::Nearest => {
+                let (x, y) = self.mapping.texel(d, self.width, self.height);
+                (x, y, self.texels[y * self.width + x].radiance)
+            }
+            Filter::Bilinear => {
+                let p = self.mapping.texel_point(d, self.width, self.height);
+                (p.x, p.y, self.radiance_at(p))
+            }
+        };
         let i = y * self.width + x;
-        let radiance = self.texels[i].radiance;
         if !sampled {
             (radiance, 0.0)
         } else if self.mapping == Mapping::LatLong {
@@ -551,7 +647,7 @@ fn checked_texels(
         Some(p) => Error::file(p, what),
         None => Error::input(format!("environment map: {what}")),
     };
-    let Placement { mapping, scale, rotate_deg } = placement;
+    let Placement { mapping, scale, rotate_deg, .. } = placement;
     check_shape(source, width, height, mapping)?;
     if texels.len() != width * height {
         return Err(err(format!("{} texels given for a {width}×{height} map", texels.len())));

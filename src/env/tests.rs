@@ -573,3 +573,265 @@ fn a_constant_map_has_no_compensated_distribution() {
     assert!(u.has_distribution() && !u.has(Importance::Compensated));
     assert_eq!(u.radiance_pdf_of(Importance::Compensated, Vec3::Z), (Rgb::ONE, 0.0));
 }
+
+// ---- `--env-filter bilinear`: look-ups, and distributions that cover what they read ----
+
+/// `e` read bilinearly (its distributions rebuilt for that).
+fn bilinear(e: Environment) -> Environment {
+    e.with_filter(Filter::Bilinear).unwrap_or_else(|err| panic!("{err}"))
+}
+
+/// Maps whose light is a few isolated bright texels on black, in every mapping: the case where
+/// plain texel weights would miss the bilinear halo around each bright texel.
+fn spiky_maps() -> Vec<Environment> {
+    let mut maps = Vec::new();
+    for m in ALL {
+        let (w, h) = size(m, 12);
+        let mut t = vec![Rgb::ZERO; w * h];
+        let mut lit = 0;
+        for (k, &(x, y)) in [(w / 2, h / 3), (w / 4 + 1, h / 2), (w - 1, h / 2 + 1), (w / 3, 0)].iter().enumerate() {
+            // The angular corners and the cube's empty cells are never read: light only what is.
+            let omega = Layout::new(m, w, h).texel_solid_angle(x, y);
+            if omega > 0.0 {
+                t[y * w + x] = Rgb::new(20.0, 10.0, 5.0) * (k + 1) as f32;
+                lit += 1;
+            }
+        }
+        assert!(lit >= 2, "{m}: {lit} lit texels");
+        maps.push(bilinear(env(m, (w, h), t)));
+    }
+    maps
+}
+
+#[test]
+fn bilinear_chi2_pdf_and_samples() {
+    // The distributions sampled under bilinear look-ups (mean-of-bilinear texel weights): chi-square
+    // against their pdf, the pdf integrates to 1, and a sample's pdf and radiance are those of a
+    // look-up of its direction.
+    let mut maps = spiky_maps();
+    for m in ALL {
+        maps.push(bilinear(random(m, size(m, 12), 41)));
+        maps.push(bilinear(single(m, size(m, 12), 5, 5)));
+    }
+    let n = maps.len();
+    for (k, e) in maps.iter().enumerate() {
+        let m = e.mapping();
+        for imp in [Importance::Luminance, Importance::Compensated] {
+            if !e.has(imp) {
+                continue;
+            }
+            let mut c = cfg(100_000, 501 + k as u64);
+            c.num_tests = 2 * n;
+            let r = uv_chi2_of(e, imp, (2 * e.width(), 2 * e.height()), 12, &c);
+            assert!(r.passed, "{m} {}×{} {imp:?}: {r}", e.width(), e.height());
+            assert!((r.pdf_integral - 1.0).abs() < 2e-3, "{r}");
+            let mut rng = Rng::new(13 + k as u64);
+            for _ in 0..5000 {
+                let Some(s) = e.sample_from(imp, rng.vec2()) else { continue };
+                let (l, p) = e.radiance_pdf_of(imp, s.dir);
+                assert_eq!((l, p.to_bits()), (s.radiance, s.pdf.to_bits()), "{m} {imp:?}");
+                assert_eq!(l, e.radiance(s.dir));
+            }
+        }
+    }
+}
+
+#[test]
+fn bilinear_support_covers_every_lit_direction() {
+    // Every direction with bilinear radiance > 0 has pdf > 0 (else `env` would be biased): a
+    // fine grid over each map, sub-texel, so the halo beside each bright texel is visited.
+    for e in spiky_maps() {
+        let (m, w, h) = (e.mapping(), e.width(), e.height());
+        let k = 8;
+        let (mut lit, mut halo) = (0, 0);
+        for j in 0..h * k {
+            for i in 0..w * k {
+                let uv = Vec2::new((i as f32 + 0.5) / (w * k) as f32, (j as f32 + 0.5) / (h * k) as f32);
+                let Some(d) = m.uv_to_dir(uv) else { continue };
+                let (l, p) = e.radiance_pdf(d);
+                if luminance(l) > 0.0 {
+                    lit += 1;
+                    assert!(p > 0.0, "{m} at {uv}: radiance {l} but pdf 0");
+                    let (x, y) = m.texel(d, w, h);
+                    halo += (luminance(e.texels[y * w + x].radiance) == 0.0) as usize;
+                }
+            }
+        }
+        // The test has teeth: some lit directions lie in black texels.
+        assert!(halo > 0 && lit > halo, "{m}: {lit} lit, {halo} in black texels");
+    }
+}
+
+/// Estimates of ∫ Y(L(ω)) dω with their standard errors: by `e`'s own luminance distribution
+/// (Y(L)/pdf) and, independently of it, by uniform sampling of the sphere (4π·Y(L)).
+fn estimates(e: &Environment, n: usize, seed: u64) -> ((f64, f64), (f64, f64)) {
+    let mean_se = |xs: &[f64]| {
+        let m = xs.iter().sum::<f64>() / xs.len() as f64;
+        let v = xs.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (xs.len() - 1) as f64;
+        (m, (v / xs.len() as f64).sqrt())
+    };
+    let mut rng = Rng::new(seed);
+    let by_env: Vec<f64> = (0..n)
+        .map(|_| e.sample(rng.vec2()).map_or(0.0, |s| luminance(s.radiance) as f64 / s.pdf as f64))
+        .collect();
+    let uniform: Vec<f64> = (0..n)
+        .map(|_| {
+            let (z, phi) = (1.0 - 2.0 * rng.next(), 2.0 * PI * rng.next());
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            let d = Vec3::new((r * phi.cos()) as f32, z as f32, (r * phi.sin()) as f32);
+            4.0 * PI * luminance(e.radiance(d)) as f64
+        })
+        .collect();
+    (mean_se(&by_env), mean_se(&uniform))
+}
+
+#[test]
+fn env_sampling_is_unbiased_under_bilinear_lookups() {
+    // E[Y/pdf] over the map's own distribution equals ∫ Y dω (estimated by uniform sampling of
+    // the sphere, which never looks at the distribution) within standard errors. The same
+    // look-ups with the nearest-texel distribution (plain texel weights) miss the halo beside
+    // each bright texel, 7/16 of its light: that variant must fail by many standard errors.
+    for (k, e) in spiky_maps().into_iter().enumerate() {
+        let m = e.mapping();
+        let ((got, se_got), (want, se_want)) = estimates(&e, 400_000, 900 + k as u64);
+        let se = (se_got * se_got + se_want * se_want).sqrt();
+        assert!(se < 0.02 * want, "{m}: standard error {se} of {want} too large to decide");
+        assert!((got - want).abs() <= 4.0 * se, "{m}: env {got} ± {se_got} vs uniform {want} ± {se_want}");
+        let mut plain = e.clone().with_filter(Filter::Nearest).unwrap_or_else(|err| panic!("{err}"));
+        plain.filter = Filter::Bilinear;
+        let ((biased, se_b), _) = estimates(&plain, 400_000, 900 + k as u64);
+        let se = (se_b * se_b + se_want * se_want).sqrt();
+        assert!((biased - want).abs() > 10.0 * se, "{m}: plain weights {biased} vs {want}: no bias seen (test has no teeth)");
+    }
+}
+
+#[test]
+fn nearest_keeps_todays_distribution() {
+    // `nearest` is the piecewise-constant map: its texel weights are the texels' own luminances,
+    // bit for bit whatever filter the map was built with first.
+    for m in ALL {
+        let e = random(m, size(m, 12), 17);
+        let round_trip = bilinear(e.clone()).with_filter(Filter::Nearest).unwrap_or_else(|err| panic!("{err}"));
+        assert_eq!(e.filter(), Filter::Nearest);
+        let lum: Vec<f64> = e.texels.iter().map(|t| luminance(t.radiance) as f64).collect();
+        assert_eq!(e.texel_luminances(), lum);
+        let mut rng = Rng::new(3);
+        for _ in 0..2000 {
+            let u = rng.vec2();
+            assert_eq!(e.sample(u), round_trip.sample(u), "{m}");
+            assert_eq!(e.sample_from(Importance::Compensated, u), round_trip.sample_from(Importance::Compensated, u));
+        }
+        // Bilinear weights differ (they spread each texel over its neighbours).
+        assert_ne!(bilinear(e.clone()).texel_luminances(), lum, "{m}");
+    }
+}
+
+/// An independent bilinear look-up of a `w`×`h` lat-long map at unit direction `d`, straight
+/// from SPEC: u = atan2(x, −z)/2π, v = acos(y)/π, texel centres at ((i+½)/W, (j+½)/H),
+/// periodic in u, rows clamped.
+fn latlong_bilinear_reference(texels: &[Rgb], w: usize, h: usize, d: Vec3) -> Rgb {
+    let (x, y, z) = (d.x as f64, d.y as f64, d.z as f64);
+    let u = x.atan2(-z).rem_euclid(2.0 * PI) / (2.0 * PI);
+    let v = y.clamp(-1.0, 1.0).acos() / PI;
+    let (px, py) = (u * w as f64 - 0.5, v * h as f64 - 0.5);
+    let (i0, j0) = (px.floor(), py.floor());
+    let (tx, ty) = ((px - i0) as f32, (py - j0) as f32);
+    let at = |i: f64, j: f64| {
+        let i = (i as i64).rem_euclid(w as i64) as usize;
+        let j = (j as i64).clamp(0, h as i64 - 1) as usize;
+        texels[j * w + i]
+    };
+    (at(i0, j0) * (1.0 - tx) + at(i0 + 1.0, j0) * tx) * (1.0 - ty)
+        + (at(i0, j0 + 1.0) * (1.0 - tx) + at(i0 + 1.0, j0 + 1.0) * tx) * ty
+}
+
+#[test]
+fn latlong_bilinear_matches_an_independent_interpolation() {
+    let (w, h) = (4, 2);
+    let t: Vec<Rgb> = (0..w * h).map(|i| Rgb::new(i as f32, (i * i) as f32 * 0.5, 7.0 - i as f32)).collect();
+    let e = bilinear(env(Mapping::LatLong, (w, h), t.clone()));
+    let mut rng = Rng::new(23);
+    let mut seam = 0;
+    for k in 0..20_000 {
+        let d = if k < 200 {
+            // Near the seam (−Z, u = 0) and the poles.
+            let a = (rng.next() - 0.5) * 0.4;
+            let y = if k < 100 { rng.next() * 2.0 - 1.0 } else { 0.999 * (rng.next() * 2.0 - 1.0).signum() };
+            let r = (1.0f64 - y * y).sqrt();
+            Vec3::new((r * a.sin()) as f32, y as f32, (-r * a.cos()) as f32)
+        } else {
+            let (z, phi) = (1.0 - 2.0 * rng.next(), 2.0 * PI * rng.next());
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            Vec3::new((r * phi.cos()) as f32, z as f32, (r * phi.sin()) as f32)
+        };
+        let got = e.radiance(d);
+        let want = latlong_bilinear_reference(&t, w, h, d);
+        assert!((got - want).abs().max_element() < 2e-4 * 20.0, "{d}: {got} vs {want}");
+        seam += (d.z < 0.0 && d.x.abs() < 0.1 * d.z.abs()) as usize;
+    }
+    assert!(seam > 50);
+    // Exactly at texel centres the look-up is the texel.
+    for j in 0..h {
+        for i in 0..w {
+            let d = latlong::uv_to_dir(Vec2::new((i as f32 + 0.5) / w as f32, (j as f32 + 0.5) / h as f32));
+            assert!((e.radiance(d) - t[j * w + i]).abs().max_element() < 1e-3, "({i},{j})");
+        }
+    }
+}
+
+#[test]
+fn cube_bilinear_is_continuous_across_face_edges_and_corners() {
+    // Two directions a hair apart on either side of a face edge (or at a corner) read nearly the
+    // same radiance: bilinear look-ups reach across the edge to the adjacent face's texels.
+    let (w, h) = (12, 9);
+    let mut rng = Rng::new(29);
+    let t: Vec<Rgb> = (0..w * h).map(|_| Rgb::new(rng.next() as f32, rng.next() as f32, 1.0)).collect();
+    let e = bilinear(env(Mapping::Cube, (w, h), t));
+    let near = bilinear(env(Mapping::Cube, (w, h), vec![Rgb::ONE; w * h]));
+    let mut crossed = 0;
+    for _ in 0..20_000 {
+        // A random point on a random cube edge or corner, nudged both ways.
+        let mut p = [rng.next() * 2.0 - 1.0, 1.0, 1.0];
+        if rng.next() < 0.1 {
+            p[0] = 1.0;
+        }
+        for c in p.iter_mut() {
+            if rng.next() < 0.5 {
+                *c = -*c;
+            }
+        }
+        let k = (rng.next() * 3.0) as usize % 3;
+        p.rotate_left(k);
+        let d = Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32).normalize();
+        let tangent = d.any_orthonormal_vector();
+        let (a, b) = ((d + tangent * 1e-4).normalize(), (d - tangent * 1e-4).normalize());
+        let (fa, fb) = (cube::face_of(a).0, cube::face_of(b).0);
+        crossed += (fa != fb) as usize;
+        let (la, lb) = (e.radiance(a), e.radiance(b));
+        assert!((la - lb).abs().max_element() < 2e-3, "{d}: {la} vs {lb} ({fa:?}/{fb:?})");
+        // Renormalised weights: a constant map stays constant at edges and corners.
+        assert!((near.radiance(a) - Rgb::ONE).abs().max_element() < 1e-5);
+    }
+    assert!(crossed > 5000, "{crossed} crossings");
+}
+
+#[test]
+fn angular_bilinear_never_reads_outside_the_disk() {
+    // Texels wholly outside the disk hold a huge value: no look-up may see it, and the rim stays
+    // a convex mix of the texels inside.
+    let n = 8;
+    let layout = Layout::new(Mapping::Angular, n, n);
+    let t: Vec<Rgb> = (0..n * n)
+        .map(|i| if layout.texel_solid_angle(i % n, i / n) > 0.0 { Rgb::splat(1.0 + (i % 3) as f32) } else { Rgb::splat(1e6) })
+        .collect();
+    let e = bilinear(env(Mapping::Angular, (n, n), t));
+    let mut rng = Rng::new(31);
+    for _ in 0..50_000 {
+        let (z, phi) = (1.0 - 2.0 * rng.next(), 2.0 * PI * rng.next());
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        let d = Vec3::new((r * phi.cos()) as f32, (r * phi.sin()) as f32, z as f32);
+        let l = e.radiance(d);
+        assert!(l.max_element() <= 3.0 + 1e-4 && l.min_element() >= 1.0 - 1e-4, "{d}: {l}");
+    }
+    assert!(e.radiance(Vec3::NEG_Z).max_element() <= 3.0 + 1e-4);
+}

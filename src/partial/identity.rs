@@ -3,7 +3,7 @@
 //!
 //! In the settings: size, camera index, strategy, MIS heuristic, sampler (and the strata of
 //! stratified and nrooks, which depend on the render's total count; the other samplers' values
-//! do not), scrambling, depth, seed, the map's mapping, scale, rotation and sanitising, and the
+//! do not), scrambling, depth, seed, the map's mapping, scale, rotation, sanitising and filter, and the
 //! backend — both backends find the same hits wherever they agree on the primitive, but at ties
 //! on shared edges they may not (about 0.1 % of pixels of a test scene), so parts of different
 //! backends would not merge to the bits of a one-backend render. Thread count, block sizes and
@@ -75,6 +75,7 @@ impl Identity {
             set("env_scale", json!(m.scale));
             set("env_rotate", json!(m.rotate));
             set("env_sanitize", json!(m.sanitize));
+            set("env_filter", json!(m.filter.name()));
         }
         let scene = Source { file: job.scene.path.display().to_string(), blake3: hash_scene(&job.scene.path)? };
         let environment = match &job.map {
