@@ -164,6 +164,7 @@ fn merge_and_resume_refuse_other_renders_overlaps_and_damaged_parts() {
     sky(128);
     part("10..20", "map.part", &["--env", "sky.hdr"]);
     part("20..30", "map2.part", &["--env", "sky.hdr", "--env-rotate", "90"]);
+    part("20..30", "nearest.part", &["--env", "sky.hdr", "--env-filter", "nearest"]);
     sky(100);
     part("20..30", "map3.part", &["--env", "sky.hdr"]);
     {
@@ -204,6 +205,10 @@ fn merge_and_resume_refuse_other_renders_overlaps_and_damaged_parts() {
     ];
     let o = run(&["merge", "map.part", "map2.part", "-o", "out.exr"], d);
     assert_refused(&o, d, &keep, &["map2.part", "env_rotate 90.0 in map2.part, 0.0 in map.part"], "another rotation");
+    // Another --env-filter is another image (the default is bilinear).
+    let o = run(&["merge", "map.part", "nearest.part", "-o", "out.exr"], d);
+    let names = ["nearest.part", "env_filter nearest in nearest.part, bilinear in map.part"];
+    assert_refused(&o, d, &keep, &names, "another filter");
     let o = run(&["merge", "map.part", "map3.part", "-o", "out.exr"], d);
     assert_refused(&o, d, &keep, &["map3.part", "other map bytes"], "another map");
     for (second, names) in cases {
