@@ -229,8 +229,14 @@ impl RenderJob {
         let (environment_file, environment, texels_zeroed) = match &map {
             None => (None, Environment::uniform(Rgb::ONE), 0),
             Some(map) => {
-                let (env, zeroed) =
-                    Environment::load_filtered(&map.path, map.mapping, map.scale, map.rotate, map.sanitize, map.filter)?;
+                let (env, zeroed) = Environment::load_filtered(
+                    &map.path,
+                    map.mapping,
+                    map.scale,
+                    map.rotate,
+                    map.sanitize,
+                    map.filter,
+                )?;
                 (Some(map.path.clone()), env, zeroed)
             }
         };

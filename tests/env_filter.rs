@@ -43,7 +43,9 @@ fn lerp2(px: f64, py: f64, at: impl Fn(i64, i64) -> Rgb) -> Rgb {
 
 /// Texel values that differ everywhere, none zero.
 fn texels(w: usize, h: usize) -> Vec<Rgb> {
-    (0..w * h).map(|i| Rgb::new(1.0 + (i % 5) as f32, 1.0 + ((i * 7) % 11) as f32 * 0.5, 1.0 + (i / w) as f32)).collect()
+    (0..w * h)
+        .map(|i| Rgb::new(1.0 + (i % 5) as f32, 1.0 + ((i * 7) % 11) as f32 * 0.5, 1.0 + (i / w) as f32))
+        .collect()
 }
 
 /// Renders `scene` under `env` read bilinearly and checks every pixel against the mean of
@@ -60,7 +62,8 @@ fn check(scene: &Scene, env: Environment, expect: impl Fn(Vec3) -> Rgb, what: &s
         threads: 2,
         ..Settings::new(camera, SIZE, SIZE, 64)
     };
-    let out = Integrator::new(scene, acc.as_ref(), &env, settings).expect("integrator").render(&|_, _| {}).expect("render");
+    let out =
+        Integrator::new(scene, acc.as_ref(), &env, settings).expect("integrator").render(&|_, _| {}).expect("render");
     let mut nearest_differs = 0;
     for y in 0..SIZE {
         for x in 0..SIZE {

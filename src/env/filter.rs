@@ -46,12 +46,7 @@ fn taps(p: TexelPoint) -> [(i32, i32, f32); 4] {
     let (ox, oy) = (p.fx - 0.5, p.fy - 0.5);
     let (sx, sy) = (if ox < 0.0 { -1 } else { 1 }, if oy < 0.0 { -1 } else { 1 });
     let (ax, ay) = (ox.abs(), oy.abs());
-    [
-        (0, 0, (1.0 - ax) * (1.0 - ay)),
-        (sx, 0, ax * (1.0 - ay)),
-        (0, sy, (1.0 - ax) * ay),
-        (sx, sy, ax * ay),
-    ]
+    [(0, 0, (1.0 - ax) * (1.0 - ay)), (sx, 0, ax * (1.0 - ay)), (0, sy, (1.0 - ax) * ay), (sx, sy, ax * ay)]
 }
 
 /// The bilinear interpolation at `p` of `value` (of a texel's row-major index) over a `width`
@@ -86,7 +81,13 @@ where
 
 /// The radiance at `p` of `texels` (row-major) read with `filter`.
 #[inline]
-pub(super) fn radiance(filter: Filter, layout: &Layout, width: usize, p: TexelPoint, texel: impl Fn(usize) -> Rgb) -> Rgb {
+pub(super) fn radiance(
+    filter: Filter,
+    layout: &Layout,
+    width: usize,
+    p: TexelPoint,
+    texel: impl Fn(usize) -> Rgb,
+) -> Rgb {
     match filter {
         Filter::Nearest => texel(p.y * width + p.x),
         Filter::Bilinear => bilinear(layout, width, p, texel),

@@ -151,8 +151,31 @@ impl LatLong {
     /// the poles.
     #[inline]
     pub fn neighbour(&self, x: usize, y: usize, dx: i32, dy: i32) -> (usize, usize) {
-        let (w, h) = (self.width as i64, self.row_solid_angle.len() as i64);
-        ((x as i64 + dx as i64).rem_euclid(w) as usize, (y as i64 + dy as i64).clamp(0, h - 1) as usize)
+        let (w, h) = (self.width, self.row_solid_angle.len());
+        // Offsets are −1, 0 or 1: a wrap or a clamp is one comparison, no division.
+        let nx = match dx {
+            ..=-1 => {
+                if x == 0 {
+                    w - 1
+                } else {
+                    x - 1
+                }
+            }
+            0 => x,
+            _ => {
+                if x + 1 >= w {
+                    0
+                } else {
+                    x + 1
+                }
+            }
+        };
+        let ny = match dy {
+            ..=-1 => y.saturating_sub(1),
+            0 => y,
+            _ => (y + 1).min(h - 1),
+        };
+        (nx, ny)
     }
 
     /// Bytes of the row tables.

@@ -202,9 +202,12 @@ impl Environment {
 
     /// The map read with `filter`, its sampling distributions rebuilt for it.
     pub fn with_filter(mut self, filter: Filter) -> Result<Self> {
-        if filter != self.filter && !(self.width == 1 && self.height == 1) {
+        if filter != self.filter {
             self.filter = filter;
-            self.build_distributions()?;
+            // A 1×1 map reads its one texel either way: its distribution stays as it is.
+            if self.constant().is_none() {
+                self.build_distributions()?;
+            }
         }
         Ok(self)
     }
@@ -617,8 +620,9 @@ impl Environment {
         self.mapping
     }
 
-    /// ∫ Y(L) dω of the map, Σ Y(texel)·Ω(texel) with scale applied (0 when black); every
-    /// latlong sample has Y(radiance)/pdf equal to it.
+    /// Σ Y(texel)·Ω(texel) with scale applied (0 when black), Y as the distributions weigh it:
+    /// under `nearest` ∫ Y(L) dω exactly, and every latlong sample has Y(radiance)/pdf equal to
+    /// it; under `bilinear` ∫ Y(L) dω up to the Jacobian's variation within each texel.
     pub fn luminance_integral(&self) -> f64 {
         self.luminance_integral
     }

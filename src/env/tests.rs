@@ -671,9 +671,8 @@ fn estimates(e: &Environment, n: usize, seed: u64) -> ((f64, f64), (f64, f64)) {
         (m, (v / xs.len() as f64).sqrt())
     };
     let mut rng = Rng::new(seed);
-    let by_env: Vec<f64> = (0..n)
-        .map(|_| e.sample(rng.vec2()).map_or(0.0, |s| luminance(s.radiance) as f64 / s.pdf as f64))
-        .collect();
+    let by_env: Vec<f64> =
+        (0..n).map(|_| e.sample(rng.vec2()).map_or(0.0, |s| luminance(s.radiance) as f64 / s.pdf as f64)).collect();
     let uniform: Vec<f64> = (0..n)
         .map(|_| {
             let (z, phi) = (1.0 - 2.0 * rng.next(), 2.0 * PI * rng.next());
@@ -701,7 +700,10 @@ fn env_sampling_is_unbiased_under_bilinear_lookups() {
         plain.filter = Filter::Bilinear;
         let ((biased, se_b), _) = estimates(&plain, 400_000, 900 + k as u64);
         let se = (se_b * se_b + se_want * se_want).sqrt();
-        assert!((biased - want).abs() > 10.0 * se, "{m}: plain weights {biased} vs {want}: no bias seen (test has no teeth)");
+        assert!(
+            (biased - want).abs() > 10.0 * se,
+            "{m}: plain weights {biased} vs {want}: no bias seen (test has no teeth)"
+        );
     }
 }
 
@@ -822,7 +824,13 @@ fn angular_bilinear_never_reads_outside_the_disk() {
     let n = 8;
     let layout = Layout::new(Mapping::Angular, n, n);
     let t: Vec<Rgb> = (0..n * n)
-        .map(|i| if layout.texel_solid_angle(i % n, i / n) > 0.0 { Rgb::splat(1.0 + (i % 3) as f32) } else { Rgb::splat(1e6) })
+        .map(|i| {
+            if layout.texel_solid_angle(i % n, i / n) > 0.0 {
+                Rgb::splat(1.0 + (i % 3) as f32)
+            } else {
+                Rgb::splat(1e6)
+            }
+        })
         .collect();
     let e = bilinear(env(Mapping::Angular, (n, n), t));
     let mut rng = Rng::new(31);
@@ -834,4 +842,57 @@ fn angular_bilinear_never_reads_outside_the_disk() {
         assert!(l.max_element() <= 3.0 + 1e-4 && l.min_element() >= 1.0 - 1e-4, "{d}: {l}");
     }
     assert!(e.radiance(Vec3::NEG_Z).max_element() <= 3.0 + 1e-4);
+}
+
+/// Measures (by hand) what the mean-of-bilinear texel weights gain over plain texel weights for
+/// `env` light samples under bilinear look-ups of real maps (where no texel is black, so plain
+/// weights are unbiased too): the variance per sample of Y(L)·max(0, n·ω)/π / pdf, averaged over
+/// 32 normals. Both distributions cost the same per sample, so the ratio of variances is the
+/// ratio of times to a given error.
+/// Run: `cargo test --release --features obvhs --lib measure_bilinear_weights -- --ignored --nocapture`
+#[test]
+#[ignore]
+fn measure_bilinear_weights() {
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/assets/hdri"));
+    for name in ["blender_studio_1k.hdr", "venice_sunset_1k.hdr", "quarry_01_1k.hdr"] {
+        let path = dir.join(name);
+        if !path.exists() {
+            eprintln!("skipped: {} is absent", path.display());
+            continue;
+        }
+        let (mean, _) = Environment::load_filtered(&path, Mapping::LatLong, 1.0, 0.0, false, Filter::Bilinear)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let mut plain = mean.clone().with_filter(Filter::Nearest).unwrap_or_else(|e| panic!("{e}"));
+        plain.filter = Filter::Bilinear;
+        let normals: Vec<Vec3> = (0..32)
+            .map(|i| {
+                let z = 1.0 - 2.0 * (i as f64 + 0.5) / 32.0;
+                let (r, p) = ((1.0 - z * z).sqrt(), i as f64 * PI * (3.0 - 5f64.sqrt()));
+                Vec3::new((r * p.cos()) as f32, z as f32, (r * p.sin()) as f32)
+            })
+            .collect();
+        let stats = |e: &Environment| {
+            let (mut var, mut means) = (0.0, Vec::new());
+            for (k, n) in normals.iter().enumerate() {
+                let mut rng = Rng::new(1000 + k as u64);
+                let xs: Vec<f64> = (0..200_000)
+                    .map(|_| {
+                        e.sample(rng.vec2()).map_or(0.0, |s| {
+                            luminance(s.radiance) as f64 * n.dot(s.dir).max(0.0) as f64 / PI / s.pdf as f64
+                        })
+                    })
+                    .collect();
+                let m = xs.iter().sum::<f64>() / xs.len() as f64;
+                var += xs.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (xs.len() - 1) as f64 / (m * m);
+                means.push(m);
+            }
+            (var / normals.len() as f64, means)
+        };
+        let ((v_mean, m_mean), (v_plain, m_plain)) = (stats(&mean), stats(&plain));
+        let bias = m_mean.iter().zip(&m_plain).map(|(a, b)| ((b - a) / a).abs()).fold(0.0, f64::max);
+        eprintln!(
+            "{name}: relative variance per sample: mean-of-bilinear weights {v_mean:.4}, plain texel weights {v_plain:.4} (ratio plain/mean {:.3}); largest relative difference of the estimates {bias:.2e}",
+            v_plain / v_mean
+        );
+    }
 }
