@@ -203,12 +203,18 @@ pub fn main() -> i32 {
     }
 }
 
-/// Prints clap's help or version (exit 0), or its error as one line (exit 2).
+/// Prints clap's help or version (exit 0, also into a closed pipe such as `| head -1`), or its
+/// error as one line (exit 2).
 fn usage_error(e: clap::Error) -> i32 {
     use clap::error::ErrorKind;
     if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
-        print!("{e}");
-        return 0;
+        return match emit(&e.to_string()) {
+            Ok(()) => 0,
+            Err(e) => {
+                eprintln!("embrace: {e}");
+                e.exit_code()
+            }
+        };
     }
     if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
         eprint!("{e}");
@@ -833,9 +839,13 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
     emit(&out)
 }
 
-/// Prints to stdout; a closed pipe (e.g. `| head`) is not an error worth a message.
+/// Prints to stdout. A closed pipe (e.g. `| head`) is success: the reader has what it wanted
+/// (`print!` would panic on it); any other failure to write is an internal error.
 fn emit(text: &str) -> Result<()> {
     use std::io::Write;
-    let _ = std::io::stdout().write_all(text.as_bytes());
-    Ok(())
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(Error::internal(format!("writing to stdout: {e}"))),
+        _ => Ok(()),
+    }
 }

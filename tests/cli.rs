@@ -220,6 +220,31 @@ fn info_reports_the_scene() {
     assert_eq!(v["camera"], serde_json::Value::Null);
 }
 
+/// `embrace render --help | head -1` and `info --json | head -1`: a reader that closed the pipe
+/// has what it wanted, so the write's broken pipe is success (exit 0), not an internal error.
+/// The read end is closed before the child starts, so every write fails with EPIPE: the test
+/// does not depend on a race with the reader.
+#[test]
+fn a_closed_stdout_pipe_is_not_an_error() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scene = common::furnace_sphere(dir.path(), 0.5);
+    let scene = scene.to_str().expect("utf-8");
+    for args in [&["render", "--help"][..], &["--help"], &["--version"], &["info", scene, "--json"], &["info", scene]] {
+        let (reader, writer) = std::io::pipe().expect("pipe");
+        drop(reader);
+        let out = Command::new(common::bin())
+            .args(args)
+            .current_dir(dir.path())
+            .stdout(writer)
+            .stderr(std::process::Stdio::piped())
+            .output()
+            .expect("run embrace");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{args:?}: exit {:?}, stderr: {err}", out.status.code());
+        assert!(err.is_empty(), "{args:?}: {err}");
+    }
+}
+
 fn write_hdr(path: &Path, w: u32, h: u32, texel: impl Fn(u32, u32) -> [f32; 3]) {
     // A flat (uncompressed) Radiance file with RGBE texels; NaN and negative values are written
     // with exponent bits that decode to them only through our own encoder below.
