@@ -6,9 +6,13 @@
 //! unbiased estimate of one image's variance whatever the sampler — also for quasi-Monte Carlo,
 //! whose error the per-pixel sample variance (which assumes independent samples) overstates —
 //! and it is turned into compare's relative MSE, (x − r)² / (r² + [`REL_EPS`]), with r the
-//! robust method's (mis) pilot mean. A candidate's score is that error times its seconds per
-//! image: the time it needs to reach a given error is proportional to it (for an estimator whose
-//! MSE falls as 1/time). The lowest score wins.
+//! robust method's (mis) pilot mean. A candidate's score is that error times its cost per image:
+//! the time it needs to reach a given error is proportional to it (for an estimator whose MSE
+//! falls as 1/time). The lowest score wins. The cost is not measured time but a count: the
+//! pilot's rays of each kind (camera, continuation, shadow) weighed by fixed costs per ray
+//! ([`COST_CAMERA`], [`COST_BOUNCE`], [`COST_SHADOW`], calibrated once, see there), so the
+//! choice is a function of the arguments and the seed alone — the same whatever `--threads`
+//! and whatever else the machine runs (SPEC §5).
 //!
 //! The classic failure of such a choice: a method that misses a small bright source (bsdf under
 //! a small sun, env on a near mirror) rarely sees it in a short pilot, so its pilot images are
@@ -26,17 +30,19 @@
 //!
 //! Cost: with both choices left open, the strategy is chosen first (bsdf, env, mis with sobol),
 //! then the sampler for it (sobol, halton, random, stratified, nrooks; another than sobol must
-//! score [`SAMPLER_MARGIN`] times better): 7 candidates, 14 pilot
-//! images. Their size is set so that they take about [`PILOT_SHARE`] of the budget: of the time
-//! budget, or of the time the full render is predicted to take (from a first 1-spp probe);
-//! every pilot image takes [`PILOT_SPP`] samples per pixel over at least [`MIN_PILOT_PIXELS`]
-//! pixels (smaller ones measure thread start-up rather than paths). A budget too small for all 7
-//! candidates at that size keeps to the strategy stage (sobol stays the sampler); for tiny
-//! budgets the pilots still take a larger share (the stats say how much).
-//! Under `--time` the final render gets what is left of the budget.
-//!
-//! The choice depends on measured time, so it may differ between runs where two candidates are
-//! close; the image of a chosen method is deterministic as always (the stats name the method).
+//! score [`SAMPLER_MARGIN`] times better): 7 candidates, 14 pilot images. Budgets and pilots are
+//! counted in the same ray cost: a first 1-spp probe of the robust candidate gives the cost of a
+//! pixel-sample, hence that of an `--spp N` render; a `--time T` budget is T × [`NOMINAL_RATE`]
+//! (a fixed rate, not this machine's: the choice must not depend on timing). The pilots are
+//! sized to take about [`PILOT_SHARE`] of the budget's cost; every pilot image takes
+//! [`PILOT_SPP`] samples per pixel over at least [`MIN_PILOT_PIXELS`] pixels (fewer make the
+//! variance and the guard's mean too rough). A budget too small for all 7 candidates at that
+//! size keeps to the strategy stage (sobol stays the sampler); a budget in which even the 3
+//! strategy candidates at that size would cost more than [`MAX_PILOT_SHARE`] of it skips the
+//! pilots and renders mis/sobol (the robust default): such a render is over before a choice
+//! could pay for itself (the stats' `auto.skipped` says so).
+//! Under `--time` the final render gets what is left of the wall-clock budget, so its sample
+//! count depends on the machine as for any `--time` render; the choice does not.
 
 use std::time::Instant;
 
@@ -46,13 +52,57 @@ use crate::accel::Accel;
 use crate::compare::REL_EPS;
 use crate::error::Result;
 use crate::film::Sums;
-use crate::integrator::{Budget, Flow, Settings, Strategy, Work};
+use crate::integrator::{Accumulated, Budget, Flow, RayCounts, Settings, Strategy, Work};
 use crate::job::{strata, AutoRequest, RenderJob};
 use crate::sampling::SamplerKind;
 use crate::{luminance, Rgb};
 
-/// Share of the budget the pilots aim at.
+/// Share of the budget's cost the pilots aim at.
 pub const PILOT_SHARE: f64 = 0.1;
+/// The pilots are skipped (mis/sobol is rendered) when the smallest that can choose a strategy
+/// (3 candidates at [`MIN_PILOT_PIXELS`], and the probe) would cost more than this share of the
+/// budget: the final render would then get at most 1 − this share of it, more than the
+/// [`PILOT_SHARE`] a choice is meant to cost, and the choice could no longer pay for itself.
+pub const MAX_PILOT_SHARE: f64 = 0.2;
+
+// The cost model, in units of a camera ray's cost (camera rays are coherent, traced in packets,
+// and pay only for a primary hit): a continuation ray also pays for a BSDF sample and a closest
+// hit of an incoherent ray; a shadow ray for an any-hit query; and under env and mis every
+// shading point that continues also draws an environment sample and evaluates the BSDF for it
+// (paid even where the BRDF is ~0 and no shadow ray follows: env on the mirror). Calibrated
+// once by a least-squares fit of log seconds = log k_scene + log Σ_kind rays_kind × c_kind (a
+// free factor k per scene: its triangles' cost) over the three strategies with sobol on the five
+// scenes of scripts/compare-auto.sh (`embrace render SCENE --env MAP --width 160 --height 120
+// --spp 32 --threads 1 --strategy S --stats s.json`, the stats' rays_* and seconds_render,
+// medians of 3 rounds on a shared 2-core machine): c_bounce 2.7, c_shadow 0.8, c_light 1.6,
+// root-mean-square residual 3 % (max 6 %), where counting every ray alike left 10 % (max 23 %).
+// The samplers' own cost, from mis on diffuse_sun the same way (seconds relative to sobol at the
+// same rays): halton 3.6 (2.9–3.9), random 0.93, stratified 1.03, nrooks 1.18.
+/// Cost of a camera ray.
+pub const COST_CAMERA: f64 = 1.0;
+/// Cost of a continuation ray, in camera rays.
+pub const COST_BOUNCE: f64 = 2.7;
+/// Cost of a shadow ray, in camera rays.
+pub const COST_SHADOW: f64 = 0.8;
+/// Cost of an environment sample drawn at a shading point (one per continuation ray, under env
+/// and mis), in camera rays.
+pub const COST_LIGHT_SAMPLE: f64 = 1.6;
+/// Cost units per second that turn a `--time` budget into a cost: a fixed figure, not this
+/// machine's, so that the choice does not depend on timing (a faster machine gives the pilots a
+/// smaller share of its seconds, a slower one a larger). The fit above measured 4.2–7.7 × 10⁶ a
+/// second on one thread of a shared 2-core machine; this is about its two threads.
+pub const NOMINAL_RATE: f64 = 1.0e7;
+
+/// A sampler's cost factor (relative to sobol at the same rays; see the calibration above).
+fn sampler_factor(k: SamplerKind) -> f64 {
+    match k {
+        SamplerKind::Sobol => 1.0,
+        SamplerKind::Halton => 3.5,
+        SamplerKind::Random => 0.95,
+        SamplerKind::Stratified => 1.0,
+        SamplerKind::NRooks => 1.2,
+    }
+}
 /// Samples per pixel of a pilot image (a power of two for sobol, one stratified set).
 pub const PILOT_SPP: u32 = 16;
 /// Fewest pixels of a pilot image.
@@ -65,6 +115,10 @@ pub const GUARD_SIGMAS: f64 = 4.0;
 /// understates quasi-Monte Carlo's advantage, which grows with the sample count (sobol's error
 /// falls faster than 1/n), and pilot timings of a few milliseconds wobble by tens of percent.
 pub const SAMPLER_MARGIN: f64 = 1.5;
+
+/// Most pixels of the probe that prices a pixel-sample (its cost is counted, not timed, so a
+/// small one is as good and keeps large renders' probes cheap).
+const PROBE_PIXELS: u64 = 4096;
 
 /// Seeds of the two pilot images: far from the seeds of ordinary renders.
 const PILOT_SEEDS: [u64; 2] = [0x7069_6c6f_7400_0001, 0x7069_6c6f_7400_0002];
@@ -81,7 +135,11 @@ pub struct Pilot {
     pub strategy: Strategy,
     /// Its sampler.
     pub sampler: SamplerKind,
-    /// Seconds per pilot image (the faster of the two).
+    /// Rays of its two pilot images, by kind.
+    pub rays: RayCounts,
+    /// Cost of one pilot image (the mean of the two, in camera rays; see [`cost()`]).
+    pub cost: f64,
+    /// Measured seconds per pilot image (the faster of the two): for the stats, not the choice.
     pub seconds: f64,
     /// Estimated relative MSE of one pilot image (half the mean squared difference of the two).
     pub rel_mse: f64,
@@ -92,7 +150,7 @@ pub struct Pilot {
     /// The paired difference of mean luminance from the robust method's, in its standard
     /// errors (None where not paired: the robust method itself, and the sampler stage).
     pub guard_z: Option<f64>,
-    /// `rel_mse × seconds`: proportional to its time to a given error (lower is better).
+    /// `rel_mse × cost`: proportional to its time to a given error (lower is better).
     pub score: f64,
     /// Why it cannot be chosen, if it cannot.
     pub disqualified: Option<String>,
@@ -111,10 +169,16 @@ pub struct Choice {
     pub width: u32,
     /// Pilot image size.
     pub height: u32,
-    /// Seconds of all pilots (the probe included).
+    /// Measured seconds of all pilots (the probe included).
     pub seconds: f64,
     /// `--sampler auto` kept sobol without pilots: the budget was too small for them.
     pub sampler_stage_skipped: bool,
+    /// The budget's cost (camera rays): of `--spp` from the probe, of `--time` at [`NOMINAL_RATE`].
+    pub budget_cost: f64,
+    /// Cost of the probe and of all pilot images rendered, in camera rays.
+    pub pilot_cost: f64,
+    /// Why no pilots were rendered (the budget was too small), if so: the default was rendered.
+    pub skipped: Option<String>,
 }
 
 impl Choice {
@@ -131,9 +195,17 @@ impl Choice {
             "guard_sigmas": GUARD_SIGMAS,
             "sampler_margin": SAMPLER_MARGIN,
             "sampler_stage_skipped": self.sampler_stage_skipped,
+            "skipped": self.skipped,
+            "budget_cost": self.budget_cost,
+            "pilot_cost": self.pilot_cost,
+            "pilot_share_of_cost": self.pilot_cost / self.budget_cost.max(f64::MIN_POSITIVE),
+            "max_pilot_share": MAX_PILOT_SHARE,
+            "nominal_rate": NOMINAL_RATE,
             "pilots": self.pilots.iter().map(|p| json!({
                 "strategy": p.strategy.name(),
                 "sampler": p.sampler.name(),
+                "rays": {"camera": p.rays.camera, "bounce": p.rays.bounce, "shadow": p.rays.shadow},
+                "cost_per_image": p.cost,
                 "seconds_per_image": p.seconds,
                 "rel_mse": p.rel_mse,
                 "mean_luminance": p.mean,
@@ -147,6 +219,9 @@ impl Choice {
 
     /// For the summary line: `auto chose mis/sobol (score 1.2e-3; env out: darker …)`.
     pub fn describe(&self) -> String {
+        if let Some(why) = &self.skipped {
+            return format!("auto rendered {}/{} without pilots: {why}", self.strategy, self.sampler);
+        }
         let out: Vec<String> = self
             .pilots
             .iter()
@@ -166,9 +241,20 @@ impl Choice {
     }
 }
 
+/// The cost of a render that traced `rays` with `strategy` and `sampler`, in camera rays:
+/// (Σ rays of each kind × its cost + environment samples × [`COST_LIGHT_SAMPLE`]) × the
+/// sampler's factor. A count, so the same on every run and for any `--threads`.
+pub fn cost(rays: &RayCounts, strategy: Strategy, sampler: SamplerKind) -> f64 {
+    let light = if strategy == Strategy::Bsdf { 0.0 } else { COST_LIGHT_SAMPLE };
+    let per_kind = rays.camera as f64 * COST_CAMERA
+        + rays.bounce as f64 * (COST_BOUNCE + light)
+        + rays.shadow as f64 * COST_SHADOW;
+    per_kind * sampler_factor(sampler)
+}
+
 /// Runs the pilots of a render of `job`'s scene with settings `s` within `budget` on `accel`
 /// and returns the choice of what `request` leaves open; `s`'s strategy and sampler stand for
-/// those it does not.
+/// those it does not. The choice depends only on the arguments (never on timing or threads).
 pub fn choose(
     job: &RenderJob,
     accel: &dyn Accel,
@@ -179,28 +265,46 @@ pub fn choose(
     let t0 = Instant::now();
     let strategies: Vec<Strategy> = if request.strategy { STRATEGIES.to_vec() } else { vec![s.strategy] };
     let first_sampler = if request.sampler { SamplerKind::Sobol } else { s.sampler };
+    let full = u64::from(s.width) * u64::from(s.height);
 
-    // A 1-spp probe sizes the pilots: seconds per pixel-sample of the first candidate.
-    let (w0, h0) = scaled(s.width, s.height, (u64::from(s.width) * u64::from(s.height) / 16).max(MIN_PILOT_PIXELS));
+    // A 1-spp probe of the first candidate gives the cost of a pixel-sample (its rays: exact).
+    let (w0, h0) = scaled(s.width, s.height, (full / 16).clamp(MIN_PILOT_PIXELS, PROBE_PIXELS));
     let probe = pilot_settings(s, strategies[0], first_sampler, w0, h0, Budget::Spp(1), PILOT_SEEDS[0]);
-    let tp = Instant::now();
-    render_sums(job, accel, probe, 1)?;
-    let per_sample = tp.elapsed().as_secs_f64() / f64::from(w0 * h0);
-    let full_seconds = match budget {
-        Budget::Seconds(t) => t,
-        Budget::Spp(n) => per_sample * f64::from(n) * f64::from(s.width) * f64::from(s.height),
+    let probe_cost = cost(&render(job, accel, probe, 1)?.rays, strategies[0], first_sampler);
+    let per_sample = (probe_cost / f64::from(w0 * h0)).max(1.0);
+    let budget_cost = match budget {
+        Budget::Seconds(t) => t * NOMINAL_RATE,
+        Budget::Spp(n) => per_sample * f64::from(n) * full as f64,
     };
-    let affordable = |stages: usize| {
-        let per_image = PILOT_SHARE * full_seconds / (2 * stages) as f64;
-        (per_image / per_sample.max(1e-12) / f64::from(PILOT_SPP)) as u64
-    };
+    let min_pixels = MIN_PILOT_PIXELS.min(full);
+    let images = |stages: usize, pixels: u64| per_sample * f64::from(PILOT_SPP) * (2 * stages) as f64 * pixels as f64;
+    let smallest = probe_cost + images(strategies.len(), min_pixels);
+    if smallest > MAX_PILOT_SHARE * budget_cost {
+        let skipped = format!(
+            "budget below what the pilots need: the smallest would cost {:.0}% of it (more than {:.0}%)",
+            100.0 * smallest / budget_cost.max(f64::MIN_POSITIVE),
+            100.0 * MAX_PILOT_SHARE
+        );
+        return Ok(Choice {
+            strategy: if request.strategy { Strategy::Mis } else { s.strategy },
+            sampler: first_sampler,
+            pilots: Vec::new(),
+            width: 0,
+            height: 0,
+            seconds: t0.elapsed().as_secs_f64(),
+            sampler_stage_skipped: request.sampler,
+            budget_cost,
+            pilot_cost: probe_cost,
+            skipped: Some(skipped),
+        });
+    }
+    let affordable = |stages: usize| ((PILOT_SHARE * budget_cost - probe_cost) / images(stages, 1)).max(0.0) as u64;
     // A budget too small for every candidate at the smallest pilot size keeps to the strategy
     // stage (the sampler changes the error far less than the strategy can).
     let sampler_stage = request.sampler && affordable(strategies.len() + SAMPLERS.len() - 1) >= MIN_PILOT_PIXELS;
     let stages = strategies.len() + if sampler_stage { SAMPLERS.len() - 1 } else { 0 };
     let pixels = affordable(stages);
-    let full = u64::from(s.width) * u64::from(s.height);
-    let (w, h) = scaled(s.width, s.height, pixels.clamp(MIN_PILOT_PIXELS.min(full), (full / 4).max(1)));
+    let (w, h) = scaled(s.width, s.height, pixels.clamp(min_pixels, (full / 4).max(1)));
 
     let mut pilots = Vec::new();
     let mut robust: Option<Robust> = None;
@@ -218,9 +322,19 @@ pub fn choose(
     let sampler = best(stage.iter().copied())
         .filter(|p| p.sampler == first_sampler || p.score * SAMPLER_MARGIN < first)
         .map_or(first_sampler, |p| p.sampler);
-    let seconds = t0.elapsed().as_secs_f64();
-    let sampler_stage_skipped = request.sampler && !sampler_stage;
-    Ok(Choice { strategy, sampler, pilots, width: w, height: h, seconds, sampler_stage_skipped })
+    let pilot_cost = probe_cost + pilots.iter().map(|p| 2.0 * p.cost).sum::<f64>();
+    Ok(Choice {
+        strategy,
+        sampler,
+        pilots,
+        width: w,
+        height: h,
+        seconds: t0.elapsed().as_secs_f64(),
+        sampler_stage_skipped: request.sampler && !sampler_stage,
+        budget_cost,
+        pilot_cost,
+        skipped: None,
+    })
 }
 
 /// The candidate with the lowest score that is not disqualified (the first on ties).
@@ -260,9 +374,9 @@ fn pilot_settings(
     }
 }
 
-fn render_sums(job: &RenderJob, accel: &dyn Accel, settings: Settings, spp: u32) -> Result<Sums> {
+fn render(job: &RenderJob, accel: &dyn Accel, settings: Settings, spp: u32) -> Result<Accumulated> {
     let it = job.integrator(accel, settings)?;
-    Ok(it.run_from(Work::Samples { first: 0, end: spp }, None, &|_| {}, &mut |_| Flow::Continue)?.sums)
+    it.run_from(Work::Samples { first: 0, end: spp }, None, &|_| {}, &mut |_| Flow::Continue)
 }
 
 /// The mean luminance of an image's pixels and its standard error.
@@ -283,16 +397,19 @@ fn run_pilot(
     (w, h): (u32, u32),
     robust: &mut Option<Robust>,
 ) -> Result<Pilot> {
-    let mut images = Vec::new();
-    // The faster of the two images: the other machine load only ever adds time.
+    let mut images: Vec<Sums> = Vec::new();
+    // The faster of the two images (for the stats only): machine load only ever adds time.
     let mut seconds = f64::INFINITY;
+    let mut rays = RayCounts::default();
     for seed in PILOT_SEEDS {
         let settings = pilot_settings(s, strategy, sampler, w, h, Budget::Spp(PILOT_SPP), seed);
         let t = Instant::now();
-        let sums = render_sums(job, accel, settings, PILOT_SPP)?;
+        let run = render(job, accel, settings, PILOT_SPP)?;
         seconds = seconds.min(t.elapsed().as_secs_f64());
-        images.push(sums);
+        rays.add(&run.rays);
+        images.push(run.sums);
     }
+    let cost = cost(&rays, strategy, sampler) / PILOT_SEEDS.len() as f64;
     let (fa, fb) = (images[0].film(), images[1].film());
     let mean_image: Vec<Rgb> = fa.pixels.iter().zip(&fb.pixels).map(|(a, b)| (*a + *b) * 0.5).collect();
     let (ma, sa) = mean_and_se(&images[0]);
@@ -332,7 +449,19 @@ fn run_pilot(
             -z
         )
     });
-    Ok(Pilot { strategy, sampler, seconds, rel_mse, mean, se, guard_z, score: rel_mse * seconds, disqualified })
+    Ok(Pilot {
+        strategy,
+        sampler,
+        rays,
+        cost,
+        seconds,
+        rel_mse,
+        mean,
+        se,
+        guard_z,
+        score: rel_mse * cost,
+        disqualified,
+    })
 }
 
 /// The first candidate's pilot (mis, when the strategy is chosen): the reference of the relative

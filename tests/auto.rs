@@ -38,12 +38,14 @@ fn case(
     [scene.to_string_lossy().into_owned(), hdr.to_string_lossy().into_owned()]
 }
 
-/// Stability case 1: a diffuse plane from above, grey 0.02 sky with a 2×2-texel sun of 5600 in a
-/// 256×128 map; with `tiny`, one texel of a 512×256 map 16× as bright (the same power in a
-/// sixteenth of the solid angle: bsdf's short pilot then mostly misses it altogether).
-fn small_sun(dir: &Path, tiny: bool) -> [String; 2] {
-    let (w, h, texels, radiance) = if tiny { (512, 256, 1.0, 89_600.0) } else { (256, 128, 2.0, 5600.0) };
-    let (x0, y0) = (64.0 * w as f32 / 256.0, 40.0 * h as f32 / 128.0);
+/// Stability case 1: a diffuse plane from above, grey 0.02 sky with a sun of 2×2 texels of 5600
+/// in a 256×128 map; scaled by `k`, one texel of a (256k)×(128k) map of the same power (in a
+/// 4k²-th of the solid angle): bsdf's short pilot then catches it with a probability of about
+/// 4k² times less.
+fn small_sun(dir: &Path, k: u32) -> [String; 2] {
+    let (texels, radiance) = if k == 1 { (2.0, 5600.0) } else { (1.0, 5600.0 * 4.0 * (k * k) as f32) };
+    let (w, h) = (256 * k, 128 * k);
+    let (x0, y0) = (64.0 * k as f32, 40.0 * k as f32);
     let sun = |d: Vec3| {
         let phi = d.x.atan2(-d.z).rem_euclid(std::f32::consts::TAU);
         let x = (phi / std::f32::consts::TAU * w as f32).floor();
@@ -78,9 +80,10 @@ fn choose(files: &[String; 2], budget: Budget) -> Choice {
     let c = auto::choose(&job, acc.as_ref(), &job.settings, job.auto, budget).expect("pilots");
     for p in &c.pilots {
         eprintln!(
-            "  {:<5} {:<10} {:.4} s  relMSE {:.3e}  mean {:.4} ± {:.1e}  guard z {:>8}  score {:.3e}{}",
+            "  {:<5} {:<10} cost {:.3e} ({:.4} s)  relMSE {:.3e}  mean {:.4} ± {:.1e}  guard z {:>8}  score {:.3e}{}",
             p.strategy.name(),
             p.sampler.name(),
+            p.cost,
             p.seconds,
             p.rel_mse,
             p.mean,
@@ -97,30 +100,33 @@ fn choose(files: &[String; 2], budget: Budget) -> Choice {
 #[test]
 fn auto_never_picks_a_failing_method_on_the_stability_cases() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let budgets = [Budget::Spp(16), Budget::Spp(64), Budget::Spp(256), Budget::Seconds(0.2), Budget::Seconds(0.5)];
+    let budgets = [Budget::Spp(64), Budget::Spp(256), Budget::Seconds(0.2), Budget::Seconds(0.5)];
     for budget in budgets {
         eprintln!("{budget:?}:");
-        let tiny = choose(&small_sun(dir.path(), true), budget);
+        // The guard itself: one texel of a 1024×512 map, which bsdf's pilot misses at every
+        // budget (its pilot images see the 0.02 sky alone, with no variance: a diffuse plane
+        // under a constant sky, cosine-sampled). On variance alone it would win; the guard
+        // must refuse it. (Without the guard this fails: bsdf is chosen.)
+        let dot = choose(&small_sun(dir.path(), 4), budget);
+        let bsdf = dot.pilots.iter().find(|p| p.strategy == Strategy::Bsdf).expect("bsdf pilot");
+        let mis = &dot.pilots[0];
+        assert_eq!(mis.strategy, Strategy::Mis);
+        assert!(bsdf.mean < 0.1 * mis.mean && bsdf.score < mis.score, "dot sun: bsdf's pilot caught the sun: {bsdf:?}");
+        assert!(bsdf.disqualified.is_some(), "dot sun, {budget:?}: the guard let a dark, quiet bsdf pilot through");
+        assert_ne!(dot.strategy, Strategy::Bsdf, "dot sun, {budget:?}: bsdf chosen");
+        // A sun bsdf's pilot catches once or twice (one texel of 512×256): it must lose by far
+        // on its variance, unless the guard refused it (bsdf 8.8 ± 8.7 against mis 1.6).
+        let tiny = choose(&small_sun(dir.path(), 2), budget);
         assert_ne!(tiny.strategy, Strategy::Bsdf, "tiny sun, {budget:?}: bsdf chosen");
         let bsdf = tiny.pilots.iter().find(|p| p.strategy == Strategy::Bsdf).expect("bsdf pilot");
-        // bsdf's pilot either misses the tiny sun — quiet and dark, so that it would win on
-        // variance alone, and the guard must refuse it — or catches it once or twice and must
-        // lose by far on its variance. Which happens is one draw of the sample streams, hardly
-        // five (the budgets' pilots share seeds and pixels): the one-path loop's streams missed
-        // the sun (the guard refused bsdf in at least 3 of 5 budgets); the batched loop's catch
-        // it (bsdf 8.8 ± 8.7 against mis 1.595 at 16 spp, score 37 against 1e-10).
         let chosen =
             tiny.pilots.iter().find(|p| (p.strategy, p.sampler) == (tiny.strategy, tiny.sampler)).expect("chosen");
-        if bsdf.disqualified.is_none() {
-            assert!(
-                bsdf.score > 100.0 * chosen.score,
-                "tiny sun: bsdf's pilot was neither refused nor far worse: {bsdf:?}"
-            );
-        }
-        let sun = choose(&small_sun(dir.path(), false), budget);
+        assert!(
+            bsdf.disqualified.is_some() || bsdf.score > 100.0 * chosen.score,
+            "tiny sun: bsdf's pilot was neither refused nor far worse: {bsdf:?}"
+        );
+        let sun = choose(&small_sun(dir.path(), 1), budget);
         assert_ne!(sun.strategy, Strategy::Bsdf, "small sun, {budget:?}: bsdf chosen");
-        // Not luck: bsdf's pilot either missed the sun — dark and quiet — and the guard refused it,
-        // or caught it in a few samples and showed its huge variance.
         let bsdf = sun.pilots.iter().find(|p| p.strategy == Strategy::Bsdf).expect("bsdf pilot");
         let chosen =
             sun.pilots.iter().find(|p| (p.strategy, p.sampler) == (sun.strategy, sun.sampler)).expect("chosen");
@@ -137,17 +143,88 @@ fn auto_never_picks_a_failing_method_on_the_stability_cases() {
         );
         let stages = if budget == Budget::Spp(256) { [7, 7] } else { [3, 7] };
         assert!(stages.contains(&sun.pilots.len()), "3 strategies, then (budget permitting) 4 more samplers");
+        assert!(sun.skipped.is_none() && sun.pilot_cost <= auto::MAX_PILOT_SHARE * sun.budget_cost, "{sun:?}");
     }
+}
+
+#[test]
+fn a_budget_too_small_for_the_pilots_renders_mis_sobol_without_them() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let files = small_sun(dir.path(), 1);
+    // 64×64 at 16 spp: the 3 smallest pilots (2 × 256 pixels × 16 spp each) would cost 38 % of it.
+    for budget in [Budget::Spp(16), Budget::Seconds(0.01)] {
+        let c = choose(&files, budget);
+        assert!(c.skipped.is_some() && c.pilots.is_empty(), "{budget:?}: {c:?}");
+        assert_eq!((c.strategy, c.sampler), (Strategy::Mis, embrace::sampling::SamplerKind::Sobol));
+        assert!(c.pilot_cost < auto::MAX_PILOT_SHARE * c.budget_cost, "the probe alone is cheap: {c:?}");
+    }
+    // The same image at 32 spp runs them.
+    assert!(choose(&files, Budget::Spp(32)).skipped.is_none());
+}
+
+/// SPEC §5: the same arguments and seed give the same choice and the same bytes, whatever
+/// `--threads` and whatever else the machine runs (here: a thread spinning beside one run).
+/// Under `--time` the choice is the same too (the count reached is not: it is a time budget).
+#[test]
+fn the_choice_and_the_image_are_the_same_for_any_threads_and_load() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let [scene, map] = small_sun(d, 1);
+    let run = |threads: &str, extra: &[&str], out: &str, busy: bool| {
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let spinner = busy.then(|| {
+            let stop = stop.clone();
+            std::thread::spawn(move || {
+                let mut x = 0u64;
+                while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
+                }
+            })
+        });
+        let o = Command::new(common::bin())
+            .args(["render", &scene, "--env", &map, "--width", "48", "--height", "40", "--threads", threads])
+            .args(["--strategy", "auto", "--sampler", "auto", "--quiet", "-o", &format!("{out}.exr")])
+            .args(["--stats", &format!("{out}.json")])
+            .args(extra)
+            .current_dir(d)
+            .output()
+            .expect("run");
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        if let Some(s) = spinner {
+            s.join().expect("spinner");
+        }
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let stats: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(d.join(format!("{out}.json"))).expect("stats")).expect("json");
+        // The pilots' figures less their measured seconds: what the choice was made from.
+        let mut pilots = stats["auto"]["pilots"].clone();
+        for p in pilots.as_array_mut().expect("pilots") {
+            p.as_object_mut().expect("pilot").remove("seconds_per_image");
+        }
+        (stats["strategy"].clone(), stats["sampler"].clone(), pilots, std::fs::read(d.join(format!("{out}.exr"))))
+    };
+    let spp = ["--spp", "128"];
+    let one = run("1", &spp, "one", false);
+    let two = run("2", &spp, "two", true);
+    let three = run("3", &spp, "three", false);
+    assert!(one.2.as_array().is_some_and(|p| p.len() >= 3), "{:?}", one.2);
+    for other in [&two, &three] {
+        assert_eq!((&one.0, &one.1, &one.2), (&other.0, &other.1, &other.2), "the choice differs");
+        assert!(one.3.as_ref().expect("exr") == other.3.as_ref().expect("exr"), "the image differs");
+    }
+    let time = ["--time", "0.3"];
+    let (a, b) = (run("1", &time, "t1", true), run("2", &time, "t2", false));
+    assert_eq!((&a.0, &a.1, &a.2), (&b.0, &b.1, &b.2), "under --time the choice differs");
 }
 
 #[test]
 fn cli_names_the_choice_and_refuses_splits_and_resumes() {
     let dir = tempfile::tempdir().expect("tempdir");
     let d = dir.path();
-    let [scene, map] = small_sun(d, false);
+    let [scene, map] = small_sun(d, 1);
     let base = ["render", &scene, "--env", &map, "--width", "32", "--height", "32", "--threads", "2"];
     let run = |extra: &[&str]| Command::new(common::bin()).args(base).args(extra).current_dir(d).output().expect("run");
-    let o = run(&["--spp", "64", "--strategy", "auto", "--sampler", "auto", "-o", "a.exr", "--stats", "a.json"]);
+    let o = run(&["--spp", "256", "--strategy", "auto", "--sampler", "auto", "-o", "a.exr", "--stats", "a.json"]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     assert!(err.contains("auto chose") && err.contains("(auto: "), "{err}");
