@@ -277,8 +277,12 @@ pub fn choose(
         Budget::Spp(n) => per_sample * f64::from(n) * full as f64,
     };
     let min_pixels = MIN_PILOT_PIXELS.min(full);
-    let images = |stages: usize, pixels: u64| per_sample * f64::from(PILOT_SPP) * (2 * stages) as f64 * pixels as f64;
-    let smallest = probe_cost + images(strategies.len(), min_pixels);
+    // The pilots' cost at `pixels` each: `stages` candidates as costly as the probe's (strategy
+    // candidates alike; sampler candidates by their factor).
+    let images = |stages: f64, pixels: u64| per_sample * f64::from(PILOT_SPP) * 2.0 * stages * pixels as f64;
+    let strategy_stage = strategies.len() as f64;
+    let all_stages = strategy_stage + SAMPLERS[1..].iter().map(|&k| sampler_factor(k)).sum::<f64>();
+    let smallest = probe_cost + images(strategy_stage, min_pixels);
     if smallest > MAX_PILOT_SHARE * budget_cost {
         let skipped = format!(
             "budget below what the pilots need: the smallest would cost {:.0}% of it (more than {:.0}%)",
@@ -298,12 +302,11 @@ pub fn choose(
             skipped: Some(skipped),
         });
     }
-    let affordable = |stages: usize| ((PILOT_SHARE * budget_cost - probe_cost) / images(stages, 1)).max(0.0) as u64;
+    let affordable = |stages: f64| ((PILOT_SHARE * budget_cost - probe_cost) / images(stages, 1)).max(0.0) as u64;
     // A budget too small for every candidate at the smallest pilot size keeps to the strategy
     // stage (the sampler changes the error far less than the strategy can).
-    let sampler_stage = request.sampler && affordable(strategies.len() + SAMPLERS.len() - 1) >= MIN_PILOT_PIXELS;
-    let stages = strategies.len() + if sampler_stage { SAMPLERS.len() - 1 } else { 0 };
-    let pixels = affordable(stages);
+    let sampler_stage = request.sampler && affordable(all_stages) >= MIN_PILOT_PIXELS;
+    let pixels = affordable(if sampler_stage { all_stages } else { strategy_stage });
     let (w, h) = scaled(s.width, s.height, pixels.clamp(min_pixels, (full / 4).max(1)));
 
     let mut pilots = Vec::new();
