@@ -10,7 +10,8 @@
 //! the time it needs to reach a given error is proportional to it (for an estimator whose MSE
 //! falls as 1/time). The lowest score wins. The cost is not measured time but a count: the
 //! pilot's rays of each kind (camera, continuation, shadow) weighed by fixed costs per ray
-//! ([`COST_CAMERA`], [`COST_BOUNCE`], [`COST_SHADOW`], calibrated once, see there), so the
+//! ([`COST_CAMERA`], [`COST_BOUNCE`], [`COST_SHADOW`], [`COST_LIGHT_SAMPLE`], and a factor per
+//! sampler, calibrated once, see there), so the
 //! choice is a function of the arguments and the seed alone — the same whatever `--threads`
 //! and whatever else the machine runs (SPEC §5).
 //!
@@ -89,9 +90,12 @@ pub const COST_SHADOW: f64 = 0.8;
 pub const COST_LIGHT_SAMPLE: f64 = 1.6;
 /// Cost units per second that turn a `--time` budget into a cost: a fixed figure, not this
 /// machine's, so that the choice does not depend on timing (a faster machine gives the pilots a
-/// smaller share of its seconds, a slower one a larger). The fit above measured 4.2–7.7 × 10⁶ a
-/// second on one thread of a shared 2-core machine; this is about its two threads.
-pub const NOMINAL_RATE: f64 = 1.0e7;
+/// smaller share of its seconds, a slower one a larger). Measured with 2 threads on the shared
+/// 2-core machine of the fit: 3.5–4.4 × 10⁶ a second, pilots and final renders alike (`render
+/// diffuse_sun.glb --env quarry_01_1k.hdr --width 160 --height 120 --time 1` and `--time 4`
+/// with `--strategy auto --sampler auto`: the stats' `auto.pilot_cost` over
+/// `auto.pilot_seconds`); with 10⁷, the first guess, the pilots took 21–28 % of those budgets.
+pub const NOMINAL_RATE: f64 = 4.0e6;
 
 /// A sampler's cost factor (relative to sobol at the same rays; see the calibration above).
 fn sampler_factor(k: SamplerKind) -> f64 {
