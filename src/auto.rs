@@ -271,6 +271,17 @@ pub fn choose(
     let first_sampler = if request.sampler { SamplerKind::Sobol } else { s.sampler };
     let full = u64::from(s.width) * u64::from(s.height);
 
+    let min_pixels = MIN_PILOT_PIXELS.min(full);
+    let smallest_pilots =
+        |per_sample: f64| per_sample * f64::from(PILOT_SPP) * 2.0 * strategies.len() as f64 * min_pixels as f64;
+    // A pixel-sample costs at least its camera ray: a `--time` budget that cannot pay even for
+    // such pilots is skipped before the probe (which would take a good share of it).
+    if let Budget::Seconds(t) = budget {
+        let floor = smallest_pilots(COST_CAMERA * sampler_factor(first_sampler));
+        if floor > MAX_PILOT_SHARE * t * NOMINAL_RATE {
+            return Ok(skip(request, s, first_sampler, t0, t * NOMINAL_RATE, 0.0, floor));
+        }
+    }
     // A 1-spp probe of the first candidate gives the cost of a pixel-sample (its rays: exact).
     let (w0, h0) = scaled(s.width, s.height, (full / 16).clamp(MIN_PILOT_PIXELS, PROBE_PIXELS));
     let probe = pilot_settings(s, strategies[0], first_sampler, w0, h0, Budget::Spp(1), PILOT_SEEDS[0]);
@@ -280,31 +291,14 @@ pub fn choose(
         Budget::Seconds(t) => t * NOMINAL_RATE,
         Budget::Spp(n) => per_sample * f64::from(n) * full as f64,
     };
-    let min_pixels = MIN_PILOT_PIXELS.min(full);
     // The pilots' cost at `pixels` each: `stages` candidates as costly as the probe's (strategy
     // candidates alike; sampler candidates by their factor).
     let images = |stages: f64, pixels: u64| per_sample * f64::from(PILOT_SPP) * 2.0 * stages * pixels as f64;
     let strategy_stage = strategies.len() as f64;
     let all_stages = strategy_stage + SAMPLERS[1..].iter().map(|&k| sampler_factor(k)).sum::<f64>();
-    let smallest = probe_cost + images(strategy_stage, min_pixels);
+    let smallest = probe_cost + smallest_pilots(per_sample);
     if smallest > MAX_PILOT_SHARE * budget_cost {
-        let skipped = format!(
-            "budget below what the pilots need: the smallest would cost {:.0}% of it (more than {:.0}%)",
-            100.0 * smallest / budget_cost.max(f64::MIN_POSITIVE),
-            100.0 * MAX_PILOT_SHARE
-        );
-        return Ok(Choice {
-            strategy: if request.strategy { Strategy::Mis } else { s.strategy },
-            sampler: first_sampler,
-            pilots: Vec::new(),
-            width: 0,
-            height: 0,
-            seconds: t0.elapsed().as_secs_f64(),
-            sampler_stage_skipped: request.sampler,
-            budget_cost,
-            pilot_cost: probe_cost,
-            skipped: Some(skipped),
-        });
+        return Ok(skip(request, s, first_sampler, t0, budget_cost, probe_cost, smallest));
     }
     let affordable = |stages: f64| ((PILOT_SHARE * budget_cost - probe_cost) / images(stages, 1)).max(0.0) as u64;
     // A budget too small for every candidate at the smallest pilot size keeps to the strategy
@@ -342,6 +336,36 @@ pub fn choose(
         pilot_cost,
         skipped: None,
     })
+}
+
+/// The choice without pilots, for a budget too small to pay for them: mis (where the strategy
+/// is chosen) with `sampler` (sobol where the sampler is chosen).
+fn skip(
+    request: AutoRequest,
+    s: &Settings,
+    sampler: SamplerKind,
+    t0: Instant,
+    budget_cost: f64,
+    probe_cost: f64,
+    smallest: f64,
+) -> Choice {
+    let skipped = format!(
+        "budget below what the pilots need: the smallest would cost {:.0}% of it (more than {:.0}%)",
+        100.0 * smallest / budget_cost.max(f64::MIN_POSITIVE),
+        100.0 * MAX_PILOT_SHARE
+    );
+    Choice {
+        strategy: if request.strategy { Strategy::Mis } else { s.strategy },
+        sampler,
+        pilots: Vec::new(),
+        width: 0,
+        height: 0,
+        seconds: t0.elapsed().as_secs_f64(),
+        sampler_stage_skipped: request.sampler,
+        budget_cost,
+        pilot_cost: probe_cost,
+        skipped: Some(skipped),
+    }
 }
 
 /// The candidate with the lowest score that is not disqualified (the first on ties).
