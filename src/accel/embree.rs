@@ -216,6 +216,13 @@ impl<'a> EmbreeAccel<'a> {
                     12,
                     idx.len(),
                 );
+                if scene.cutout(id as u32).is_some() {
+                    // Only masked geometry pays for the filter; the scene outlives the Embree
+                    // scene (the 'a borrow), so the pointer stays valid for every query.
+                    sys::rtcSetGeometryUserData(g, scene as *const Scene as *mut c_void);
+                    sys::rtcSetGeometryIntersectFilterFunction(g, Some(cut_out_filter));
+                    sys::rtcSetGeometryOccludedFilterFunction(g, Some(cut_out_filter));
+                }
                 sys::rtcCommitGeometry(g);
                 sys::rtcAttachGeometryByID(s, g, id as u32);
                 sys::rtcReleaseGeometry(g);
@@ -270,6 +277,44 @@ impl<'a> EmbreeAccel<'a> {
         #[cfg(embree4)]
         unsafe {
             sys::rtcIntersect1(self.scene, rh, ptr::null_mut());
+        }
+    }
+}
+
+/// Embree's intersection and occlusion filter on masked geometry (the same for both queries):
+/// rejects each valid candidate hit of the N-wide packet that [`super::cut_out`] says is cut out,
+/// so that Embree traverses on behind it. `RTCRayN` and `RTCHitN` are structures of arrays with
+/// stride N, in the same layout in Embree 3 and 4 (`rtcore_ray.h`'s `RTCRayN_*`/`RTCHitN_*`).
+unsafe extern "C" fn cut_out_filter(args: *const sys::RTCFilterFunctionNArguments) {
+    // SAFETY: Embree passes valid arguments for the duration of the call: `valid` has N entries,
+    // `ray` and `hit` N-wide packets; the user pointer is the `&Scene` set in `EmbreeAccel::new`,
+    // alive for as long as the Embree scene is.
+    let (args, scene) = unsafe {
+        let args = &*args;
+        (args, &*(args.geometryUserPtr as *const Scene))
+    };
+    let n = args.N as usize;
+    let (ray, hit) = (args.ray as *const f32, args.hit as *const f32);
+    for i in 0..n {
+        // SAFETY: i < N, inside the valid mask.
+        let valid = unsafe { &mut *args.valid.add(i) };
+        if *valid == 0 {
+            continue;
+        }
+        // SAFETY: field k of lane i sits at element k·N + i, k < 12 for rays and < 7 for hits.
+        let r = |k: usize| unsafe { *ray.add(k * n + i) };
+        let h = |k: usize| unsafe { *hit.add(k * n + i) };
+        let prim = h(5).to_bits();
+        let geom = h(6).to_bits();
+        // Our own ray: origin, direction and tnear as we gave them; tfar is the candidate's t now.
+        let own = Ray {
+            org: Vec3::new(r(0), r(1), r(2)),
+            dir: Vec3::new(r(4), r(5), r(6)),
+            tnear: r(3),
+            tfar: f32::INFINITY,
+        };
+        if super::cut_out(scene, geom, prim, &own, (h(3), h(4))) {
+            *valid = 0;
         }
     }
 }
@@ -478,6 +523,7 @@ mod tests {
             meshes: vec![mesh],
             materials: Vec::new(),
             textures: Vec::new(),
+            cutouts: Vec::new(),
             cameras: Vec::new(),
             bounds: (Vec3::splat(-1.0), Vec3::ONE),
             environment: None,

@@ -2,7 +2,9 @@
 //!
 //! Both backends only *find* the closest primitive; the hit distance, barycentrics and geometric
 //! normal are then recomputed here from the scene's own vertex data by one routine, so the two
-//! backends give bit-identical hits whenever they agree on the primitive.
+//! backends give bit-identical hits whenever they agree on the primitive. Alpha cut-outs are
+//! decided the same way, by one safe function ([`cut_out`]) both backends call for every
+//! candidate hit on a masked geometry (Embree from a filter function, obvhs in its traversal).
 
 use glam::Vec3;
 
@@ -200,6 +202,22 @@ pub fn refine_hit(mesh: &Mesh, geom: u32, prim: u32, ray: &Ray) -> Option<Hit> {
     let (t, u, v) = intersect_triangle(ray, p0, p1, p2)?;
     let ng = (p1 - p0).cross(p2 - p0).normalize_or_zero();
     Some(Hit { t, geom, prim, u, v, ng })
+}
+
+/// Whether the hit of `ray` on triangle `prim` of mesh `geom` lies in a cut-out ([`Scene::cut_out`]),
+/// decided at the barycentrics of [`intersect_triangle`] over `[tnear, ∞)` — never a backend's own —
+/// so that both backends cut out the same points; `fallback` (the backend's u, v) stands in only
+/// where the shared test misses a hit the backend found (a grazing edge, as in the refinement).
+#[inline]
+pub fn cut_out(scene: &Scene, geom: u32, prim: u32, ray: &Ray, fallback: (f32, f32)) -> bool {
+    if scene.cutout(geom).is_none() {
+        return false;
+    }
+    let [p0, p1, p2] = scene.meshes[geom as usize].triangle(prim as usize);
+    // The backends' current tfar differs (it shrinks as they go); u and v do not depend on it.
+    let open = Ray { tfar: f32::INFINITY, ..*ray };
+    let (u, v) = intersect_triangle(&open, p0, p1, p2).map_or(fallback, |(_, u, v)| (u, v));
+    scene.cut_out(geom, prim, u, v)
 }
 
 #[cfg(test)]

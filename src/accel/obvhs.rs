@@ -322,8 +322,20 @@ impl<'a> ObvhsAccel<'a> {
         first..first + count
     }
 
-    /// Index (group · 4 + lane) of the closest triangle over the ray's interval.
+    /// Index (group · 4 + lane) of the closest triangle over the ray's interval that is not cut
+    /// out.
     fn closest(&self, ray: &Ray, stack: &mut [(u32, f32)]) -> Option<usize> {
+        // Two instances of one traversal: opaque scenes run the one without a cut-out test.
+        if self.scene.has_cutouts() {
+            self.closest_in::<true>(ray, stack)
+        } else {
+            self.closest_in::<false>(ray, stack)
+        }
+    }
+
+    /// [`ObvhsAccel::closest`], testing hits for cut-outs when `CUT`.
+    #[inline(always)]
+    fn closest_in<const CUT: bool>(&self, ray: &Ray, stack: &mut [(u32, f32)]) -> Option<usize> {
         if self.nodes.is_empty() {
             return None;
         }
@@ -334,7 +346,7 @@ impl<'a> ObvhsAccel<'a> {
         let mut cur = 0u32;
         loop {
             if cur & LEAF != 0 {
-                self.nearest_in_leaf(&r, cur, &mut tfar, &mut best);
+                self.nearest_in_leaf::<CUT>(&r, ray, cur, &mut tfar, &mut best);
             } else {
                 let next = self.enter(&r, cur, tfar, stack, &mut sp);
                 if next != NONE {
@@ -358,22 +370,54 @@ impl<'a> ObvhsAccel<'a> {
         }
     }
 
-    /// Tests the triangles of leaf `leaf`, keeping the nearest hit in (`tfar`, `best`).
+    /// Tests the triangles of leaf `leaf`, keeping the nearest hit in (`tfar`, `best`); with `CUT`,
+    /// a hit in a cut-out is passed over (the traversal goes on behind it).
     #[inline(always)]
-    fn nearest_in_leaf(&self, r: &Ray4, leaf: u32, tfar: &mut f32, best: &mut Option<usize>) {
+    fn nearest_in_leaf<const CUT: bool>(
+        &self,
+        r: &Ray4,
+        ray: &Ray,
+        leaf: u32,
+        tfar: &mut f32,
+        best: &mut Option<usize>,
+    ) {
         for g in Self::leaf_groups(leaf) {
             let (mut m, t) = r.triangles(&self.groups[g], *tfar);
             let t = t.to_array();
             // Lane order, strictly nearer only: the same choice as testing one by one.
             while m != 0 {
                 let lane = (m.trailing_zeros() & 3) as usize;
-                if t[lane] < *tfar {
+                if t[lane] < *tfar && !(CUT && self.cut(g * 4 + lane, ray)) {
                     *tfar = t[lane];
                     *best = Some(g * 4 + lane);
                 }
                 m &= m - 1;
             }
         }
+    }
+
+    /// Whether the hit of `ray` on the triangle in slot `i` is cut out. The lane test accepted
+    /// it with the shared test's arithmetic, so [`super::cut_out`] never needs its fallback.
+    #[inline]
+    fn cut(&self, i: usize, ray: &Ray) -> bool {
+        let (geom, prim) = self.ids[i];
+        super::cut_out(self.scene, geom, prim, ray, (0.0, 0.0))
+    }
+
+    /// Whether group `g` holds a triangle the ray hits (and, with `CUT`, that is not cut out there).
+    #[inline(always)]
+    fn occludes<const CUT: bool>(&self, r: &Ray4, ray: &Ray, g: usize) -> bool {
+        let mut m = r.triangles(&self.groups[g], ray.tfar).0;
+        if !CUT {
+            return m != 0;
+        }
+        while m != 0 {
+            if !self.cut(g * 4 + (m.trailing_zeros() & 3) as usize, ray) {
+                return true;
+            }
+            m &= m - 1;
+        }
+        false
     }
 
     /// The nearest child of node `node` that the ray meets, the others pushed farthest first
@@ -421,8 +465,18 @@ impl<'a> ObvhsAccel<'a> {
         n.child[order[k - 1]]
     }
 
-    /// Whether any triangle meets the ray over its interval.
+    /// Whether any triangle meets the ray over its interval where it is not cut out.
     fn any(&self, ray: &Ray, stack: &mut [u32]) -> bool {
+        if self.scene.has_cutouts() {
+            self.any_in::<true>(ray, stack)
+        } else {
+            self.any_in::<false>(ray, stack)
+        }
+    }
+
+    /// [`ObvhsAccel::any`], testing hits for cut-outs when `CUT`.
+    #[inline(always)]
+    fn any_in<const CUT: bool>(&self, ray: &Ray, stack: &mut [u32]) -> bool {
         if self.nodes.is_empty() {
             return false;
         }
@@ -431,7 +485,7 @@ impl<'a> ObvhsAccel<'a> {
         let mut cur = 0u32;
         loop {
             if cur & LEAF != 0 {
-                if Self::leaf_groups(cur).any(|g| r.triangles(&self.groups[g], ray.tfar).0 != 0) {
+                if Self::leaf_groups(cur).any(|g| self.occludes::<CUT>(&r, ray, g)) {
                     return true;
                 }
             } else {
@@ -600,6 +654,7 @@ mod tests {
             meshes: vec![Mesh::new(positions, indices, None, 0)],
             materials: Vec::new(),
             textures: Vec::new(),
+            cutouts: Vec::new(),
             cameras: Vec::new(),
             bounds: (Vec3::ZERO, Vec3::splat(scale)),
             environment: None,

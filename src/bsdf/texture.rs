@@ -110,7 +110,7 @@ pub fn srgb8_to_linear(b: u8) -> f32 {
 }
 
 /// A linear-RGB texture of `width × height` texels (row 0 = top, glTF v = 0) with wrap modes;
-/// alpha is dropped (the renderer has no transparency).
+/// alpha is dropped from colour textures (cut-outs decode it separately, [`Texture::alpha_from_rgba8`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Texture {
     width: u32,
@@ -157,6 +157,13 @@ fn decode<T: Copy>(data: &[T], channels: usize, decode: impl Fn(T) -> f32) -> Ve
         .collect()
 }
 
+/// The alpha of each interleaved pixel (grey+alpha or RGBA) as a grey texel, else 1.
+fn alpha<T: Copy>(data: &[T], channels: usize, decode: impl Fn(T) -> f32) -> Vec<Rgb> {
+    data.chunks_exact(channels)
+        .map(|px| Rgb::splat(if channels == 2 || channels == 4 { decode(px[channels - 1]) } else { 1.0 }))
+        .collect()
+}
+
 impl Texture {
     /// From 8-bit sRGB pixels, row-major from the top row, `channels` ∈ 1..=4 interleaved
     /// (grey, grey+alpha, RGB, RGBA); each code b decodes to EOTF(b/255).
@@ -186,6 +193,36 @@ impl Texture {
         check_layout(width, height, data.len(), channels)?;
         let lut = lut16();
         let texels = decode(data, channels, |b| lut[b as usize]);
+        Ok(Texture { width, height, texels, wrap_s, wrap_t })
+    }
+
+    /// The alpha channel of 8-bit pixels (as [`Texture::from_rgba8`]) as grey texels a/255 —
+    /// linear, glTF alpha is not sRGB-encoded; 1 where the pixels have no alpha channel. Only
+    /// masked materials decode it (`scene::alpha`), so other textures keep no alpha.
+    pub fn alpha_from_rgba8(
+        width: u32,
+        height: u32,
+        data: &[u8],
+        channels: usize,
+        wrap_s: Wrap,
+        wrap_t: Wrap,
+    ) -> Result<Self> {
+        check_layout(width, height, data.len(), channels)?;
+        let texels = alpha(data, channels, |b| b as f32 / 255.0);
+        Ok(Texture { width, height, texels, wrap_s, wrap_t })
+    }
+
+    /// The alpha channel of 16-bit pixels as grey texels a/65535 (as [`Texture::alpha_from_rgba8`]).
+    pub fn alpha_from_rgba16(
+        width: u32,
+        height: u32,
+        data: &[u16],
+        channels: usize,
+        wrap_s: Wrap,
+        wrap_t: Wrap,
+    ) -> Result<Self> {
+        check_layout(width, height, data.len(), channels)?;
+        let texels = alpha(data, channels, |b| b as f32 / 65535.0);
         Ok(Texture { width, height, texels, wrap_s, wrap_t })
     }
 

@@ -25,7 +25,7 @@ use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::Mode;
 use serde::Deserialize;
 
-use super::{Camera, EnvironmentRef, Mesh, Scene, MAX_COORDINATE};
+use super::{alpha, Camera, Cutout, EnvironmentRef, Mesh, Scene, MAX_COORDINATE};
 use crate::bsdf::texture::{Texture, Wrap};
 use crate::bsdf::{Material, TextureRef};
 use crate::error::{catch_input, Error, Result};
@@ -95,12 +95,14 @@ fn load_checked(path: &Path) -> Result<Scene> {
     }
     let bounds = bounds(&found.meshes);
     let textures = textures(path, &doc, &images, &mut materials)?;
+    let cutouts = cutouts(path, &doc, &images, &mut warnings)?;
     let environment = root_environment(path, &doc)?;
     Ok(Scene {
         path: path.to_path_buf(),
         meshes: found.meshes,
         materials,
         textures,
+        cutouts,
         cameras: found.cameras,
         bounds,
         environment,
@@ -221,7 +223,7 @@ fn textures(
             let next = remap.len();
             let slot = *remap.entry(t.index).or_insert(next);
             if slot == textures.len() {
-                textures.push(texture(path, doc, images, t.index)?);
+                textures.push(texture(path, doc, images, t.index, false)?);
             }
             t.index = slot;
         }
@@ -229,7 +231,50 @@ fn textures(
     Ok(textures)
 }
 
-fn texture(path: &Path, doc: &gltf::Document, images: &[gltf::image::Data], index: usize) -> Result<Texture> {
+/// The cut-out of each material by index (alphaMode MASK, or BLEND with one warning naming them
+/// all); empty when every material is opaque. Only these decode their base colour's alpha.
+fn cutouts(
+    path: &Path,
+    doc: &gltf::Document,
+    images: &[gltf::image::Data],
+    warnings: &mut Vec<String>,
+) -> Result<Vec<Option<Cutout>>> {
+    let mut out = Vec::new();
+    let mut blended = Vec::new();
+    for (i, m) in doc.materials().enumerate() {
+        let name = m.name().map(str::to_owned).unwrap_or_else(|| format!("material {i}"));
+        let mode = alpha::Mode::of(path, &name, &m)?;
+        if mode == alpha::Mode::Blend {
+            blended.push(name.clone());
+        }
+        let Some(cutoff) = mode.cutoff() else { continue };
+        let pbr = m.pbr_metallic_roughness();
+        let factor = pbr.base_color_factor()[3];
+        if !(0.0..=1.0).contains(&factor) {
+            return Err(Error::file(
+                path,
+                format!("material \"{name}\": baseColorFactor alpha {factor} must be in [0, 1]"),
+            ));
+        }
+        let alpha = match pbr.base_color_texture() {
+            Some(info) => Some(texture(path, doc, images, info.texture().index(), true)?),
+            None => None,
+        };
+        out.resize(i + 1, None);
+        out[i] = Some(Cutout { cutoff, factor, alpha });
+    }
+    warnings.extend(alpha::blend_warning(&blended));
+    Ok(out)
+}
+
+/// Texture `index` decoded: its colour (sRGB), or with `alpha` its alpha channel (linear).
+fn texture(
+    path: &Path,
+    doc: &gltf::Document,
+    images: &[gltf::image::Data],
+    index: usize,
+    alpha: bool,
+) -> Result<Texture> {
     use gltf::image::Format;
     use gltf::texture::WrappingMode;
     let tex = doc.textures().nth(index).ok_or_else(|| Error::file(path, format!("texture {index} does not exist")))?;
@@ -258,11 +303,13 @@ fn texture(path: &Path, doc: &gltf::Document, images: &[gltf::image::Data], inde
     };
     let what = |e| Error::file(path, format!("texture {index}: {e}"));
     if let Some(c) = channels8 {
-        return Texture::from_rgba8(img.width, img.height, &img.pixels, c, ws, wt).map_err(what);
+        let decode = if alpha { Texture::alpha_from_rgba8 } else { Texture::from_rgba8 };
+        return decode(img.width, img.height, &img.pixels, c, ws, wt).map_err(what);
     }
     if let Some(c) = channels16 {
         let words: Vec<u16> = img.pixels.chunks_exact(2).map(|b| u16::from_le_bytes([b[0], b[1]])).collect();
-        return Texture::from_rgba16(img.width, img.height, &words, c, ws, wt).map_err(what);
+        let decode = if alpha { Texture::alpha_from_rgba16 } else { Texture::from_rgba16 };
+        return decode(img.width, img.height, &words, c, ws, wt).map_err(what);
     }
     Err(Error::file(path, format!("texture {index}: pixel format {:?} is not supported", img.format)))
 }

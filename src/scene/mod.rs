@@ -1,6 +1,7 @@
 //! What a render needs of a glTF file: world-space triangle meshes, materials, one camera, and the
 //! environment the file names. Nothing else is kept (UVs only where a material has a texture).
 
+pub mod alpha;
 mod camera;
 mod gltf;
 pub mod procedural;
@@ -9,6 +10,7 @@ use std::path::{Path, PathBuf};
 
 use glam::{Vec2, Vec3};
 
+pub use self::alpha::Cutout;
 pub use self::camera::Camera;
 use crate::bsdf::Material;
 use crate::error::Result;
@@ -127,6 +129,8 @@ pub struct Scene {
     pub materials: Vec<Material>,
     /// Base-colour textures the materials sample ([`crate::bsdf::TextureRef::index`]).
     pub textures: Vec<crate::bsdf::texture::Texture>,
+    /// Cut-outs by material index (alphaMode MASK or BLEND); empty when every material is opaque.
+    pub cutouts: Vec<Option<Cutout>>,
     /// Cameras found in the default scene, in node order, as (node name, camera).
     pub cameras: Vec<(String, Camera)>,
     /// World bounding box (min, max).
@@ -185,12 +189,14 @@ impl Scene {
         }
     }
 
-    /// Bytes of scene memory: vertex, index, normal and UV arrays plus materials.
+    /// Bytes of scene memory: vertex, index, normal and UV arrays, materials, textures and cut-outs'
+    /// alpha textures.
     pub fn memory_bytes(&self) -> usize {
         self.meshes.iter().map(Mesh::memory_bytes).sum::<usize>()
             + self.meshes.len() * std::mem::size_of::<Mesh>()
             + self.materials.len() * std::mem::size_of::<Material>()
             + self.textures.iter().map(|t| t.memory_bytes()).sum::<usize>()
+            + self.cutouts.iter().flatten().map(Cutout::memory_bytes).sum::<usize>()
     }
 
     /// How far a ray leaving a surface starts off it, along the normal: 5·10⁻⁵ of the bounding

@@ -33,3 +33,68 @@ pub fn furnace_sphere(dir: &Path, albedo: f32) -> PathBuf {
 pub fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_embrace")
 }
+
+/// Gives mesh `mesh` of a scene from [`embrace::scene::procedural::to_gltf`] the texture
+/// coordinates `uvs` (TEXCOORD_0), and material `material` a base-colour texture of `w`×`h` RGBA8
+/// texels (an embedded PNG, row 0 at v = 0), nearest-filtered when `nearest`.
+#[allow(clippy::too_many_arguments)]
+pub fn add_base_color_texture(
+    json: &mut serde_json::Value,
+    bin: &mut Vec<u8>,
+    mesh: usize,
+    uvs: &[[f32; 2]],
+    material: usize,
+    (w, h): (u32, u32),
+    rgba: &[u8],
+    nearest: bool,
+) {
+    use image::ImageEncoder;
+    use serde_json::json;
+    let view = |json: &mut serde_json::Value, bin: &mut Vec<u8>, bytes: &[u8]| {
+        while !bin.len().is_multiple_of(4) {
+            bin.push(0);
+        }
+        let views = json["bufferViews"].as_array_mut().expect("bufferViews");
+        views.push(json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len()}));
+        bin.extend_from_slice(bytes);
+        while !bin.len().is_multiple_of(4) {
+            bin.push(0);
+        }
+        json["buffers"][0]["byteLength"] = json!(bin.len());
+        json["bufferViews"].as_array().map_or(0, Vec::len) - 1
+    };
+    let uv_bytes: Vec<u8> = uvs.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
+    let v = view(json, bin, &uv_bytes);
+    let accessors = json["accessors"].as_array_mut().expect("accessors");
+    accessors.push(json!({"bufferView": v, "componentType": 5126, "count": uvs.len(), "type": "VEC2"}));
+    let a = accessors.len() - 1;
+    json["meshes"][mesh]["primitives"][0]["attributes"]["TEXCOORD_0"] = json!(a);
+    let mut png = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut png)
+        .write_image(rgba, w, h, image::ExtendedColorType::Rgba8)
+        .expect("encode png");
+    let v = view(json, bin, &png);
+    let mut push = |key: &str, item: serde_json::Value| {
+        if json.get(key).is_none() {
+            json[key] = json!([]);
+        }
+        let list = json[key].as_array_mut().expect("array");
+        list.push(item);
+        list.len() - 1
+    };
+    let img = push("images", json!({"bufferView": v, "mimeType": "image/png"}));
+    let filter = if nearest { 9728 } else { 9729 };
+    let sampler = push("samplers", json!({"magFilter": filter, "minFilter": filter, "wrapS": 33071, "wrapT": 33071}));
+    let tex = push("textures", json!({"source": img, "sampler": sampler}));
+    json["materials"][material]["pbrMetallicRoughness"]["baseColorTexture"] = json!({"index": tex});
+}
+
+/// Sets material `material`'s alphaMode, alphaCutoff (when given) and baseColorFactor alpha.
+pub fn set_alpha(json: &mut serde_json::Value, material: usize, mode: &str, cutoff: Option<f32>, factor: f32) {
+    let m = &mut json["materials"][material];
+    m["alphaMode"] = serde_json::json!(mode);
+    if let Some(c) = cutoff {
+        m["alphaCutoff"] = serde_json::json!(c);
+    }
+    m["pbrMetallicRoughness"]["baseColorFactor"][3] = serde_json::json!(factor);
+}
