@@ -2,9 +2,9 @@
 //! maps, damaged the way a fuzzer damages them, must each end in success or an input error —
 //! never a panic, an abort or a hang.
 //!
-//! Seeds: the bundled `scenes/*.glb` and `scenes/sky.hdr`, small generated `.glb`, `.gltf`
-//! (embedded and external buffers), `.hdr` and `.exr` files, and a few files of
-//! `../shared/assets` when present. Mutations: bit flips, truncation, runs of one byte,
+//! Seeds: the bundled `scenes/*.glb` and `scenes/sky.hdr`, small generated `.glb` (one with
+//! alpha cut-outs: a MASK texture and a BLEND material), `.gltf` (embedded and external
+//! buffers), `.hdr` and `.exr` files, and a few files of `../shared/assets` when present. Mutations: bit flips, truncation, runs of one byte,
 //! duplicated chunks, extreme numbers written into a glTF's JSON (0, −1, 2³¹−1, 10⁹, 2³², huge
 //! floats, "NaN" strings), extreme floats written into a GLB's binary chunk, damaged `.hdr`/`.exr`
 //! headers.
@@ -129,6 +129,17 @@ fn seeds() -> Vec<Seed> {
     external["buffers"][0]["uri"] = json!("small.bin");
     let mut s = Seed::new("small-external.gltf", "gltf", serde_json::to_vec_pretty(&external).expect("json"));
     s.companions.push(("small.bin".into(), bin));
+    s.companions.push(("sky.hdr".into(), sky_small.clone()));
+    out.push(s);
+    // A masked material (alpha-checker base colour texture, MASK at 0.4) on the ground, and a
+    // BLEND one on the sphere: the cut-out paths of both backends, under mutation.
+    let (mut json, mut bin) = to_gltf(&small_spec());
+    let texels: Vec<u8> = (0..16u8).flat_map(|i| [200, 150, 100, if (i + i / 4) % 2 == 0 { 0 } else { 255 }]).collect();
+    let uvs = [[0.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, 0.0]];
+    common::add_base_color_texture(&mut json, &mut bin, 1, &uvs, 1, (4, 4), &texels, true);
+    common::set_alpha(&mut json, 1, "MASK", Some(0.4), 0.9);
+    common::set_alpha(&mut json, 0, "BLEND", None, 0.7);
+    let mut s = Seed::new("small-mask.glb", "glb", glb_bytes(&json, &bin));
     s.companions.push(("sky.hdr".into(), sky_small.clone()));
     out.push(s);
     out.push(Seed::new("sky.hdr", "hdr", sky));
@@ -628,6 +639,20 @@ fn long_session() {
     let (mut failures, rendered) = run_in_process(&all, cases, run_seed);
     failures.extend(run_cli(&all, cases / 50, run_seed ^ 2).0);
     report((failures, rendered), cases, 0.05, started);
+}
+
+#[test]
+fn the_masked_seed_has_cut_outs_in_every_backend() {
+    let seed = seeds().into_iter().find(|s| s.name == "small-mask.glb").expect("seed");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = write_case(dir.path(), &seed.name, &seed.bytes);
+    for (name, bytes) in &seed.companions {
+        write_case(dir.path(), name, bytes);
+    }
+    let scene = Scene::load(&path).expect("the masked seed loads");
+    assert!(scene.cutout(0).is_some() && scene.cutout(1).is_some(), "sphere BLEND and ground MASK");
+    assert!(scene.warnings.iter().any(|w| w.contains("BLEND")), "{:?}", scene.warnings);
+    assert_eq!(scene_case(&path), Ok(accel::COMPILED.len()));
 }
 
 // ---- Regression tests: each failure class the first fuzzing session found (issue 12). ----
