@@ -1,5 +1,7 @@
-//! Base-colour textures: sRGB-encoded 8- or 16-bit images decoded once to linear RGB (f32) and
-//! looked up bilinearly with glTF sampler wrap modes.
+//! Material textures: 8- or 16-bit images kept as their codes (4 or 8 bytes a texel, RGBA) and
+//! decoded at lookup — through the sRGB EOTF for colours (base colour, emission), as code/max for
+//! data (metallic-roughness, normals) — with glTF sampler wrap modes and filter (nearest, or
+//! bilinear for LINEAR; no mipmaps: a pixel's many samples average the texels under it).
 //!
 //! Coordinates: glTF UV (0, 0) is the image's top-left corner and v grows downwards, which is
 //! also the order of the decoded rows (row 0 first), so no flip is needed. Texel (i, j) has its
@@ -78,6 +80,35 @@ impl From<gltf::texture::WrappingMode> for Wrap {
     }
 }
 
+/// How a texture's codes map to values: colours are sRGB-encoded, data (metallic-roughness,
+/// normals) linear (glTF 2.0 §3.9.3); alpha is linear either way.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum ColorSpace {
+    /// value = EOTF(code/max) (IEC 61966-2-1).
+    #[default]
+    Srgb,
+    /// value = code/max.
+    Linear,
+}
+
+/// A sampler's filter: glTF NEAREST (9728) reads the texel containing the point, LINEAR (9729)
+/// blends the four around it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Filter {
+    /// The texel containing (u·W, v·H).
+    Nearest,
+    /// Bilinear between texel centres.
+    #[default]
+    Linear,
+}
+
+/// The texel codes, RGBA (grey replicated, missing alpha opaque).
+#[derive(Clone, Debug, PartialEq)]
+enum Codes {
+    U8(Vec<[u8; 4]>),
+    U16(Vec<[u16; 4]>),
+}
+
 /// The sRGB EOTF on [0, 1]: c/12.92 for c ≤ 0.04045, else ((c + 0.055)/1.055)^2.4 (IEC 61966-2-1).
 pub fn srgb_to_linear(c: f32) -> f32 {
     srgb_to_linear_f64(c as f64) as f32
@@ -109,13 +140,15 @@ pub fn srgb8_to_linear(b: u8) -> f32 {
     lut8()[b as usize]
 }
 
-/// A linear-RGB texture of `width × height` texels (row 0 = top, glTF v = 0) with wrap modes;
-/// alpha is dropped (the renderer has no transparency).
+/// A texture of `width × height` texels (row 0 = top, glTF v = 0) with wrap modes, a filter and
+/// the colour space its RGB codes decode in.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Texture {
     width: u32,
     height: u32,
-    texels: Vec<Rgb>,
+    codes: Codes,
+    space: ColorSpace,
+    filter: Filter,
     wrap_s: Wrap,
     wrap_t: Wrap,
 }
@@ -144,15 +177,14 @@ fn check_layout(width: u32, height: u32, len: usize, channels: usize) -> Result<
     Ok(texels)
 }
 
-/// Turns interleaved sRGB codes into linear texels with `decode`; grey is replicated to RGB.
-fn decode<T: Copy>(data: &[T], channels: usize, decode: impl Fn(T) -> f32) -> Vec<Rgb> {
+/// Interleaved codes as RGBA: grey replicated to RGB, alpha `opaque` where the image has none.
+fn rgba<T: Copy>(data: &[T], channels: usize, opaque: T) -> Vec<[T; 4]> {
     data.chunks_exact(channels)
-        .map(|px| {
-            if channels < 3 {
-                Rgb::splat(decode(px[0]))
-            } else {
-                Rgb::new(decode(px[0]), decode(px[1]), decode(px[2]))
-            }
+        .map(|px| match channels {
+            1 => [px[0], px[0], px[0], opaque],
+            2 => [px[0], px[0], px[0], px[1]],
+            3 => [px[0], px[1], px[2], opaque],
+            _ => [px[0], px[1], px[2], px[3]],
         })
         .collect()
 }
@@ -169,9 +201,8 @@ impl Texture {
         wrap_t: Wrap,
     ) -> Result<Self> {
         check_layout(width, height, data.len(), channels)?;
-        let lut = lut8();
-        let texels = decode(data, channels, |b| lut[b as usize]);
-        Ok(Texture { width, height, texels, wrap_s, wrap_t })
+        let codes = Codes::U8(rgba(data, channels, u8::MAX));
+        Ok(Texture { width, height, codes, space: ColorSpace::Srgb, filter: Filter::Linear, wrap_s, wrap_t })
     }
 
     /// From 16-bit sRGB pixels (as [`Texture::from_rgba8`]); each code b decodes to EOTF(b/65535).
@@ -184,9 +215,30 @@ impl Texture {
         wrap_t: Wrap,
     ) -> Result<Self> {
         check_layout(width, height, data.len(), channels)?;
-        let lut = lut16();
-        let texels = decode(data, channels, |b| lut[b as usize]);
-        Ok(Texture { width, height, texels, wrap_s, wrap_t })
+        let codes = Codes::U16(rgba(data, channels, u16::MAX));
+        Ok(Texture { width, height, codes, space: ColorSpace::Srgb, filter: Filter::Linear, wrap_s, wrap_t })
+    }
+
+    /// The same texture decoding its RGB codes in `space`.
+    pub fn in_space(mut self, space: ColorSpace) -> Self {
+        self.space = space;
+        self
+    }
+
+    /// The same texture looked up with `filter`.
+    pub fn with_filter(mut self, filter: Filter) -> Self {
+        self.filter = filter;
+        self
+    }
+
+    /// The colour space of its RGB codes.
+    pub fn space(&self) -> ColorSpace {
+        self.space
+    }
+
+    /// The filter of its lookups.
+    pub fn filter(&self) -> Filter {
+        self.filter
     }
 
     /// Width W in texels.
@@ -204,11 +256,64 @@ impl Texture {
         (self.wrap_s, self.wrap_t)
     }
 
-    /// The linear texel at column `x`, row `y` (row 0 = top), wrapped by the texture's modes.
-    pub fn texel(&self, x: i64, y: i64) -> Rgb {
+    /// The index of the texel at column `x`, row `y`, wrapped by the texture's modes.
+    #[inline]
+    fn index(&self, x: i64, y: i64) -> usize {
         let i = self.wrap_s.apply(x, self.width as i64);
         let j = self.wrap_t.apply(y, self.height as i64);
-        self.texels[j * self.width as usize + i]
+        j * self.width as usize + i
+    }
+
+    /// The decoded RGB of the texel at column `x`, row `y` (row 0 = top), wrapped by the
+    /// texture's modes.
+    pub fn texel(&self, x: i64, y: i64) -> Rgb {
+        let k = self.index(x, y);
+        match (&self.codes, self.space) {
+            (Codes::U8(c), ColorSpace::Srgb) => {
+                let lut = lut8();
+                let [r, g, b, _] = c[k];
+                Rgb::new(lut[r as usize], lut[g as usize], lut[b as usize])
+            }
+            (Codes::U8(c), ColorSpace::Linear) => {
+                let [r, g, b, _] = c[k];
+                Rgb::new(r as f32, g as f32, b as f32) / 255.0
+            }
+            (Codes::U16(c), ColorSpace::Srgb) => {
+                let lut = lut16();
+                let [r, g, b, _] = c[k];
+                Rgb::new(lut[r as usize], lut[g as usize], lut[b as usize])
+            }
+            (Codes::U16(c), ColorSpace::Linear) => {
+                let [r, g, b, _] = c[k];
+                Rgb::new(r as f32, g as f32, b as f32) / 65535.0
+            }
+        }
+    }
+
+    /// The texel's alpha, code/max (linear in every colour space).
+    pub fn alpha(&self, x: i64, y: i64) -> f32 {
+        let k = self.index(x, y);
+        match &self.codes {
+            Codes::U8(c) => c[k][3] as f32 / 255.0,
+            Codes::U16(c) => c[k][3] as f32 / 65535.0,
+        }
+    }
+
+    /// The lookup at `uv` with the texture's filter ([`Texture::sample_nearest`] or
+    /// [`Texture::sample_bilinear`]).
+    #[inline]
+    pub fn sample(&self, uv: Vec2) -> Rgb {
+        match self.filter {
+            Filter::Nearest => self.sample_nearest(uv),
+            Filter::Linear => self.sample_bilinear(uv),
+        }
+    }
+
+    /// The texel containing (u·W, v·H), wrapped; non-finite uv reads as (0, 0).
+    pub fn sample_nearest(&self, uv: Vec2) -> Rgb {
+        let (u, v) = if uv.is_finite() { (uv.x as f64, uv.y as f64) } else { (0.0, 0.0) };
+        // `as` saturates: absurd uv still lands on a valid (wrapped or clamped) texel.
+        self.texel((u * self.width as f64).floor() as i64, (v * self.height as f64).floor() as i64)
     }
 
     /// Bilinear lookup: x = u·W − ½, y = v·H − ½, blending the four texels around (x, y) after
@@ -228,9 +333,28 @@ impl Texture {
         top * (1.0 - fy) + bottom * fy
     }
 
-    /// Bytes held: the struct plus 12 bytes (three f32) per texel.
+    /// The largest decoded value of each RGB channel over all texels.
+    pub fn max_texel(&self) -> Rgb {
+        self.fold(Rgb::splat(f32::NEG_INFINITY), Rgb::max)
+    }
+
+    /// The smallest decoded value of each RGB channel over all texels.
+    pub fn min_texel(&self) -> Rgb {
+        self.fold(Rgb::splat(f32::INFINITY), Rgb::min)
+    }
+
+    fn fold(&self, init: Rgb, f: impl Fn(Rgb, Rgb) -> Rgb) -> Rgb {
+        let (w, h) = (self.width as i64, self.height as i64);
+        (0..h).flat_map(|y| (0..w).map(move |x| (x, y))).fold(init, |acc, (x, y)| f(acc, self.texel(x, y)))
+    }
+
+    /// Bytes held: the struct plus 4 (8-bit) or 8 (16-bit) bytes per texel.
     pub fn memory_bytes(&self) -> usize {
-        std::mem::size_of::<Self>() + self.texels.capacity() * std::mem::size_of::<Rgb>()
+        std::mem::size_of::<Self>()
+            + match &self.codes {
+                Codes::U8(c) => std::mem::size_of_val(c.as_slice()),
+                Codes::U16(c) => std::mem::size_of_val(c.as_slice()),
+            }
     }
 }
 
@@ -339,7 +463,26 @@ mod tests {
         assert!(close(g.texel(0, 0), Rgb::ONE));
         assert!(close(g.texel(1, 0), Rgb::splat(srgb8_to_linear(128))));
         let t = strip(Wrap::Repeat, Wrap::Repeat);
-        assert!(t.memory_bytes() >= 8 * 12);
-        assert!(t.memory_bytes() < 8 * 12 + 256);
+        assert!(t.memory_bytes() >= 8 * 4);
+        assert!(t.memory_bytes() < 8 * 4 + 256);
+    }
+
+    #[test]
+    fn linear_space_nearest_filter_and_alpha() {
+        let t = Texture::from_rgba8(2, 1, &[51, 102, 255, 128, 0, 0, 0, 0], 4, Wrap::Repeat, Wrap::Repeat)
+            .unwrap()
+            .in_space(ColorSpace::Linear);
+        assert!(close(t.texel(0, 0), Rgb::new(0.2, 0.4, 1.0)));
+        assert!((t.alpha(0, 0) - 128.0 / 255.0).abs() < 1e-7);
+        let n = t.clone().with_filter(Filter::Nearest);
+        // Nearest: the texel containing the point, even next to the boundary.
+        assert_eq!(n.sample(Vec2::new(0.49, 0.5)), t.texel(0, 0));
+        assert_eq!(n.sample(Vec2::new(0.51, 0.5)), t.texel(1, 0));
+        assert_eq!(n.sample(Vec2::new(1.25, 0.5)), t.texel(0, 0));
+        // Bilinear blends them at the boundary.
+        assert!(close(t.sample(Vec2::new(0.5, 0.5)), (t.texel(0, 0) + t.texel(1, 0)) * 0.5));
+        let g = Texture::from_rgba16(1, 1, &[65535], 1, Wrap::Repeat, Wrap::Repeat).unwrap().in_space(ColorSpace::Linear);
+        assert_eq!(g.texel(0, 0), Rgb::ONE);
+        assert_eq!(g.alpha(0, 0), 1.0);
     }
 }
