@@ -469,6 +469,9 @@ fn print_notes(job: &RenderJob) {
     for w in &job.scene.warnings {
         eprintln!("embrace: warning: {w}");
     }
+    for n in &job.scene.features.notes {
+        eprintln!("embrace: note: {n}");
+    }
     if let (Some(p), n @ 1..) = (&job.environment_file, job.texels_zeroed) {
         eprintln!("embrace: {}: --env-sanitize zeroed {n} texel(s)", p.display());
     }
@@ -781,7 +784,12 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
         "vertices": scene.meshes.iter().map(|m| m.positions.len()).sum::<usize>(),
         "materials": scene.materials.iter().map(|m| json!({
             "name": m.name, "diffuse": m.rho_d.to_array(), "specular": m.rho_s.to_array(), "exponent": m.exponent,
-            "textured": m.base_color_texture.is_some()})).collect::<Vec<_>>(),
+            "textured": m.base_color_texture.is_some(), "emission": m.emission.to_array(),
+            "textures": material_textures(m).iter().map(|(kind, t, used)| json!({
+                "kind": kind, "texcoord": t.tex_coord, "transformed": t.transform.is_some(), "used": used}))
+                .collect::<Vec<_>>()})).collect::<Vec<_>>(),
+        "unmodelled": scene.features.unmodelled,
+        "notes": scene.features.notes,
         "bounds": {"min": lo.to_array(), "max": hi.to_array()},
         "camera": camera,
         "cameras": scene.cameras.len(),
@@ -809,6 +817,23 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
             m.exponent,
             if m.base_color_texture.is_some() { " (textured)" } else { "" }
         );
+        if m.emission != crate::Rgb::ZERO {
+            let _ = writeln!(out, "  {:<20} emission {:.3?}", "", m.emission.to_array());
+        }
+        let textures: Vec<String> = material_textures(m)
+            .iter()
+            .map(|(kind, t, used)| {
+                format!(
+                    "{kind} (TEXCOORD_{}{}{})",
+                    t.tex_coord,
+                    if t.transform.is_some() { ", transformed" } else { "" },
+                    if *used { "" } else { ", ignored" }
+                )
+            })
+            .collect();
+        if !textures.is_empty() {
+            let _ = writeln!(out, "  {:<20} textures: {}", "", textures.join(", "));
+        }
     }
     let _ = writeln!(out, "bounds      {:.4?} .. {:.4?}", lo.to_array(), hi.to_array());
     match scene.cameras.first() {
@@ -827,10 +852,31 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
         let _ = writeln!(out, "environment {}", e.path.display());
     }
     let _ = writeln!(out, "memory      {bytes} bytes ({:.1} bytes/triangle)", bytes as f64 / tris.max(1) as f64);
+    if !scene.features.unmodelled.is_empty() {
+        let _ = writeln!(out, "unmodelled  {}", scene.features.unmodelled.join(", "));
+    }
     for w in &scene.warnings {
         let _ = writeln!(out, "warning     {w}");
     }
+    for n in &scene.features.notes {
+        let _ = writeln!(out, "note        {n}");
+    }
     emit(&out)
+}
+
+/// A material's textures by kind (baseColor, metallicRoughness, normal, emissive, occlusion) and
+/// whether shading reads them (occlusion never; metallicRoughness not under `extras.phong`).
+fn material_textures(m: &crate::bsdf::Material) -> Vec<(&'static str, crate::bsdf::TextureRef, bool)> {
+    [
+        ("baseColor", m.base_color_texture, true),
+        ("metallicRoughness", m.metallic_roughness_texture, m.pbr.is_some()),
+        ("normal", m.normal_map.map(|n| n.texture), true),
+        ("emissive", m.emissive_texture, true),
+        ("occlusion", m.occlusion_texture, false),
+    ]
+    .into_iter()
+    .filter_map(|(kind, t, used)| t.map(|t| (kind, t, used)))
+    .collect()
 }
 
 /// Prints to stdout; a closed pipe (e.g. `| head`) is not an error worth a message.

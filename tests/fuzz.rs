@@ -30,7 +30,9 @@ use embrace::accel;
 use embrace::env::{Environment, Mapping};
 use embrace::error::Error;
 use embrace::integrator::{Integrator, Settings};
-use embrace::scene::procedural::{glb_bytes, ground, to_gltf, uv_sphere, MaterialData, SceneSpec};
+use embrace::scene::procedural::{
+    glb_bytes, ground, textured_ground, to_gltf, uv_sphere, Maps, MaterialData, SceneSpec, TextureData,
+};
 use embrace::scene::Scene;
 use embrace::Rgb;
 use glam::Vec3;
@@ -77,11 +79,36 @@ fn small_spec() -> SceneSpec {
         meshes: vec![uv_sphere(Vec3::new(0.0, 0.5, 0.0), 0.5, 4, 6, true, 0), ground(Vec3::ZERO, 2.0, 1)],
         materials: vec![
             MaterialData::phong("glossy", [0.3, 0.2, 0.1], [0.5, 0.4, 0.3], 50.0),
-            MaterialData { name: "pbr".into(), base_color: [0.5; 3], metallic: 0.2, roughness: 0.5, phong: None },
+            MaterialData::pbr("pbr", [0.5; 3], 0.2, 0.5),
         ],
         camera: Some((Vec3::new(0.0, 1.0, 3.0), Vec3::ZERO, 40.0)),
         environment: Some(json!({"uri": "sky.hdr", "mapping": "latlong", "scale": 1.0})),
     }
+}
+
+/// [`small_spec`] plus a quad with every texture kind (base colour, metallic-roughness, normal,
+/// emissive with strength, occlusion; one through KHR_texture_transform, one through
+/// TEXCOORD_1), so that mutations reach the texture, tangent and emission code too.
+fn textured_spec() -> SceneSpec {
+    let texel = |c: [u8; 4]| TextureData::new(2, 2, c.repeat(4));
+    let mut quad = textured_ground(Vec3::new(0.0, 0.01, 0.0), 0.5, 2);
+    quad.uvs1 = quad.uvs.clone();
+    let maps = Maps {
+        base_color: Some(texel([200, 150, 100, 255])),
+        metallic_roughness: Some(TextureData {
+            transform: Some(json!({"offset": [0.5, 0.25], "rotation": 0.3, "scale": [2.0, 1.0], "texCoord": 1})),
+            ..texel([0, 128, 200, 255])
+        }),
+        normal: Some((TextureData { nearest: true, ..texel([160, 128, 230, 255]) }, 0.8)),
+        emissive: Some(TextureData { tex_coord: 1, ..texel([255, 128, 0, 255]) }),
+        occlusion: Some(texel([255; 4])),
+        emissive_factor: [1.0, 0.5, 0.25],
+        emissive_strength: Some(3.0),
+    };
+    let mut spec = small_spec();
+    spec.meshes.push(quad);
+    spec.materials.push(MaterialData { maps, ..MaterialData::pbr("textured", [1.0; 3], 0.5, 0.7) });
+    spec
 }
 
 /// A lat-long `.hdr` map of `w`×`h` texels (flat RGBE).
@@ -115,6 +142,10 @@ fn seeds() -> Vec<Seed> {
         out.push(s);
     }
     let sky_small = hdr_bytes(8, 4);
+    let (json, bin) = to_gltf(&textured_spec());
+    let mut textured = Seed::new("textured.glb", "glb", glb_bytes(&json, &bin));
+    textured.companions.push(("sky.hdr".into(), sky_small.clone()));
+    out.push(textured);
     let (json, bin) = to_gltf(&small_spec());
     let mut glb = Seed::new("small.glb", "glb", glb_bytes(&json, &bin));
     glb.companions.push(("sky.hdr".into(), sky_small.clone()));

@@ -547,7 +547,7 @@ fn case5_degenerate_triangles() {
     }
     let normals: Vec<[f32; 3]> = positions.iter().map(|_| [0.0, 1.0, 0.0]).collect();
     let rho = 0.5;
-    let degenerate = MeshData { positions, normals: Some(normals), indices, material: 0 };
+    let degenerate = MeshData { positions, normals: Some(normals), indices, material: 0, ..Default::default() };
     let (_dir, mut scene) = load(&SceneSpec {
         meshes: vec![ground(Vec3::ZERO, 1.5, 0), degenerate.clone()],
         materials: vec![MaterialData::phong("diffuse", [rho; 3], [0.0; 3], 0.0)],

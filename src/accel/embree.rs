@@ -478,6 +478,7 @@ mod tests {
             meshes: vec![mesh],
             materials: Vec::new(),
             textures: Vec::new(),
+            features: Default::default(),
             cameras: Vec::new(),
             bounds: (Vec3::splat(-1.0), Vec3::ONE),
             environment: None,

@@ -600,6 +600,7 @@ mod tests {
             meshes: vec![Mesh::new(positions, indices, None, 0)],
             materials: Vec::new(),
             textures: Vec::new(),
+            features: Default::default(),
             cameras: Vec::new(),
             bounds: (Vec3::ZERO, Vec3::splat(scale)),
             environment: None,

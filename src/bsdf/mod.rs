@@ -1,5 +1,11 @@
 //! Surface reflection: the physically plausible Phong BRDF ([`Phong`]), materials mapped from glTF
-//! ([`Material`], SPEC section 4) and base-colour textures ([`Texture`]).
+//! ([`Material`], SPEC section 4) and their textures ([`Texture`]).
+//!
+//! A pbrMetallicRoughness material keeps its factors ([`Pbr`]) so that its textures apply per
+//! texel *before* the mapping onto (ρd, ρs, n): base colour c = factor·texel, metallic m =
+//! factor·B, roughness r = factor·G, then ρd = c(1 − m), ρs = mix(0.04, c, m), n = 2/α² − 2.
+//! A material given as `extras.phong` keeps its (ρd, ρs, n); its base-colour texture scales ρd
+//! and a metallic-roughness texture does not apply (there are no factors to scale).
 //!
 //! Energy conservation (ρd + ρs ≤ 1 in every channel) is enforced by scaling ρd and ρs *together
 //! and uniformly* by 1 / max_c(ρd_c + ρs_c): that keeps the material's hue and its diffuse/specular
@@ -15,7 +21,9 @@ pub mod phong;
 pub mod texture;
 
 pub use phong::{BsdfSample, Phong, MAX_EXPONENT};
-pub use texture::{Texture, Wrap};
+pub use texture::{ColorSpace, Filter, Texture, Wrap};
+
+use glam::{Vec2, Vec3};
 
 use crate::error::{Error, Result};
 use crate::Rgb;
@@ -28,17 +36,85 @@ pub const DIELECTRIC_F0: f32 = 0.04;
 const CONSERVATION_SLACK: f32 = 1e-4;
 
 /// Which texture a material reads and through which UV set: glTF `textures[index]`,
-/// `TEXCOORD_<tex_coord>`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// `TEXCOORD_<tex_coord>`, with an optional `KHR_texture_transform`.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TextureRef {
-    /// Index into the glTF document's `textures` array.
+    /// Index into the glTF document's `textures` array (into [`crate::scene::Scene::textures`]
+    /// once loaded).
     pub index: usize,
-    /// The texture-coordinate set (`TEXCOORD_n`) the lookup uses.
+    /// The texture-coordinate set (`TEXCOORD_n`) the lookup uses (after the transform's override).
     pub tex_coord: u32,
+    /// `KHR_texture_transform`, applied to the UVs before the lookup.
+    pub transform: Option<UvTransform>,
 }
 
-/// A surface material: Phong parameters with ρd + ρs ≤ 1 per channel, 0 ≤ n ≤ 10⁶, and an optional
-/// base-colour texture that multiplies ρd.
+impl TextureRef {
+    /// A reference to `index` through `TEXCOORD_<tex_coord>`, untransformed.
+    pub fn new(index: usize, tex_coord: u32) -> Self {
+        TextureRef { index, tex_coord, transform: None }
+    }
+
+    /// The UVs the lookup uses: `uv` through the transform, if any.
+    #[inline]
+    pub fn uv(&self, uv: Vec2) -> Vec2 {
+        self.transform.map_or(uv, |t| t.apply(uv))
+    }
+}
+
+/// `KHR_texture_transform`: uv' = T·R·S·uv with T the offset, R the rotation by `rotation` rad
+/// (u' = cos·u + sin·v, v' = −sin·u + cos·v) and S the scale: the affine map
+/// u' = a·u + b·v + c, v' = d·u + e·v + f.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UvTransform {
+    /// (a, b, c, d, e, f).
+    pub m: [f32; 6],
+}
+
+impl UvTransform {
+    /// The map of the extension's `offset`, `rotation` (radians) and `scale`.
+    pub fn new(offset: [f32; 2], rotation: f32, scale: [f32; 2]) -> Self {
+        let (s, c) = rotation.sin_cos();
+        UvTransform { m: [c * scale[0], s * scale[1], offset[0], -s * scale[0], c * scale[1], offset[1]] }
+    }
+
+    /// The transformed coordinates.
+    #[inline]
+    pub fn apply(&self, uv: Vec2) -> Vec2 {
+        let [a, b, c, d, e, f] = self.m;
+        Vec2::new(a * uv.x + b * uv.y + c, d * uv.x + e * uv.y + f)
+    }
+}
+
+/// The factors of a pbrMetallicRoughness material, which its textures multiply per texel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pbr {
+    /// baseColorFactor (RGB).
+    pub base_color: Rgb,
+    /// metallicFactor ∈ [0, 1].
+    pub metallic: f32,
+    /// roughnessFactor ∈ [0, 1].
+    pub roughness: f32,
+}
+
+/// `normalTexture`: the tangent-space normal n = normalize((2c − 1)·(scale, scale, 1)).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NormalMap {
+    /// The texture (linear RGB).
+    pub texture: TextureRef,
+    /// `scale`, which multiplies the normal's x and y.
+    pub scale: f32,
+}
+
+impl NormalMap {
+    /// The tangent-space normal of a texel c: (2c − 1)·(scale, scale, 1), not normalised.
+    #[inline]
+    pub fn tangent_space(&self, c: Rgb) -> Vec3 {
+        (c * 2.0 - Vec3::ONE) * Vec3::new(self.scale, self.scale, 1.0)
+    }
+}
+
+/// A surface material: Phong parameters with ρd + ρs ≤ 1 per channel, 0 ≤ n ≤ 10⁶, the textures
+/// that modulate them, a normal map and emission.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Material {
     /// The glTF material's name (or a generated one), used in messages.
@@ -49,8 +125,22 @@ pub struct Material {
     pub rho_s: Rgb,
     /// Phong exponent n ∈ [0, 10⁶].
     pub exponent: f32,
-    /// glTF `baseColorTexture`, which scales ρd (texels are linear after sRGB decoding).
+    /// glTF `baseColorTexture` (texels are linear after sRGB decoding): × the base colour
+    /// before the mapping, or × ρd for an `extras.phong` material.
     pub base_color_texture: Option<TextureRef>,
+    /// The metallic-roughness factors the textures multiply; None for `extras.phong`.
+    pub pbr: Option<Pbr>,
+    /// glTF `metallicRoughnessTexture` (B = metallic, G = roughness, linear).
+    pub metallic_roughness_texture: Option<TextureRef>,
+    /// glTF `normalTexture`.
+    pub normal_map: Option<NormalMap>,
+    /// Emitted radiance: emissiveFactor × `KHR_materials_emissive_strength` (× the emissive
+    /// texture's texel where there is one).
+    pub emission: Rgb,
+    /// glTF `emissiveTexture` (sRGB).
+    pub emissive_texture: Option<TextureRef>,
+    /// glTF `occlusionTexture`, kept to be listed; a path tracer computes occlusion itself.
+    pub occlusion_texture: Option<TextureRef>,
 }
 
 impl Default for Material {
@@ -62,7 +152,29 @@ impl Default for Material {
             rho_s: Rgb::ONE,
             exponent: 0.0,
             base_color_texture: None,
+            pbr: Some(Pbr { base_color: Rgb::ONE, metallic: 1.0, roughness: 1.0 }),
+            metallic_roughness_texture: None,
+            normal_map: None,
+            emission: Rgb::ZERO,
+            emissive_texture: None,
+            occlusion_texture: None,
         }
+    }
+}
+
+/// The mapping of SPEC section 4 at one point: ρd = c(1 − m), ρs = mix(0.04, c, m) and
+/// n = 2/α² − 2 (α = r²), before conservation.
+fn metallic_roughness(c: Rgb, metallic: f32, roughness: f32) -> (Rgb, Rgb, f32) {
+    (c * (1.0 - metallic), Rgb::splat(DIELECTRIC_F0).lerp(c, metallic), roughness_to_exponent(roughness))
+}
+
+/// x clamped to [0, 1], NaN → 0 (f32::clamp would keep a NaN; a NaN texel reads as black).
+#[inline]
+fn unit(x: f32) -> f32 {
+    if x.is_nan() {
+        0.0
+    } else {
+        x.clamp(0.0, 1.0)
     }
 }
 
@@ -148,9 +260,10 @@ impl Material {
             }
         }
         let c = Rgb::new(base_color[0], base_color[1], base_color[2]);
-        let rho_d = c * (1.0 - metallic);
-        let rho_s = Rgb::splat(DIELECTRIC_F0).lerp(c, metallic);
-        Ok(Self::finish(name, rho_d, rho_s, roughness_to_exponent(roughness), None))
+        let (rho_d, rho_s, n) = metallic_roughness(c, metallic, roughness);
+        let (mut m, w) = Self::finish(name, rho_d, rho_s, n, None);
+        m.pbr = Some(Pbr { base_color: c, metallic, roughness });
+        Ok((m, w))
     }
 
     /// Enforces energy conservation and assembles the material.
@@ -172,7 +285,7 @@ impl Material {
                 ),
             );
         }
-        let mat = Material { name: name.to_string(), rho_d: d, rho_s: s, exponent, base_color_texture: None };
+        let mat = Material { name: name.to_string(), rho_d: d, rho_s: s, exponent, pbr: None, ..Material::default() };
         (mat, warning)
     }
 
@@ -182,20 +295,87 @@ impl Material {
         self
     }
 
-    /// The BRDF at a shading point: ρd·texel (texel clamped to [0, 1], NaN → 0; `None` = 1), ρs,
+    /// The BRDF at a shading point of an untextured material, or of an `extras.phong` one
+    /// under a base-colour texel: ρd·texel (texel clamped to [0, 1], NaN → 0; `None` = 1), ρs,
     /// n, rescaled if needed so ρd + ρs ≤ 1 still holds.
     pub fn phong_at(&self, texel_color: Option<Rgb>) -> Phong {
         let rho_d = match texel_color {
-            Some(t) => {
-                // f32::clamp would keep a NaN; a NaN texel reads as black.
-                let fix = |x: f32| if x.is_nan() { 0.0 } else { x.clamp(0.0, 1.0) };
-                self.rho_d * Rgb::new(fix(t.x), fix(t.y), fix(t.z))
-            }
+            Some(t) => self.rho_d * Rgb::new(unit(t.x), unit(t.y), unit(t.z)),
             None => self.rho_d,
         };
         // A texel ≤ 1 cannot break conservation, but a hand-built Material might have.
         let (d, s, _) = conserve(rho_d, self.rho_s);
         Phong::new(d, s, self.exponent)
+    }
+
+    /// The textures its shading reads: base colour, metallic-roughness (only with pbr factors),
+    /// normal, emissive (occlusion is never read).
+    pub fn sampled_textures(&self) -> impl Iterator<Item = TextureRef> {
+        [
+            self.base_color_texture,
+            self.pbr.and(self.metallic_roughness_texture),
+            self.normal_map.map(|n| n.texture),
+            self.emissive_texture,
+        ]
+        .into_iter()
+        .flatten()
+    }
+
+    /// Whether the BRDF varies over the surface (a texture feeds its mapping).
+    pub fn brdf_textured(&self) -> bool {
+        self.base_color_texture.is_some() || (self.pbr.is_some() && self.metallic_roughness_texture.is_some())
+    }
+
+    /// The BRDF at a point with base-colour texel `base` and metallic-roughness texel `mr`
+    /// (`None` = 1; components clamped to [0, 1], NaN → 0): for a pbrMetallicRoughness material
+    /// the mapping of the per-texel c = factor·base, m = factor·mr.B, r = factor·mr.G, scaled
+    /// so that ρd + ρs ≤ 1 in every channel; otherwise [`Material::phong_at`] of `base`.
+    pub fn phong_at_texels(&self, base: Option<Rgb>, mr: Option<Rgb>) -> Phong {
+        let Some(pbr) = self.pbr else { return self.phong_at(base) };
+        let c = match base {
+            Some(t) => pbr.base_color * Rgb::new(unit(t.x), unit(t.y), unit(t.z)),
+            None => pbr.base_color,
+        };
+        let (m, r) = match mr {
+            Some(t) => (pbr.metallic * unit(t.z), pbr.roughness * unit(t.y)),
+            None => (pbr.metallic, pbr.roughness),
+        };
+        let (rho_d, rho_s, n) = metallic_roughness(c, m, r);
+        let (d, s, _) = conserve(rho_d, rho_s);
+        Phong::new(d, s, n)
+    }
+
+    /// The largest ρd + ρs (over channels) any texel can give, from the largest base-colour
+    /// texel (per channel) and the smallest metallic texel: c + 0.04·(1 − m) is largest where c
+    /// is and m is smallest. Above 1 the texels there are scaled down (see
+    /// [`Material::phong_at_texels`]).
+    pub fn worst_reflectance(&self, max_base: Rgb, min_metallic: f32) -> f32 {
+        let Some(pbr) = self.pbr else { return (self.rho_d * max_base + self.rho_s).max_element() };
+        let c = pbr.base_color * max_base;
+        let m = pbr.metallic * min_metallic;
+        // c(1 − m) + mix(0.04, c, m) = c + 0.04·(1 − m).
+        (c + Rgb::splat(DIELECTRIC_F0 * (1.0 - m))).max_element()
+    }
+
+    /// The warning for a material some of whose texels break energy conservation (before the
+    /// per-texel scaling), if `worst` (see [`Material::worst_reflectance`]) exceeds 1.
+    pub fn texel_conservation_warning(&self, worst: f32) -> Option<String> {
+        (worst > 1.0 + CONSERVATION_SLACK).then(|| {
+            format!(
+                "material \"{}\": its textures give diffuse + specular reflectance up to {worst:.4} (> 1 \
+                 breaks energy conservation); those texels are scaled down to 1",
+                self.name
+            )
+        })
+    }
+
+    /// The emitted radiance at a point with emissive texel `texel` (`None` = 1; negative/NaN → 0).
+    #[inline]
+    pub fn emission_at(&self, texel: Option<Rgb>) -> Rgb {
+        match texel {
+            Some(t) => self.emission * Rgb::new(unit(t.x), unit(t.y), unit(t.z)),
+            None => self.emission,
+        }
     }
 }
 
@@ -308,6 +488,46 @@ mod tests {
             assert_eq!(e.exit_code(), 2);
             assert!(e.to_string().contains("\"Cracked\""), "{e}");
         }
+    }
+
+    #[test]
+    fn texels_apply_before_the_mapping() {
+        let (m, _) = Material::from_metallic_roughness("mr", [0.8, 0.6, 0.4, 1.0], 0.5, 0.5).unwrap();
+        // Texels of 1 are the factors themselves.
+        assert_eq!(m.phong_at_texels(Some(Rgb::ONE), Some(Rgb::ONE)), m.phong_at(None));
+        // B = 0 makes it a dielectric of the base colour; G = 1 → roughness 0.5 (× factor).
+        let p = m.phong_at_texels(Some(Rgb::new(1.0, 0.5, 1.0)), Some(Rgb::new(0.0, 1.0, 0.0)));
+        assert!(close(p.rho_d(), Rgb::new(0.8, 0.3, 0.4)));
+        assert!(close(p.rho_s(), Rgb::splat(0.04)));
+        assert!((p.exponent() - 30.0).abs() < 1e-4);
+        // B = 1 → metallic 0.5: ρs = mix(0.04, c, 0.5) with c = factor·texel.
+        let p = m.phong_at_texels(Some(Rgb::new(0.5, 1.0, 1.0)), Some(Rgb::new(0.0, 0.5, 1.0)));
+        assert!(close(p.rho_s(), Rgb::new(0.22, 0.32, 0.22)));
+        assert!(close(p.rho_d(), Rgb::new(0.2, 0.3, 0.2)));
+        // roughness 0.5 × 0.5 = 0.25: α = 1/16, n = 2·256 − 2.
+        assert!((p.exponent() - 510.0).abs() < 1e-2);
+        // White dielectric texels break conservation: scaled per texel, and the bound says so.
+        let (w, _) = Material::from_metallic_roughness("white", [1.0; 4], 1.0, 1.0).unwrap();
+        let p = w.phong_at_texels(None, Some(Rgb::ZERO));
+        assert!((p.rho_d() + p.rho_s()).max_element() <= 1.0 + 1e-6);
+        let worst = w.worst_reflectance(Rgb::ONE, 0.0);
+        assert!((worst - 1.04).abs() < 1e-6);
+        assert!(w.texel_conservation_warning(worst).expect("warns").contains("\"white\""));
+        assert!(w.texel_conservation_warning(w.worst_reflectance(Rgb::ONE, 1.0)).is_none());
+        // An extras.phong material ignores the metallic-roughness texel.
+        let (ph, _) = Material::from_phong_extras("ph", [0.5; 3], [0.2; 3], 10.0).unwrap();
+        assert_eq!(ph.phong_at_texels(None, Some(Rgb::ZERO)), ph.phong_at(None));
+    }
+
+    #[test]
+    fn uv_transform_is_offset_rotation_scale() {
+        let t = UvTransform::new([0.5, 0.25], std::f32::consts::FRAC_PI_2, [2.0, 3.0]);
+        // S: (1, 1) → (2, 3); R(π/2): u' = v, v' = −u → (3, −2); T: → (3.5, −1.75).
+        let uv = t.apply(Vec2::ONE);
+        assert!((uv - Vec2::new(3.5, -1.75)).length() < 1e-6, "{uv}");
+        assert_eq!(UvTransform::new([0.0; 2], 0.0, [1.0; 2]).apply(Vec2::new(0.3, 0.7)), Vec2::new(0.3, 0.7));
+        let n = NormalMap { texture: TextureRef::new(0, 0), scale: 0.5 };
+        assert!((n.tangent_space(Rgb::new(1.0, 0.5, 1.0)) - Vec3::new(0.5, 0.0, 1.0)).length() < 1e-6);
     }
 
     #[test]

@@ -14,9 +14,10 @@
 //!    says, and ends; the others are compacted to the front;
 //! 3. samples: each path's next four sample dimensions (light sample, BRDF sample);
 //! 4. light samples: one environment sample per path;
-//! 5. shading points: position, normals, frame and BRDF of every hit;
-//! 6. light and continuation: each path's light sample through its BRDF (a shadow ray when it
-//!    can contribute), its BRDF sample, Russian roulette, and the continuing paths compacted;
+//! 5. shading points: position, normals, frame, BRDF and emission of every hit;
+//! 6. light and continuation: the hit's emission, each path's light sample through its BRDF (a
+//!    shadow ray when it can contribute), its BRDF sample, Russian roulette, and the continuing
+//!    paths compacted;
 //! 7. shadow rays of the whole batch through [`Accel::occluded_batch`], and the unblocked light
 //!    samples added.
 //!
@@ -357,6 +358,11 @@ impl<'a> Paths<'a> {
             let dir = live.ray[i].dir;
             let wo = sh.frame.to_local(-dir);
             let beta = live.beta[i];
+            // Emission: no emitter is light-sampled, so the radiance a hit emits has full weight
+            // under every strategy (camera rays and BRDF-sampled continuations alike).
+            if sh.le != Rgb::ZERO {
+                out[live.slot[i] as usize] += beta * sh.le;
+            }
             if let Some(es) = &light[i] {
                 if let Some((ray, l)) = self.direct(sh, wo, es) {
                     if traceable(&ray) {

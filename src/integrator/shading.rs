@@ -1,13 +1,16 @@
 //! The shading point: what a path needs of the surface it hit — position, geometric normal,
-//! shading frame and BRDF. The mesh interpolates its own vertex data ([`crate::scene::Mesh`]);
-//! this layer turns both normals towards the viewer and picks the material's BRDF.
+//! shading frame, BRDF and emitted radiance. The mesh interpolates its own vertex data
+//! ([`crate::scene::Mesh`]); this layer reads the material's textures there (SPEC section 4:
+//! base colour and metallic-roughness per texel before the mapping, the normal map in the
+//! tangent frame, emission), turns both normals towards the viewer and builds the BRDF.
 
 use glam::Vec3;
 
 use crate::accel::Hit;
-use crate::bsdf::Phong;
+use crate::bsdf::{NormalMap, Phong, TextureRef};
 use crate::sampling::Frame;
-use crate::scene::Scene;
+use crate::scene::{tangents::orthogonal_tangent, Mesh, Scene};
+use crate::Rgb;
 
 /// A surface point as the path loop sees it.
 pub(crate) struct ShadingPoint {
@@ -19,6 +22,8 @@ pub(crate) struct ShadingPoint {
     pub frame: Frame,
     /// The BRDF there.
     pub phong: Phong,
+    /// Radiance the surface emits there (towards any direction, either side).
+    pub le: Rgb,
 }
 
 /// The scene's surfaces with each material's BRDF built once where no texture modulates it.
@@ -33,6 +38,14 @@ impl<'a> Surfaces<'a> {
         Surfaces { scene, phongs: scene.materials.iter().map(|m| m.phong_at(None)).collect() }
     }
 
+    /// The texel of `t` at barycentrics (u, v) of triangle `prim`; None without its UVs.
+    #[inline]
+    fn texel(&self, mesh: &Mesh, t: Option<TextureRef>, prim: usize, u: f32, v: f32) -> Option<Rgb> {
+        let t = t?;
+        let uv = mesh.uv_set_at(t.tex_coord, prim, u, v)?;
+        self.scene.textures.get(t.index).map(|tex| tex.sample(t.uv(uv)))
+    }
+
     /// The shading point of `hit` on a ray travelling along `dir`; None for a degenerate triangle.
     /// Surfaces are two-sided: both normals are turned towards the viewer.
     #[inline]
@@ -42,25 +55,45 @@ impl<'a> Surfaces<'a> {
         }
         let mesh = &self.scene.meshes[hit.geom as usize];
         let prim = hit.prim as usize;
-        let p = mesh.point(prim, hit.u, hit.v);
+        let (u, v) = (hit.u, hit.v);
+        let p = mesh.point(prim, u, v);
         let ng = if hit.ng.dot(dir) > 0.0 { -hit.ng } else { hit.ng };
-        let ns = match mesh.normal_at(prim, hit.u, hit.v) {
-            Some(n) if n == Vec3::ZERO => ng,
-            Some(n) if n.dot(ng) < 0.0 => -n,
-            Some(n) => n,
-            None => ng,
+        // The normal as the file orients it, and whether the viewer sees its back.
+        let n = match mesh.normal_at(prim, u, v) {
+            Some(n) if n != Vec3::ZERO => n,
+            _ => hit.ng,
         };
+        let flip = n.dot(ng) < 0.0;
         let material = &self.scene.materials[mesh.material as usize];
-        let texel = match material.base_color_texture {
-            Some(t) => mesh
-                .uv_at(prim, hit.u, hit.v)
-                .and_then(|st| self.scene.textures.get(t.index).map(|tex| tex.sample_bilinear(st))),
-            None => None,
+        let n = match material.normal_map {
+            Some(map) => self.normal_mapped(mesh, map, n, prim, u, v).unwrap_or(n),
+            None => n,
         };
-        let phong = match texel {
-            Some(_) => material.phong_at(texel),
-            None => self.phongs[mesh.material as usize],
+        let ns = if flip { -n } else { n };
+        let phong = if material.brdf_textured() {
+            let base = self.texel(mesh, material.base_color_texture, prim, u, v);
+            let mr = self.texel(mesh, material.pbr.and(material.metallic_roughness_texture), prim, u, v);
+            material.phong_at_texels(base, mr)
+        } else {
+            self.phongs[mesh.material as usize]
         };
-        Some(ShadingPoint { p, ng, frame: Frame::from_z(ns), phong })
+        let le = match material.emissive_texture {
+            Some(_) => material.emission_at(self.texel(mesh, material.emissive_texture, prim, u, v)),
+            None => material.emission,
+        };
+        Some(ShadingPoint { p, ng, frame: Frame::from_z(ns), phong, le })
+    }
+
+    /// The normal map's normal about the (unit) normal `n`: T·x + B·y + N·z normalised, with T
+    /// the vertex tangent made orthogonal to N and B = w·(N × T); None without a tangent frame.
+    #[inline]
+    fn normal_mapped(&self, mesh: &Mesh, map: NormalMap, n: Vec3, prim: usize, u: f32, v: f32) -> Option<Vec3> {
+        let (t, w) = mesh.tangent_at(prim, u, v)?;
+        let t = orthogonal_tangent(n, t)?;
+        let b = n.cross(t) * w;
+        let c = self.texel(mesh, Some(map.texture), prim, u, v)?;
+        let m = map.tangent_space(c);
+        let out = (t * m.x + b * m.y + n * m.z).normalize_or_zero();
+        (out != Vec3::ZERO && out.is_finite()).then_some(out)
     }
 }

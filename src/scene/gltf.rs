@@ -20,19 +20,20 @@
 use std::io::BufReader;
 use std::path::Path;
 
-use glam::{Mat3, Mat4, Vec2, Vec3};
+use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::Mode;
 use serde::Deserialize;
 
 use super::{Camera, EnvironmentRef, Mesh, Scene, MAX_COORDINATE};
-use crate::bsdf::texture::{Texture, Wrap};
-use crate::bsdf::{Material, TextureRef};
+use crate::bsdf::texture::{ColorSpace, Filter, Texture, Wrap};
+use crate::bsdf::{Material, NormalMap, TextureRef, UvTransform};
+use crate::Rgb;
 use crate::error::{catch_input, Error, Result};
 
-/// Extensions whose absence would change what the file means; we implement none of them, so a
-/// file that *requires* any is refused rather than rendered wrongly.
-const SUPPORTED_REQUIRED: &[&str] = &[];
+/// The extensions embrace models: a file may require these; any other it requires is refused
+/// rather than rendered wrongly, and any other it uses is named in a warning.
+const MODELLED_EXTENSIONS: &[&str] = &["KHR_texture_transform", "KHR_materials_emissive_strength"];
 
 /// The most elements one accessor may have: what the obvhs backend can index (2^27 triangles),
 /// and a bound on what a corrupt count can make us allocate.
@@ -63,7 +64,8 @@ struct RootExtras {
     environment: Option<EnvironmentExtras>,
 }
 
-type Import = (gltf::Document, Vec<gltf::buffer::Data>, Vec<gltf::image::Data>);
+/// The document, its buffers and its images (each decoded, or why it could not be).
+type Import = (gltf::Document, Vec<gltf::buffer::Data>, Vec<std::result::Result<gltf::image::Data, String>>);
 
 /// Loads a scene; a panic inside the glTF or image decoders is an input error about the file.
 pub(super) fn load(path: &Path) -> Result<Scene> {
@@ -72,12 +74,13 @@ pub(super) fn load(path: &Path) -> Result<Scene> {
 
 fn load_checked(path: &Path) -> Result<Scene> {
     let (doc, buffers, images) = import(path)?;
-    let unsupported: Vec<&str> = doc.extensions_required().filter(|e| !SUPPORTED_REQUIRED.contains(e)).collect();
+    let unsupported: Vec<&str> = doc.extensions_required().filter(|e| !MODELLED_EXTENSIONS.contains(e)).collect();
     if !unsupported.is_empty() {
         return Err(Error::file(path, format!("requires unsupported glTF extension(s): {}", unsupported.join(", "))));
     }
     let mut warnings = Vec::new();
     let mut materials = materials(path, &doc, &mut warnings)?;
+    let mut features = super::Features { unmodelled: unmodelled(&doc), notes: Vec::new() };
     let gscene =
         doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| Error::file(path, "has no scene"))?;
     let loader = Loader { path, buffers: &buffers, materials: &materials };
@@ -94,9 +97,28 @@ fn load_checked(path: &Path) -> Result<Scene> {
         return Err(Error::file(path, "contains no triangles (of non-zero area) in its default scene"));
     }
     let bounds = bounds(&found.meshes);
-    let textures = textures(path, &doc, &images, &mut materials)?;
+    if found.tangents_failed > 0 {
+        warnings.push(format!(
+            "{} primitive(s) with a normal map have no TANGENT and MikkTSpace could not make tangents \
+             (degenerate UVs?); they render without their normal map",
+            found.tangents_failed
+        ));
+    }
+    let textures = textures(path, &doc, &images, &mut materials, &mut warnings, &mut features)?;
+    if materials.iter().any(|m| m.occlusion_texture.is_some()) {
+        features.notes.push(
+            "occlusionTexture is ignored by design: a path tracer computes occlusion itself".to_string(),
+        );
+    }
+    if !features.unmodelled.is_empty() {
+        warnings.push(format!(
+            "uses glTF features embrace does not model (rendered without them): {}",
+            features.unmodelled.join(", ")
+        ));
+    }
     let environment = root_environment(path, &doc)?;
     Ok(Scene {
+        features,
         path: path.to_path_buf(),
         meshes: found.meshes,
         materials,
@@ -120,7 +142,12 @@ fn import(path: &Path) -> Result<Import> {
     let document = gltf::Document::from_json(json).map_err(gltf_err)?;
     let base = path.parent().unwrap_or(Path::new("."));
     let buffers = gltf::import_buffers(&document, Some(base), blob).map_err(gltf_err)?;
-    let images = gltf::import_images(&document, Some(base), &buffers).map_err(gltf_err)?;
+    // One by one: an image in a format that cannot be decoded (KTX2, WebP, …) costs its
+    // textures (with a warning), not the scene.
+    let images = document
+        .images()
+        .map(|img| gltf::image::Data::from_source(img.source(), Some(base), &buffers).map_err(|e| describe(&e)))
+        .collect();
     Ok((document, buffers, images))
 }
 
@@ -190,10 +217,115 @@ fn material(path: &Path, name: &str, m: &gltf::Material) -> Result<(Material, Op
         None => Material::from_metallic_roughness(name, base, pbr.metallic_factor(), pbr.roughness_factor())
             .map_err(|e| Error::file(path, e))?,
     };
-    if let Some(info) = pbr.base_color_texture() {
-        mat.base_color_texture = Some(TextureRef { index: info.texture().index(), tex_coord: info.tex_coord() });
+    let what = |kind: &str, e: String| Error::file(path, format!("material \"{name}\": {kind}: {e}"));
+    mat.base_color_texture = pbr.base_color_texture().map(|i| info_ref(&i)).transpose().map_err(|e| what("baseColorTexture", e))?;
+    mat.metallic_roughness_texture =
+        pbr.metallic_roughness_texture().map(|i| info_ref(&i)).transpose().map_err(|e| what("metallicRoughnessTexture", e))?;
+    mat.emissive_texture = m.emissive_texture().map(|i| info_ref(&i)).transpose().map_err(|e| what("emissiveTexture", e))?;
+    if let Some(n) = m.normal_texture() {
+        let texture = raw_ref(n.texture().index(), n.tex_coord(), n.extension_value("KHR_texture_transform"))
+            .map_err(|e| what("normalTexture", e))?;
+        let scale = n.scale();
+        if !scale.is_finite() {
+            return Err(what("normalTexture", format!("scale {scale} is not finite")));
+        }
+        mat.normal_map = Some(NormalMap { texture, scale });
     }
+    if let Some(o) = m.occlusion_texture() {
+        mat.occlusion_texture = Some(
+            raw_ref(o.texture().index(), o.tex_coord(), o.extension_value("KHR_texture_transform"))
+                .map_err(|e| what("occlusionTexture", e))?,
+        );
+    }
+    let factor = m.emissive_factor();
+    let strength = m.emissive_strength().unwrap_or(1.0);
+    check_emission(factor, strength).map_err(|e| Error::file(path, format!("material \"{name}\": {e}")))?;
+    mat.emission = Rgb::from_array(factor) * strength;
     Ok((mat, warn))
+}
+
+/// emissiveFactor must be finite and ≥ 0, and so must the emissive strength.
+fn check_emission(factor: [f32; 3], strength: f32) -> std::result::Result<(), String> {
+    if !factor.iter().all(|x| x.is_finite() && *x >= 0.0) {
+        return Err(format!("emissiveFactor {factor:?} must be finite and non-negative"));
+    }
+    if !(strength.is_finite() && strength >= 0.0) {
+        return Err(format!("KHR_materials_emissive_strength {strength} must be finite and ≥ 0"));
+    }
+    if !factor.iter().all(|x| (x * strength).is_finite()) {
+        return Err(format!("emissiveFactor {factor:?} × emissive strength {strength} overflows"));
+    }
+    Ok(())
+}
+
+/// The extension's fields as a file writes them (each optional, glTF defaults below).
+#[derive(Deserialize)]
+#[serde(rename_all = "camelCase")]
+struct RawTransform {
+    offset: Option<[f32; 2]>,
+    rotation: Option<f32>,
+    scale: Option<[f32; 2]>,
+    tex_coord: Option<u32>,
+}
+
+/// A texture reference with its transform; the transform's `texCoord` overrides the set.
+fn make_ref(index: usize, tex_coord: u32, t: Option<RawTransform>) -> std::result::Result<TextureRef, String> {
+    let Some(t) = t else { return Ok(TextureRef::new(index, tex_coord)) };
+    let (offset, rotation, scale) = (t.offset.unwrap_or([0.0; 2]), t.rotation.unwrap_or(0.0), t.scale.unwrap_or([1.0; 2]));
+    if !(offset.iter().chain(&scale).all(|x| x.is_finite()) && rotation.is_finite()) {
+        return Err(format!(
+            "KHR_texture_transform offset {offset:?}, rotation {rotation}, scale {scale:?} must be finite"
+        ));
+    }
+    Ok(TextureRef {
+        index,
+        tex_coord: t.tex_coord.unwrap_or(tex_coord),
+        transform: Some(UvTransform::new(offset, rotation, scale)),
+    })
+}
+
+/// A `textureInfo` (base colour, metallic-roughness, emissive).
+fn info_ref(info: &gltf::texture::Info) -> std::result::Result<TextureRef, String> {
+    let t = info.texture_transform().map(|t| RawTransform {
+        offset: Some(t.offset()),
+        rotation: Some(t.rotation()),
+        scale: Some(t.scale()),
+        tex_coord: t.tex_coord(),
+    });
+    make_ref(info.texture().index(), info.tex_coord(), t)
+}
+
+/// A normal or occlusion texture, whose transform the gltf crate leaves as JSON.
+fn raw_ref(index: usize, tex_coord: u32, ext: Option<&serde_json::Value>) -> std::result::Result<TextureRef, String> {
+    let t = ext
+        .map(|v| serde_json::from_value::<RawTransform>(v.clone()))
+        .transpose()
+        .map_err(|e| format!("malformed KHR_texture_transform: {e}"))?;
+    make_ref(index, tex_coord, t)
+}
+
+/// The glTF features the file uses that embrace does not model, each named once.
+fn unmodelled(doc: &gltf::Document) -> Vec<String> {
+    let mut out: Vec<String> = doc
+        .extensions_used()
+        .filter(|e| !MODELLED_EXTENSIONS.contains(e))
+        .map(|e| format!("extension {e}"))
+        .collect();
+    let morphs = doc.meshes().flat_map(|m| m.primitives()).filter(|p| p.morph_targets().next().is_some()).count();
+    if morphs > 0 {
+        out.push(format!("morph targets ({morphs} primitive(s); the base mesh is rendered)"));
+    }
+    if doc.skins().next().is_some() {
+        out.push(format!("skins ({}; the bind pose is rendered)", doc.skins().count()));
+    }
+    if doc.animations().next().is_some() {
+        out.push(format!("animations ({}; the rest pose is rendered)", doc.animations().count()));
+    }
+    let ortho = doc.cameras().filter(|c| !matches!(c.projection(), gltf::camera::Projection::Perspective(_))).count();
+    if ortho > 0 {
+        out.push(format!("orthographic cameras ({ortho}; skipped)"));
+    }
+    out
 }
 
 /// The world box of every vertex (finite: every vertex was checked against [`MAX_COORDINATE`]).
@@ -207,35 +339,103 @@ fn bounds(meshes: &[Mesh]) -> (Vec3, Vec3) {
     (lo, hi)
 }
 
-/// Decodes only the textures some material samples; their indices are renumbered densely.
+/// Decodes only the textures some material samples, once per colour space they are read in;
+/// their indices are renumbered densely. Also warns for each material some of whose texels
+/// break energy conservation (they are scaled per texel when shaded).
 fn textures(
     path: &Path,
     doc: &gltf::Document,
-    images: &[gltf::image::Data],
+    images: &[std::result::Result<gltf::image::Data, String>],
     materials: &mut [Material],
+    warnings: &mut Vec<String>,
+    features: &mut super::Features,
 ) -> Result<Vec<Texture>> {
     let mut textures = Vec::new();
     let mut remap = std::collections::HashMap::new();
+    let mut undecodable = std::collections::BTreeMap::new();
     for m in materials.iter_mut() {
-        if let Some(t) = m.base_color_texture.as_mut() {
-            let next = remap.len();
-            let slot = *remap.entry(t.index).or_insert(next);
-            if slot == textures.len() {
-                textures.push(texture(path, doc, images, t.index)?);
+        // Under extras.phong the metallic-roughness texture is listed but never read.
+        let mut refs = [
+            (m.base_color_texture, ColorSpace::Srgb),
+            (m.pbr.and(m.metallic_roughness_texture), ColorSpace::Linear),
+            (m.normal_map.map(|n| n.texture), ColorSpace::Linear),
+            (m.emissive_texture, ColorSpace::Srgb),
+        ];
+        for (t, space) in refs.iter_mut() {
+            let Some(r) = t.as_mut() else { continue };
+            let slot = match remap.get(&(r.index, *space)) {
+                Some(&slot) => slot,
+                None => {
+                    let slot = match texture(path, doc, images, r.index)? {
+                        Ok(tex) => {
+                            textures.push(tex.in_space(*space));
+                            Some(textures.len() - 1)
+                        }
+                        Err(why) => {
+                            undecodable.insert(r.index, why);
+                            None
+                        }
+                    };
+                    remap.insert((r.index, *space), slot);
+                    slot
+                }
+            };
+            match slot {
+                Some(slot) => r.index = slot,
+                None => *t = None,
             }
-            t.index = slot;
         }
+        let [(base, _), (mr, _), (normal, _), (emissive, _)] = refs;
+        m.base_color_texture = base;
+        if m.pbr.is_some() {
+            m.metallic_roughness_texture = mr;
+        }
+        m.normal_map = m.normal_map.and_then(|n| normal.map(|texture| crate::bsdf::NormalMap { texture, ..n }));
+        m.emissive_texture = emissive;
+        if m.brdf_textured() {
+            let max_base = m.base_color_texture.map_or(Rgb::ONE, |t| textures[t.index].max_texel());
+            let min_metallic = match (m.pbr, m.metallic_roughness_texture) {
+                (Some(_), Some(t)) => textures[t.index].min_texel().z,
+                _ => 1.0,
+            };
+            warnings.extend(m.texel_conservation_warning(m.worst_reflectance(max_base, min_metallic)));
+        }
+    }
+    for (index, why) in undecodable {
+        features.unmodelled.push(format!("texture {index} (its image cannot be decoded: {why})"));
     }
     Ok(textures)
 }
 
-fn texture(path: &Path, doc: &gltf::Document, images: &[gltf::image::Data], index: usize) -> Result<Texture> {
+/// A glTF sampler's filter: its magFilter, else its minFilter without the mipmap part, else LINEAR.
+fn filter(s: &gltf::texture::Sampler) -> Filter {
+    use gltf::texture::{MagFilter, MinFilter};
+    match (s.mag_filter(), s.min_filter()) {
+        (Some(MagFilter::Nearest), _) => Filter::Nearest,
+        (Some(MagFilter::Linear), _) => Filter::Linear,
+        (None, Some(MinFilter::Nearest | MinFilter::NearestMipmapNearest | MinFilter::NearestMipmapLinear)) => {
+            Filter::Nearest
+        }
+        _ => Filter::Linear,
+    }
+}
+
+/// Texture `index` decoded, or (inner Err) why its image cannot be: a format the decoders do not
+/// read, or pixels in a layout textures do not have.
+fn texture(
+    path: &Path,
+    doc: &gltf::Document,
+    images: &[std::result::Result<gltf::image::Data, String>],
+    index: usize,
+) -> Result<std::result::Result<Texture, String>> {
     use gltf::image::Format;
     use gltf::texture::WrappingMode;
     let tex = doc.textures().nth(index).ok_or_else(|| Error::file(path, format!("texture {index} does not exist")))?;
-    let img = images
-        .get(tex.source().index())
-        .ok_or_else(|| Error::file(path, format!("texture {index}: image {} missing", tex.source().index())))?;
+    let img = match images.get(tex.source().index()) {
+        Some(Ok(img)) => img,
+        Some(Err(why)) => return Ok(Err(format!("image {}: {why}", tex.source().index()))),
+        None => return Err(Error::file(path, format!("texture {index}: image {} missing", tex.source().index()))),
+    };
     let wrap = |m: WrappingMode| match m {
         WrappingMode::ClampToEdge => Wrap::ClampToEdge,
         WrappingMode::MirroredRepeat => Wrap::MirroredRepeat,
@@ -257,14 +457,17 @@ fn texture(path: &Path, doc: &gltf::Document, images: &[gltf::image::Data], inde
         _ => None,
     };
     let what = |e| Error::file(path, format!("texture {index}: {e}"));
+    let f = filter(&tex.sampler());
     if let Some(c) = channels8 {
-        return Texture::from_rgba8(img.width, img.height, &img.pixels, c, ws, wt).map_err(what);
+        return Texture::from_rgba8(img.width, img.height, &img.pixels, c, ws, wt).map(|t| Ok(t.with_filter(f))).map_err(what);
     }
     if let Some(c) = channels16 {
         let words: Vec<u16> = img.pixels.chunks_exact(2).map(|b| u16::from_le_bytes([b[0], b[1]])).collect();
-        return Texture::from_rgba16(img.width, img.height, &words, c, ws, wt).map_err(what);
+        return Texture::from_rgba16(img.width, img.height, &words, c, ws, wt)
+            .map(|t| Ok(t.with_filter(f)))
+            .map_err(what);
     }
-    Err(Error::file(path, format!("texture {index}: pixel format {:?} is not supported", img.format)))
+    Ok(Err(format!("image {}: pixel format {:?} is not supported", tex.source().index(), img.format)))
 }
 
 /// What the walk over the node tree gathers.
@@ -276,6 +479,8 @@ struct Gathered {
     uses_default: bool,
     /// Zero-area triangles dropped.
     dropped: usize,
+    /// Normal-mapped primitives without TANGENT for which MikkTSpace failed.
+    tangents_failed: usize,
 }
 
 /// The file being read, and what every primitive needs of it.
@@ -482,19 +687,67 @@ impl Loader<'_> {
         let (indices, dropped) = self.triangles(&name, at, &positions)?;
         out.dropped += dropped;
         let normals = self.normals(&name, at, positions.len())?;
+        let mat = self.materials.get(material as usize);
+        let normal_map = mat.and_then(|m| m.normal_map);
+        let mut tangents = None;
         if let Some(label) = self.attribute(&name, gltf::Semantic::Tangents, (Dimensions::Vec4, &[DataType::F32]))? {
-            // Not used (no normal maps yet), but a non-finite one marks a corrupt file.
-            finite(self.path, &name, &label, self.reader(prim).read_tangents().into_iter().flatten())?;
+            // A non-finite one marks a corrupt file even where no normal map reads it.
+            let raw: Vec<[f32; 4]> = self.reader(prim).read_tangents().into_iter().flatten().collect();
+            finite(self.path, &name, &label, raw.iter().copied())?;
+            if normal_map.is_some() {
+                tangents = Some(self.tangents(&name, &label, at, raw, positions.len())?);
+            }
         }
-        let uv_set = self.materials.get(material as usize).and_then(|m| m.base_color_texture).map(|t| t.tex_coord);
-        let uvs = match uv_set {
-            Some(set) => Some(self.uvs(&name, set, positions.len())?),
-            None => None,
-        };
+        // Only the UV sets some texture reads are kept.
+        let sets = mat.map_or([false; 2], |m| {
+            let mut s = [false; 2];
+            for t in m.sampled_textures() {
+                if let Some(x) = s.get_mut(t.tex_coord as usize) {
+                    *x = true;
+                }
+            }
+            s
+        });
+        let mut uv = [None, None];
+        for (k, want) in sets.iter().enumerate() {
+            if *want {
+                uv[k] = Some(self.uvs(&name, k as u32, positions.len())?);
+            }
+        }
+        if let Some(t) = mat.into_iter().flat_map(|m| m.sampled_textures()).find(|t| t.tex_coord > 1) {
+            return Err(Error::file(
+                self.path,
+                format!("{name}: a texture reads TEXCOORD_{}; only TEXCOORD_0 and TEXCOORD_1 are supported", t.tex_coord),
+            ));
+        }
         if !indices.is_empty() {
-            out.meshes.push(Mesh { uvs, ..Mesh::new(positions, indices, normals, material) });
+            let [uvs, uvs1] = uv;
+            let mut mesh = Mesh { uvs, uvs1, tangents, ..Mesh::new(positions, indices, normals, material) };
+            if let (Some(nm), None) = (normal_map, &mesh.tangents) {
+                if !super::tangents::generate(&mut mesh, nm.texture.tex_coord) {
+                    out.tangents_failed += 1;
+                }
+            }
+            out.meshes.push(mesh);
         }
         Ok(())
+    }
+
+    /// TANGENT in world space: xyz through the node's matrix (normalised), w (the bitangent's
+    /// sign) negated by a mirroring transform, which reverses the frame's handedness.
+    fn tangents(&self, name: &PrimName, label: &str, at: &Placed, raw: Vec<[f32; 4]>, n: usize) -> Result<Vec<Vec4>> {
+        if raw.len() != n {
+            return Err(Error::file(self.path, format!("{name}: {label}: {} tangents for {n} positions", raw.len())));
+        }
+        let m = Mat3::from_mat4(at.world);
+        let sign = if m.determinant() < 0.0 { -1.0 } else { 1.0 };
+        Ok(raw
+            .into_iter()
+            .map(|t| {
+                let w = if t[3] < 0.0 { -sign } else { sign };
+                (m * Vec3::new(t[0], t[1], t[2])).normalize_or_zero().extend(w)
+            })
+            .collect())
     }
 
     /// A reader of the primitive's accessors over the file's buffers.

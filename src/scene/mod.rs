@@ -1,13 +1,15 @@
 //! What a render needs of a glTF file: world-space triangle meshes, materials, one camera, and the
-//! environment the file names. Nothing else is kept (UVs only where a material has a texture).
+//! environment the file names. Nothing else is kept: a UV set only where a texture reads it,
+//! tangents only where the material has a normal map.
 
 mod camera;
 mod gltf;
 pub mod procedural;
+pub mod tangents;
 
 use std::path::{Path, PathBuf};
 
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec4};
 
 pub use self::camera::Camera;
 use crate::bsdf::Material;
@@ -34,8 +36,13 @@ pub struct Mesh {
     pub indices: Vec<[u32; 3]>,
     /// Unit shading normals, one per vertex, when the file has them.
     pub normals: Option<Vec<Vec3>>,
-    /// Texture coordinates, kept only when the material samples a texture.
+    /// Texture coordinates `TEXCOORD_0`, kept only when a texture of the material reads them.
     pub uvs: Option<Vec<Vec2>>,
+    /// `TEXCOORD_1`, likewise.
+    pub uvs1: Option<Vec<Vec2>>,
+    /// World-space unit tangents (xyz) and bitangent signs (w = ±1, B = w·(N × T)), one per
+    /// vertex, kept only when the material has a normal map (from `TANGENT` or MikkTSpace).
+    pub tangents: Option<Vec<Vec4>>,
     /// Index into [`Scene::materials`].
     pub material: u32,
 }
@@ -43,7 +50,7 @@ pub struct Mesh {
 impl Mesh {
     /// A mesh; pads the positions' allocation for Embree (see [`Mesh::positions`]).
     pub fn new(positions: Vec<Vec3>, indices: Vec<[u32; 3]>, normals: Option<Vec<Vec3>>, material: u32) -> Self {
-        Mesh { positions: padded(positions), indices, normals, uvs: None, material }
+        Mesh { positions: padded(positions), indices, normals, uvs: None, uvs1: None, tangents: None, material }
     }
 
     /// The three corners of triangle `i`.
@@ -80,6 +87,32 @@ impl Mesh {
         Some(uv[i0 as usize] * w + uv[i1 as usize] * u + uv[i2 as usize] * v)
     }
 
+    /// The coordinates of UV set `set` (0 or 1) interpolated at (u, v); None where the mesh
+    /// does not keep that set.
+    #[inline]
+    pub fn uv_set_at(&self, set: u32, prim: usize, u: f32, v: f32) -> Option<Vec2> {
+        let uv = match set {
+            0 => self.uvs.as_ref()?,
+            1 => self.uvs1.as_ref()?,
+            _ => return None,
+        };
+        let [i0, i1, i2] = self.indices[prim];
+        let w = 1.0 - u - v;
+        Some(uv[i0 as usize] * w + uv[i1 as usize] * u + uv[i2 as usize] * v)
+    }
+
+    /// The tangents interpolated at (u, v) (not normalised) and the bitangent sign of the
+    /// triangle's first corner; None without tangents.
+    #[inline]
+    pub fn tangent_at(&self, prim: usize, u: f32, v: f32) -> Option<(Vec3, f32)> {
+        let t = self.tangents.as_ref()?;
+        let [i0, i1, i2] = self.indices[prim];
+        let w = 1.0 - u - v;
+        let (a, b, c) = (t[i0 as usize], t[i1 as usize], t[i2 as usize]);
+        let sign = if a.w < 0.0 { -1.0 } else { 1.0 };
+        Some((a.truncate() * w + b.truncate() * u + c.truncate() * v, sign))
+    }
+
     /// The positions for a backend that reads them in place, if their allocation still has the
     /// spare element of [`Mesh::new`] (a clone or a hand-built mesh may not).
     pub fn padded_positions(&self) -> Option<&[Vec3]> {
@@ -92,6 +125,8 @@ impl Mesh {
             + std::mem::size_of_val(self.indices.as_slice())
             + self.normals.as_ref().map_or(0, |n| std::mem::size_of_val(n.as_slice()))
             + self.uvs.as_ref().map_or(0, |n| std::mem::size_of_val(n.as_slice()))
+            + self.uvs1.as_ref().map_or(0, |n| std::mem::size_of_val(n.as_slice()))
+            + self.tangents.as_ref().map_or(0, |n| std::mem::size_of_val(n.as_slice()))
     }
 }
 
@@ -116,6 +151,15 @@ pub struct EnvironmentRef {
     pub rotate_deg: Option<f32>,
 }
 
+/// What a scene holds that embrace does not render, for warnings and `info`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Features {
+    /// glTF features the file uses that embrace does not model, each named once.
+    pub unmodelled: Vec<String>,
+    /// Things ignored by design, said once (e.g. occlusion textures).
+    pub notes: Vec<String>,
+}
+
 /// A loaded scene.
 #[derive(Debug)]
 pub struct Scene {
@@ -125,7 +169,7 @@ pub struct Scene {
     pub meshes: Vec<Mesh>,
     /// Materials; the last one is the glTF default material when any primitive lacks one.
     pub materials: Vec<Material>,
-    /// Base-colour textures the materials sample ([`crate::bsdf::TextureRef::index`]).
+    /// Textures the materials sample ([`crate::bsdf::TextureRef::index`]).
     pub textures: Vec<crate::bsdf::texture::Texture>,
     /// Cameras found in the default scene, in node order, as (node name, camera).
     pub cameras: Vec<(String, Camera)>,
@@ -135,6 +179,8 @@ pub struct Scene {
     pub environment: Option<EnvironmentRef>,
     /// Warnings met while loading (e.g. energy conservation), for the user.
     pub warnings: Vec<String>,
+    /// Unmodelled features and notes (also in `warnings` where they change the image).
+    pub features: Features,
 }
 
 impl Scene {
@@ -185,7 +231,7 @@ impl Scene {
         }
     }
 
-    /// Bytes of scene memory: vertex, index, normal and UV arrays plus materials.
+    /// Bytes of scene memory: vertex, index, normal, UV and tangent arrays, materials, textures.
     pub fn memory_bytes(&self) -> usize {
         self.meshes.iter().map(Mesh::memory_bytes).sum::<usize>()
             + self.meshes.len() * std::mem::size_of::<Mesh>()

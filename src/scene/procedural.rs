@@ -22,6 +22,60 @@ pub struct MeshData {
     pub indices: Vec<u32>,
     /// Index into [`SceneSpec::materials`].
     pub material: usize,
+    /// Optional `TEXCOORD_0`, one per vertex.
+    pub uvs: Option<Vec<[f32; 2]>>,
+    /// Optional `TEXCOORD_1`.
+    pub uvs1: Option<Vec<[f32; 2]>>,
+    /// Optional `TANGENT` (xyz, w = bitangent sign).
+    pub tangents: Option<Vec<[f32; 4]>>,
+}
+
+/// A texture to embed as a PNG: 8-bit RGBA pixels, row 0 at the top (glTF v = 0).
+#[derive(Clone, Debug)]
+pub struct TextureData {
+    /// Width in texels.
+    pub width: u32,
+    /// Height in texels.
+    pub height: u32,
+    /// `width·height·4` bytes.
+    pub rgba: Vec<u8>,
+    /// Sampler magFilter/minFilter NEAREST (else LINEAR).
+    pub nearest: bool,
+    /// The `texCoord` of the texture reference.
+    pub tex_coord: u32,
+    /// A `KHR_texture_transform` object for the reference.
+    pub transform: Option<Value>,
+}
+
+impl TextureData {
+    /// `width`×`height` texels from RGBA bytes.
+    pub fn new(width: u32, height: u32, rgba: Vec<u8>) -> Self {
+        TextureData { width, height, rgba, nearest: false, tex_coord: 0, transform: None }
+    }
+
+    /// A 1×1 texture of one RGBA code.
+    pub fn solid(rgba: [u8; 4]) -> Self {
+        TextureData::new(1, 1, rgba.to_vec())
+    }
+}
+
+/// A material's textures, emission and normal map (all optional).
+#[derive(Clone, Debug, Default)]
+pub struct Maps {
+    /// `baseColorTexture`.
+    pub base_color: Option<TextureData>,
+    /// `metallicRoughnessTexture`.
+    pub metallic_roughness: Option<TextureData>,
+    /// `normalTexture` and its scale.
+    pub normal: Option<(TextureData, f32)>,
+    /// `emissiveTexture`.
+    pub emissive: Option<TextureData>,
+    /// `occlusionTexture`.
+    pub occlusion: Option<TextureData>,
+    /// `emissiveFactor`.
+    pub emissive_factor: [f32; 3],
+    /// `KHR_materials_emissive_strength`.
+    pub emissive_strength: Option<f32>,
 }
 
 /// A material to write: plain pbrMetallicRoughness, or `extras.phong` when `phong` is set.
@@ -37,6 +91,8 @@ pub struct MaterialData {
     pub roughness: f32,
     /// `(diffuse, specular, exponent)` written as `extras.phong`.
     pub phong: Option<([f32; 3], [f32; 3], f32)>,
+    /// Textures and emission.
+    pub maps: Maps,
 }
 
 impl MaterialData {
@@ -48,7 +104,13 @@ impl MaterialData {
             metallic: 0.0,
             roughness: 1.0,
             phong: Some((diffuse, specular, exponent)),
+            maps: Maps::default(),
         }
+    }
+
+    /// A pbrMetallicRoughness material with these factors.
+    pub fn pbr(name: &str, base_color: [f32; 3], metallic: f32, roughness: f32) -> Self {
+        MaterialData { name: name.into(), base_color, metallic, roughness, phong: None, maps: Maps::default() }
     }
 }
 
@@ -100,7 +162,7 @@ pub fn uv_sphere(
             }
         }
     }
-    MeshData { positions, normals: with_normals.then_some(normals), indices, material }
+    MeshData { positions, normals: with_normals.then_some(normals), indices, material, ..Default::default() }
 }
 
 /// A square of side `2·half` in the plane y = `height`, facing +Y.
@@ -112,7 +174,18 @@ pub fn ground(center: Vec3, half: f32, material: usize) -> MeshData {
         [c.x + half, c.y, c.z + half],
         [c.x + half, c.y, c.z - half],
     ];
-    MeshData { positions, normals: Some(vec![[0.0, 1.0, 0.0]; 4]), indices: vec![0, 1, 2, 0, 2, 3], material }
+    MeshData {
+        positions,
+        normals: Some(vec![[0.0, 1.0, 0.0]; 4]),
+        indices: vec![0, 1, 2, 0, 2, 3],
+        material,
+        ..Default::default()
+    }
+}
+
+/// [`ground`] with `TEXCOORD_0`: u along +X, v along +Z, (0, 0) at the −X −Z corner.
+pub fn textured_ground(center: Vec3, half: f32, material: usize) -> MeshData {
+    MeshData { uvs: Some(vec![[0.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, 0.0]]), ..ground(center, half, material) }
 }
 
 /// A dense mesh with depth complexity: `count` spheres of `rings`·`segments`·2 triangles each,
@@ -155,7 +228,12 @@ pub fn to_gltf(spec: &SceneSpec) -> (Value, Vec<u8>) {
         }
         let off = bin.len();
         bin.extend_from_slice(bytes);
-        views.push(json!({"buffer": 0, "byteOffset": off, "byteLength": bytes.len(), "target": target}));
+        let mut view = json!({"buffer": 0, "byteOffset": off, "byteLength": bytes.len()});
+        // 0: an image's view, which has no target.
+        if target != 0 {
+            view["target"] = json!(target);
+        }
+        views.push(view);
         views.len() - 1
     };
     for (i, m) in spec.meshes.iter().enumerate() {
@@ -176,30 +254,86 @@ pub fn to_gltf(spec: &SceneSpec) -> (Value, Vec<u8>) {
             accessors.push(json!({"bufferView": v, "componentType": 5126, "count": n.len(), "type": "VEC3"}));
             attributes["NORMAL"] = json!(accessors.len() - 1);
         }
+        for (name, set) in [("TEXCOORD_0", &m.uvs), ("TEXCOORD_1", &m.uvs1)] {
+            if let Some(t) = set {
+                let b: Vec<u8> = t.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
+                let v = push_view(&mut bin, &b, 34962);
+                accessors.push(json!({"bufferView": v, "componentType": 5126, "count": t.len(), "type": "VEC2"}));
+                attributes[name] = json!(accessors.len() - 1);
+            }
+        }
+        if let Some(t) = &m.tangents {
+            let b: Vec<u8> = t.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
+            let v = push_view(&mut bin, &b, 34962);
+            accessors.push(json!({"bufferView": v, "componentType": 5126, "count": t.len(), "type": "VEC4"}));
+            attributes["TANGENT"] = json!(accessors.len() - 1);
+        }
         let ib: Vec<u8> = m.indices.iter().flat_map(|i| i.to_le_bytes()).collect();
         let v = push_view(&mut bin, &ib, 34963);
         accessors.push(json!({"bufferView": v, "componentType": 5125, "count": m.indices.len(), "type": "SCALAR"}));
         meshes.push(json!({"name": format!("mesh{i}"), "primitives": [{"attributes": attributes, "indices": accessors.len() - 1, "material": m.material, "mode": 4}]}));
         nodes.push(json!({"name": format!("mesh{i}"), "mesh": i}));
     }
+    let mut images = Vec::new();
+    let mut samplers = Vec::new();
+    let mut textures = Vec::new();
+    let mut used = Vec::new();
+    let mut texture_ref = |bin: &mut Vec<u8>, t: &TextureData, used: &mut Vec<&str>| {
+        let mut png = Vec::new();
+        let encoded = image::RgbaImage::from_raw(t.width, t.height, t.rgba.clone())
+            .map(|img| img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png));
+        assert!(matches!(encoded, Some(Ok(()))), "texture {}×{} needs {} RGBA bytes", t.width, t.height, t.width * t.height * 4);
+        let v = push_view(bin, &png, 0);
+        images.push(json!({"bufferView": v, "mimeType": "image/png"}));
+        let filter = if t.nearest { 9728 } else { 9729 };
+        samplers.push(json!({"magFilter": filter, "minFilter": filter}));
+        textures.push(json!({"source": images.len() - 1, "sampler": samplers.len() - 1}));
+        let mut r = json!({"index": textures.len() - 1, "texCoord": t.tex_coord});
+        if let Some(x) = &t.transform {
+            r["extensions"] = json!({"KHR_texture_transform": x});
+            used.push("KHR_texture_transform");
+        }
+        r
+    };
+    let mut materials = Vec::new();
+    for m in &spec.materials {
+        let mut v = json!({
+            "name": m.name,
+            "pbrMetallicRoughness": {"baseColorFactor": [m.base_color[0], m.base_color[1], m.base_color[2], 1.0],
+                "metallicFactor": m.metallic, "roughnessFactor": m.roughness}
+        });
+        if let Some((d, s, n)) = m.phong {
+            v["extras"] = json!({"phong": {"diffuse": d, "specular": s, "exponent": n}});
+        }
+        let x = &m.maps;
+        if let Some(t) = &x.base_color {
+            v["pbrMetallicRoughness"]["baseColorTexture"] = texture_ref(&mut bin, t, &mut used);
+        }
+        if let Some(t) = &x.metallic_roughness {
+            v["pbrMetallicRoughness"]["metallicRoughnessTexture"] = texture_ref(&mut bin, t, &mut used);
+        }
+        if let Some((t, scale)) = &x.normal {
+            v["normalTexture"] = texture_ref(&mut bin, t, &mut used);
+            v["normalTexture"]["scale"] = json!(scale);
+        }
+        if let Some(t) = &x.emissive {
+            v["emissiveTexture"] = texture_ref(&mut bin, t, &mut used);
+        }
+        if let Some(t) = &x.occlusion {
+            v["occlusionTexture"] = texture_ref(&mut bin, t, &mut used);
+        }
+        if x.emissive_factor != [0.0; 3] {
+            v["emissiveFactor"] = json!(x.emissive_factor);
+        }
+        if let Some(s) = x.emissive_strength {
+            v["extensions"] = json!({"KHR_materials_emissive_strength": {"emissiveStrength": s}});
+            used.push("KHR_materials_emissive_strength");
+        }
+        materials.push(v);
+    }
     while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
-    let materials: Vec<Value> = spec
-        .materials
-        .iter()
-        .map(|m| {
-            let mut v = json!({
-                "name": m.name,
-                "pbrMetallicRoughness": {"baseColorFactor": [m.base_color[0], m.base_color[1], m.base_color[2], 1.0],
-                    "metallicFactor": m.metallic, "roughnessFactor": m.roughness}
-            });
-            if let Some((d, s, n)) = m.phong {
-                v["extras"] = json!({"phong": {"diffuse": d, "specular": s, "exponent": n}});
-            }
-            v
-        })
-        .collect();
     let mut root = json!({
         "asset": {"version": "2.0", "generator": "embrace scene generator"},
         "scene": 0,
@@ -209,6 +343,16 @@ pub fn to_gltf(spec: &SceneSpec) -> (Value, Vec<u8>) {
         "materials": materials,
         "meshes": meshes,
     });
+    if !images.is_empty() {
+        root["images"] = Value::Array(images);
+        root["samplers"] = Value::Array(samplers);
+        root["textures"] = Value::Array(textures);
+    }
+    used.sort_unstable();
+    used.dedup();
+    if !used.is_empty() {
+        root["extensionsUsed"] = json!(used);
+    }
     if let Some((eye, target, yfov)) = spec.camera {
         let q = look_at_rotation(eye, target);
         nodes.push(json!({"name": "camera", "camera": 0, "translation": eye.to_array(), "rotation": q.to_array()}));

@@ -67,6 +67,7 @@ impl Paths<'_> {
             let u_rr = sampler.next_1d();
             let light = self.gather.light_sample(self.env, u_light);
             let Some(sh) = self.surfaces.at(&hit, ray.dir) else { break };
+            radiance += beta * sh.le;
             let wo = sh.frame.to_local(-ray.dir);
             if let Some(es) = light.filter(|_| defect != Defect::NoShadowRays) {
                 if let Some((shadow, l)) = self.direct(&sh, wo, &es) {
