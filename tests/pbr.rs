@@ -45,7 +45,13 @@ fn sky() -> Environment {
 /// Renders `scene` (its own camera) at `size`² with `spp` samples.
 fn render(scene: &Scene, env: &Environment, size: u32, spp: u32, strategy: Strategy) -> Film {
     let camera = scene.camera(None, 1.0).expect("camera");
-    let s = Settings { strategy, sampler: SamplerKind::Random, seed: 5, threads: 2, ..Settings::new(camera, size, size, spp) };
+    let s = Settings {
+        strategy,
+        sampler: SamplerKind::Random,
+        seed: 5,
+        threads: 2,
+        ..Settings::new(camera, size, size, spp)
+    };
     let acc = accel::build(scene, Backend::default()).expect("accel");
     Integrator::new(scene, acc.as_ref(), env, s).expect("integrator").render(&|_, _| {}).expect("render").film
 }
@@ -56,7 +62,12 @@ fn above() -> Option<(Vec3, Vec3, f32)> {
 }
 
 fn quad_scene(material: MaterialData) -> SceneSpec {
-    SceneSpec { meshes: vec![textured_ground(Vec3::ZERO, 1.0, 0)], materials: vec![material], camera: above(), environment: None }
+    SceneSpec {
+        meshes: vec![textured_ground(Vec3::ZERO, 1.0, 0)],
+        materials: vec![material],
+        camera: above(),
+        environment: None,
+    }
 }
 
 fn same_bits(a: &Film, b: &Film) -> bool {
@@ -74,12 +85,10 @@ fn a_metallic_roughness_texture_of_ones_is_its_factors_and_of_zero_metallic_a_di
     let dir = tempfile::tempdir().expect("tempdir");
     let env = sky();
     let plain = MaterialData::pbr("plain", [0.7, 0.5, 0.3], 0.6, 0.35);
+    // Nearest: a bilinear blend of four equal texels need not give the texel's exact bits.
+    let solid = |c: [u8; 4]| TextureData { nearest: true, ..TextureData::solid(c) };
     let with = |mr: [u8; 4], base: Option<[u8; 4]>| MaterialData {
-        maps: Maps {
-            metallic_roughness: Some(TextureData::solid(mr)),
-            base_color: base.map(TextureData::solid),
-            ..Maps::default()
-        },
+        maps: Maps { metallic_roughness: Some(solid(mr)), base_color: base.map(solid), ..Maps::default() },
         ..plain.clone()
     };
     let reference = render(&load(dir.path(), "plain.glb", &quad_scene(plain.clone())), &env, 24, 16, Strategy::Mis);
@@ -237,7 +246,13 @@ fn a_transformed_texture_is_the_texture_transformed_beforehand() {
     let pre = pattern(4, 8, |i, j| ((j + 1) % 4, 3 - i));
     let a = render(&load(dir.path(), "t.glb", &quad_scene(base_textured(transformed))), &env, 32, 4, Strategy::Bsdf);
     let b = render(&load(dir.path(), "p.glb", &quad_scene(base_textured(pre))), &env, 32, 4, Strategy::Bsdf);
-    let untransformed = render(&load(dir.path(), "u.glb", &quad_scene(base_textured(pattern(4, 4, |i, j| (i, j))))), &env, 32, 4, Strategy::Bsdf);
+    let untransformed = render(
+        &load(dir.path(), "u.glb", &quad_scene(base_textured(pattern(4, 4, |i, j| (i, j))))),
+        &env,
+        32,
+        4,
+        Strategy::Bsdf,
+    );
     assert!(worst_relative(&a, &untransformed) > 0.1, "the transform must show");
     // Samples that land within f32 rounding of a texel edge may pick the neighbour: allow a few.
     let differ = a.pixels.iter().zip(&b.pixels).filter(|(p, q)| (**p - **q).abs().max_element() > 1e-5).count();
@@ -267,7 +282,11 @@ fn info_lists_textures_by_kind_and_unmodelled_features() {
         maps: Maps {
             base_color: Some(TextureData::solid([200, 100, 50, 255])),
             occlusion: Some(TextureData::solid([255; 4])),
-            emissive: Some(TextureData { tex_coord: 0, transform: Some(json!({"scale": [2.0, 2.0]})), ..TextureData::solid([255; 4]) }),
+            emissive: Some(TextureData {
+                tex_coord: 0,
+                transform: Some(json!({"scale": [2.0, 2.0]})),
+                ..TextureData::solid([255; 4])
+            }),
             emissive_factor: [1.0, 0.5, 0.0],
             ..Maps::default()
         },
@@ -288,7 +307,10 @@ fn info_lists_textures_by_kind_and_unmodelled_features() {
     assert_eq!(v["materials"][0]["textures"][1]["transformed"], json!(true));
     assert_eq!(v["materials"][0]["textures"][2]["used"], json!(false));
     let unmodelled = v["unmodelled"].to_string();
-    assert!(unmodelled.contains("KHR_lights_punctual") && unmodelled.contains("KHR_materials_clearcoat"), "{unmodelled}");
+    assert!(
+        unmodelled.contains("KHR_lights_punctual") && unmodelled.contains("KHR_materials_clearcoat"),
+        "{unmodelled}"
+    );
     assert!(!unmodelled.contains("KHR_texture_transform"), "{unmodelled}");
     assert!(v["notes"].to_string().contains("occlusionTexture"));
     // An unknown required extension is still refused, naming it.

@@ -470,7 +470,15 @@ mod tests {
         // Built by hand, not by Mesh::new: the allocation ends at the last vertex.
         let mut positions = vec![Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(0.0, 1.0, 0.0)];
         positions.shrink_to_fit();
-        let mesh = Mesh { positions, indices: vec![[0, 1, 2]], normals: None, uvs: None, material: 0 };
+        let mesh = Mesh {
+            positions,
+            indices: vec![[0, 1, 2]],
+            normals: None,
+            uvs: None,
+            uvs1: None,
+            tangents: None,
+            material: 0,
+        };
         assert!(mesh.padded_positions().is_none());
         assert!(Mesh::new(mesh.positions.clone(), vec![[0, 1, 2]], None, 0).padded_positions().is_some());
         let scene = Scene {

@@ -481,7 +481,8 @@ mod tests {
         assert_eq!(n.sample(Vec2::new(1.25, 0.5)), t.texel(0, 0));
         // Bilinear blends them at the boundary.
         assert!(close(t.sample(Vec2::new(0.5, 0.5)), (t.texel(0, 0) + t.texel(1, 0)) * 0.5));
-        let g = Texture::from_rgba16(1, 1, &[65535], 1, Wrap::Repeat, Wrap::Repeat).unwrap().in_space(ColorSpace::Linear);
+        let g =
+            Texture::from_rgba16(1, 1, &[65535], 1, Wrap::Repeat, Wrap::Repeat).unwrap().in_space(ColorSpace::Linear);
         assert_eq!(g.texel(0, 0), Rgb::ONE);
         assert_eq!(g.alpha(0, 0), 1.0);
     }

@@ -28,8 +28,8 @@ use serde::Deserialize;
 use super::{Camera, EnvironmentRef, Mesh, Scene, MAX_COORDINATE};
 use crate::bsdf::texture::{ColorSpace, Filter, Texture, Wrap};
 use crate::bsdf::{Material, NormalMap, TextureRef, UvTransform};
-use crate::Rgb;
 use crate::error::{catch_input, Error, Result};
+use crate::Rgb;
 
 /// The extensions embrace models: a file may require these; any other it requires is refused
 /// rather than rendered wrongly, and any other it uses is named in a warning.
@@ -106,9 +106,9 @@ fn load_checked(path: &Path) -> Result<Scene> {
     }
     let textures = textures(path, &doc, &images, &mut materials, &mut warnings, &mut features)?;
     if materials.iter().any(|m| m.occlusion_texture.is_some()) {
-        features.notes.push(
-            "occlusionTexture is ignored by design: a path tracer computes occlusion itself".to_string(),
-        );
+        features
+            .notes
+            .push("occlusionTexture is ignored by design: a path tracer computes occlusion itself".to_string());
     }
     if !features.unmodelled.is_empty() {
         warnings.push(format!(
@@ -218,10 +218,15 @@ fn material(path: &Path, name: &str, m: &gltf::Material) -> Result<(Material, Op
             .map_err(|e| Error::file(path, e))?,
     };
     let what = |kind: &str, e: String| Error::file(path, format!("material \"{name}\": {kind}: {e}"));
-    mat.base_color_texture = pbr.base_color_texture().map(|i| info_ref(&i)).transpose().map_err(|e| what("baseColorTexture", e))?;
-    mat.metallic_roughness_texture =
-        pbr.metallic_roughness_texture().map(|i| info_ref(&i)).transpose().map_err(|e| what("metallicRoughnessTexture", e))?;
-    mat.emissive_texture = m.emissive_texture().map(|i| info_ref(&i)).transpose().map_err(|e| what("emissiveTexture", e))?;
+    mat.base_color_texture =
+        pbr.base_color_texture().map(|i| info_ref(&i)).transpose().map_err(|e| what("baseColorTexture", e))?;
+    mat.metallic_roughness_texture = pbr
+        .metallic_roughness_texture()
+        .map(|i| info_ref(&i))
+        .transpose()
+        .map_err(|e| what("metallicRoughnessTexture", e))?;
+    mat.emissive_texture =
+        m.emissive_texture().map(|i| info_ref(&i)).transpose().map_err(|e| what("emissiveTexture", e))?;
     if let Some(n) = m.normal_texture() {
         let texture = raw_ref(n.texture().index(), n.tex_coord(), n.extension_value("KHR_texture_transform"))
             .map_err(|e| what("normalTexture", e))?;
@@ -271,7 +276,8 @@ struct RawTransform {
 /// A texture reference with its transform; the transform's `texCoord` overrides the set.
 fn make_ref(index: usize, tex_coord: u32, t: Option<RawTransform>) -> std::result::Result<TextureRef, String> {
     let Some(t) = t else { return Ok(TextureRef::new(index, tex_coord)) };
-    let (offset, rotation, scale) = (t.offset.unwrap_or([0.0; 2]), t.rotation.unwrap_or(0.0), t.scale.unwrap_or([1.0; 2]));
+    let (offset, rotation, scale) =
+        (t.offset.unwrap_or([0.0; 2]), t.rotation.unwrap_or(0.0), t.scale.unwrap_or([1.0; 2]));
     if !(offset.iter().chain(&scale).all(|x| x.is_finite()) && rotation.is_finite()) {
         return Err(format!(
             "KHR_texture_transform offset {offset:?}, rotation {rotation}, scale {scale:?} must be finite"
@@ -306,11 +312,8 @@ fn raw_ref(index: usize, tex_coord: u32, ext: Option<&serde_json::Value>) -> std
 
 /// The glTF features the file uses that embrace does not model, each named once.
 fn unmodelled(doc: &gltf::Document) -> Vec<String> {
-    let mut out: Vec<String> = doc
-        .extensions_used()
-        .filter(|e| !MODELLED_EXTENSIONS.contains(e))
-        .map(|e| format!("extension {e}"))
-        .collect();
+    let mut out: Vec<String> =
+        doc.extensions_used().filter(|e| !MODELLED_EXTENSIONS.contains(e)).map(|e| format!("extension {e}")).collect();
     let morphs = doc.meshes().flat_map(|m| m.primitives()).filter(|p| p.morph_targets().next().is_some()).count();
     if morphs > 0 {
         out.push(format!("morph targets ({morphs} primitive(s); the base mesh is rendered)"));
@@ -459,7 +462,9 @@ fn texture(
     let what = |e| Error::file(path, format!("texture {index}: {e}"));
     let f = filter(&tex.sampler());
     if let Some(c) = channels8 {
-        return Texture::from_rgba8(img.width, img.height, &img.pixels, c, ws, wt).map(|t| Ok(t.with_filter(f))).map_err(what);
+        return Texture::from_rgba8(img.width, img.height, &img.pixels, c, ws, wt)
+            .map(|t| Ok(t.with_filter(f)))
+            .map_err(what);
     }
     if let Some(c) = channels16 {
         let words: Vec<u16> = img.pixels.chunks_exact(2).map(|b| u16::from_le_bytes([b[0], b[1]])).collect();
@@ -717,7 +722,10 @@ impl Loader<'_> {
         if let Some(t) = mat.into_iter().flat_map(|m| m.sampled_textures()).find(|t| t.tex_coord > 1) {
             return Err(Error::file(
                 self.path,
-                format!("{name}: a texture reads TEXCOORD_{}; only TEXCOORD_0 and TEXCOORD_1 are supported", t.tex_coord),
+                format!(
+                    "{name}: a texture reads TEXCOORD_{}; only TEXCOORD_0 and TEXCOORD_1 are supported",
+                    t.tex_coord
+                ),
             ));
         }
         if !indices.is_empty() {

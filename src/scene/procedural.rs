@@ -282,7 +282,13 @@ pub fn to_gltf(spec: &SceneSpec) -> (Value, Vec<u8>) {
         let mut png = Vec::new();
         let encoded = image::RgbaImage::from_raw(t.width, t.height, t.rgba.clone())
             .map(|img| img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png));
-        assert!(matches!(encoded, Some(Ok(()))), "texture {}×{} needs {} RGBA bytes", t.width, t.height, t.width * t.height * 4);
+        assert!(
+            matches!(encoded, Some(Ok(()))),
+            "texture {}×{} needs {} RGBA bytes",
+            t.width,
+            t.height,
+            t.width * t.height * 4
+        );
         let v = push_view(bin, &png, 0);
         images.push(json!({"bufferView": v, "mimeType": "image/png"}));
         let filter = if t.nearest { 9728 } else { 9729 };

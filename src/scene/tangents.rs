@@ -121,7 +121,12 @@ mod tests {
     /// A unit quad in the z = 0 plane facing +Z, u along +X and v along −Y (glTF's v runs down
     /// the image), as two triangles.
     fn quad() -> Mesh {
-        let p = vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0), Vec3::new(1.0, 1.0, 0.0), Vec3::new(0.0, 1.0, 0.0)];
+        let p = vec![
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ];
         let mut m = Mesh::new(p, vec![[0, 1, 2], [0, 2, 3]], Some(vec![Vec3::Z; 4]), 0);
         m.uvs = Some(vec![Vec2::new(0.0, 1.0), Vec2::new(1.0, 1.0), Vec2::new(1.0, 0.0), Vec2::new(0.0, 0.0)]);
         m
