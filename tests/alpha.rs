@@ -32,7 +32,15 @@ const CELLS: u32 = 4;
 /// A quad [−1, 1]² in the plane z = 0 facing +Z, uv (0, 0) at its top-left corner (−1, 1).
 fn quad(material: usize) -> (MeshData, Vec<[f32; 2]>) {
     let positions = vec![[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]];
-    let mesh = MeshData { positions, normals: None, indices: vec![0, 1, 2, 0, 2, 3], material };
+    let mesh = MeshData {
+        positions,
+        normals: None,
+        indices: vec![0, 1, 2, 0, 2, 3],
+        material,
+        uvs: None,
+        uvs1: None,
+        tangents: None,
+    };
     (mesh, vec![[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]])
 }
 

@@ -12,6 +12,7 @@ use std::process::Command;
 
 use embrace::auto::{self, Choice};
 use embrace::choice::Pick;
+use embrace::env::Filter;
 use embrace::integrator::{Budget, Strategy};
 use embrace::job::{EnvironmentOptions, ImageOptions, MethodOptions, RenderJob, RenderOptions};
 use embrace::scene::procedural::{ground, write_glb, write_latlong_hdr, MaterialData, SceneSpec};
@@ -70,11 +71,16 @@ fn near_mirror(dir: &Path) -> [String; 2] {
 }
 
 fn choose(files: &[String; 2], budget: Budget) -> Choice {
+    choose_filtered(files, budget, Filter::default())
+}
+
+/// [`choose`] with the map looked up by `filter`.
+fn choose_filtered(files: &[String; 2], budget: Budget, filter: Filter) -> Choice {
     let render = RenderOptions {
         method: MethodOptions { strategy: Pick::Auto, sampler: Pick::Auto, ..Default::default() },
         ..Default::default()
     };
-    let env = EnvironmentOptions { env: Some(files[1].clone().into()), ..Default::default() };
+    let env = EnvironmentOptions { env: Some(files[1].clone().into()), filter, ..Default::default() };
     let job = RenderJob::load(Path::new(&files[0]), &ImageOptions::new(64, 64), &env, &render, budget).expect("job");
     let acc = job.accel().expect("accel");
     let c = auto::choose(&job, acc.as_ref(), &job.settings, job.auto, budget).expect("pilots");
@@ -106,8 +112,9 @@ fn auto_never_picks_a_failing_method_on_the_stability_cases() {
         // The guard itself: one texel of a 1024×512 map, which bsdf's pilot misses at every
         // budget (its pilot images see the 0.02 sky alone, with no variance: a diffuse plane
         // under a constant sky, cosine-sampled). On variance alone it would win; the guard
-        // must refuse it. (Without the guard this fails: bsdf is chosen.)
-        let dot = choose(&small_sun(dir.path(), 4), budget);
+        // must refuse it. (Without the guard this fails: bsdf is chosen.) Looked up `nearest`, so
+        // that the sun is one texel wide: bilinear spreads it over 3×3 texels, which the pilot hits.
+        let dot = choose_filtered(&small_sun(dir.path(), 4), budget, Filter::Nearest);
         let bsdf = dot.pilots.iter().find(|p| p.strategy == Strategy::Bsdf).expect("bsdf pilot");
         let mis = &dot.pilots[0];
         assert_eq!(mis.strategy, Strategy::Mis);

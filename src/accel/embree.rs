@@ -515,7 +515,15 @@ mod tests {
         // Built by hand, not by Mesh::new: the allocation ends at the last vertex.
         let mut positions = vec![Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(0.0, 1.0, 0.0)];
         positions.shrink_to_fit();
-        let mesh = Mesh { positions, indices: vec![[0, 1, 2]], normals: None, uvs: None, material: 0 };
+        let mesh = Mesh {
+            positions,
+            indices: vec![[0, 1, 2]],
+            normals: None,
+            uvs: None,
+            uvs1: None,
+            tangents: None,
+            material: 0,
+        };
         assert!(mesh.padded_positions().is_none());
         assert!(Mesh::new(mesh.positions.clone(), vec![[0, 1, 2]], None, 0).padded_positions().is_some());
         let scene = Scene {
@@ -524,6 +532,7 @@ mod tests {
             materials: Vec::new(),
             textures: Vec::new(),
             cutouts: Vec::new(),
+            features: Default::default(),
             cameras: Vec::new(),
             bounds: (Vec3::splat(-1.0), Vec3::ONE),
             environment: None,

@@ -655,6 +655,7 @@ mod tests {
             materials: Vec::new(),
             textures: Vec::new(),
             cutouts: Vec::new(),
+            features: Default::default(),
             cameras: Vec::new(),
             bounds: (Vec3::ZERO, Vec3::splat(scale)),
             environment: None,

@@ -6,13 +6,13 @@
 //! is made here, from barycentrics the backends compute with the shared triangle test, so that
 //! both backends cut out exactly the same points; `accel` only asks [`Scene::cut_out`].
 //!
-//! Cost: an opaque material has no [`Cutout`] and its textures keep no alpha, so opaque scenes
-//! hold and trace exactly what they did before.
+//! Cost: an opaque material has no [`Cutout`], so opaque scenes trace exactly as before; a masked
+//! one reads the alpha its base colour texture already holds, so cut-outs add no texture memory.
 
 use std::path::Path;
 
 use super::{Mesh, Scene};
-use crate::bsdf::Texture;
+use crate::bsdf::{Texture, TextureRef};
 use crate::error::{Error, Result};
 
 /// glTF's default `alphaCutoff`, and the cutoff `BLEND` materials are given.
@@ -25,33 +25,29 @@ pub struct Cutout {
     pub cutoff: f32,
     /// baseColorFactor's alpha.
     pub factor: f32,
-    /// The base-colour texture's alpha channel, replicated into grey texels (a/255 or a/65535,
-    /// linear: glTF alpha is not sRGB-encoded) and sampled exactly as the base colour is; None
-    /// when the material has no base-colour texture (alpha = factor everywhere).
-    pub alpha: Option<Texture>,
+    /// The base-colour texture, whose alpha (code/max, linear: glTF alpha is not sRGB-encoded) is
+    /// read with the base colour's UV set, transform and filter; None when the material has no
+    /// base-colour texture (alpha = factor everywhere).
+    pub alpha: Option<TextureRef>,
 }
 
 impl Cutout {
-    /// Alpha at barycentrics (u, v) of triangle `prim` of `mesh`: factor × texture alpha there.
+    /// Alpha at barycentrics (u, v) of triangle `prim` of `mesh`: factor × texture alpha there,
+    /// the texture looked up as shading looks up the base colour (`integrator::shading`).
     #[inline]
-    pub fn alpha_at(&self, mesh: &Mesh, prim: usize, u: f32, v: f32) -> f32 {
-        let Some(tex) = &self.alpha else { return self.factor };
-        // The seam with the base colour: the same UV set and the same lookup as it uses.
-        match mesh.uv_at(prim, u, v) {
-            Some(uv) => self.factor * tex.sample_bilinear(uv).x,
+    pub fn alpha_at(&self, textures: &[Texture], mesh: &Mesh, prim: usize, u: f32, v: f32) -> f32 {
+        let Some(t) = self.alpha else { return self.factor };
+        let Some(tex) = textures.get(t.index) else { return self.factor };
+        match mesh.uv_set_at(t.tex_coord, prim, u, v) {
+            Some(uv) => self.factor * tex.sample_alpha(t.uv(uv)),
             None => self.factor,
         }
     }
 
     /// Whether the point at (u, v) of triangle `prim` of `mesh` is cut out: alpha < cutoff.
     #[inline]
-    pub fn cuts(&self, mesh: &Mesh, prim: usize, u: f32, v: f32) -> bool {
-        self.alpha_at(mesh, prim, u, v) < self.cutoff
-    }
-
-    /// Bytes held by the alpha texture.
-    pub fn memory_bytes(&self) -> usize {
-        self.alpha.as_ref().map_or(0, Texture::memory_bytes)
+    pub fn cuts(&self, textures: &[Texture], mesh: &Mesh, prim: usize, u: f32, v: f32) -> bool {
+        self.alpha_at(textures, mesh, prim, u, v) < self.cutoff
     }
 }
 
@@ -128,7 +124,7 @@ impl Scene {
     #[inline]
     pub fn cut_out(&self, geom: u32, prim: u32, u: f32, v: f32) -> bool {
         match self.cutout(geom) {
-            Some(c) => c.cuts(&self.meshes[geom as usize], prim as usize, u, v),
+            Some(c) => c.cuts(&self.textures, &self.meshes[geom as usize], prim as usize, u, v),
             None => false,
         }
     }
@@ -151,22 +147,23 @@ mod tests {
     #[test]
     fn alpha_is_factor_times_texture_against_the_cutoff() {
         // 2×1 texels: alpha 0 (left half) and 255 (right half), nearest at texel centres.
-        let tex = Texture::alpha_from_rgba8(2, 1, &[9, 9, 9, 0, 9, 9, 9, 255], 4, Wrap::Repeat, Wrap::Repeat).unwrap();
+        let tex = Texture::from_rgba8(2, 1, &[9, 9, 9, 0, 9, 9, 9, 255], 4, Wrap::Repeat, Wrap::Repeat).unwrap();
+        let textures = [tex];
         let mesh = quad();
-        let c = Cutout { cutoff: 0.5, factor: 0.8, alpha: Some(tex) };
+        let c = Cutout { cutoff: 0.5, factor: 0.8, alpha: Some(TextureRef::new(0, 0)) };
         // Triangle 0 (v0, v1, v2): uv = u·(1, 0) + v·(1, 1), exact in f32 for these (u, v).
         // (0.125, 0.125) → uv (0.25, 0.125), the left texel's centre column: alpha 0.
-        assert_eq!(c.alpha_at(&mesh, 0, 0.125, 0.125), 0.0);
-        assert!(c.cuts(&mesh, 0, 0.125, 0.125));
+        assert_eq!(c.alpha_at(&textures, &mesh, 0, 0.125, 0.125), 0.0);
+        assert!(c.cuts(&textures, &mesh, 0, 0.125, 0.125));
         // (0.5, 0.25) → uv (0.75, 0.25), the right texel's: alpha 0.8 × 1 ≥ 0.5.
-        assert_eq!(c.alpha_at(&mesh, 0, 0.5, 0.25), 0.8);
-        assert!(!c.cuts(&mesh, 0, 0.5, 0.25));
+        assert_eq!(c.alpha_at(&textures, &mesh, 0, 0.5, 0.25), 0.8);
+        assert!(!c.cuts(&textures, &mesh, 0, 0.5, 0.25));
         // Without a texture: factor alone, against the cutoff (strictly below cuts).
         let flat = |factor, cutoff| Cutout { cutoff, factor, alpha: None };
-        assert!(!flat(0.3, 0.2).cuts(&mesh, 1, 0.3, 0.3), "0.3 ≥ 0.2 is kept");
-        assert!(flat(0.3, 0.5).cuts(&mesh, 1, 0.3, 0.3), "0.3 < 0.5 is cut");
-        assert!(!flat(0.5, 0.5).cuts(&mesh, 1, 0.3, 0.3), "alpha = cutoff is kept");
-        assert!(!flat(0.0, 0.0).cuts(&mesh, 1, 0.3, 0.3), "cutoff 0 keeps everything");
+        assert!(!flat(0.3, 0.2).cuts(&textures, &mesh, 1, 0.3, 0.3), "0.3 ≥ 0.2 is kept");
+        assert!(flat(0.3, 0.5).cuts(&textures, &mesh, 1, 0.3, 0.3), "0.3 < 0.5 is cut");
+        assert!(!flat(0.5, 0.5).cuts(&textures, &mesh, 1, 0.3, 0.3), "alpha = cutoff is kept");
+        assert!(!flat(0.0, 0.0).cuts(&textures, &mesh, 1, 0.3, 0.3), "cutoff 0 keeps everything");
     }
 
     #[test]
