@@ -276,6 +276,20 @@ fn texcoord_1_is_texcoord_0_moved() {
 }
 
 #[test]
+fn a_texture_on_texcoord_2_is_dropped_with_a_warning_not_refused() {
+    // SPEC section 4: a feature embrace does not model is named in a warning, not an error.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let env = Environment::uniform(Rgb::ONE);
+    let plain = quad_scene(MaterialData::phong("tex", [0.9; 3], [0.0; 3], 0.0));
+    let high = quad_scene(base_textured(TextureData { tex_coord: 2, ..pattern(4, 4, |i, j| (i, j)) }));
+    let s = load(dir.path(), "high.glb", &high);
+    assert!(s.materials[0].base_color_texture.is_none(), "the texture on TEXCOORD_2 is dropped");
+    assert!(s.features.unmodelled.iter().any(|f| f.contains("TEXCOORD_2")), "{:?}", s.features.unmodelled);
+    let a = render(&load(dir.path(), "plain.glb", &plain), &env, 24, 4, Strategy::Bsdf);
+    assert!(same_bits(&a, &render(&s, &env, 24, 4, Strategy::Bsdf)), "renders as the untextured factors");
+}
+
+#[test]
 fn info_lists_textures_by_kind_and_unmodelled_features() {
     let dir = tempfile::tempdir().expect("tempdir");
     let spec = quad_scene(MaterialData {

@@ -321,6 +321,27 @@ impl Material {
         .flatten()
     }
 
+    /// Drops the textures that read a UV set above TEXCOORD_1, which embrace does not model;
+    /// returns how many it dropped (the material renders with its factors there).
+    pub fn drop_textures_above_texcoord_1(&mut self) -> usize {
+        let mut dropped = 0;
+        let mut keep = |t: &mut Option<TextureRef>| {
+            if t.is_some_and(|t| t.tex_coord > 1) {
+                *t = None;
+                dropped += 1;
+            }
+        };
+        keep(&mut self.base_color_texture);
+        keep(&mut self.metallic_roughness_texture);
+        keep(&mut self.emissive_texture);
+        keep(&mut self.occlusion_texture);
+        if self.normal_map.is_some_and(|n| n.texture.tex_coord > 1) {
+            self.normal_map = None;
+            dropped += 1;
+        }
+        dropped
+    }
+
     /// Whether the BRDF varies over the surface (a texture feeds its mapping).
     pub fn brdf_textured(&self) -> bool {
         self.base_color_texture.is_some() || (self.pbr.is_some() && self.metallic_roughness_texture.is_some())

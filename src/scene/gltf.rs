@@ -81,6 +81,12 @@ fn load_checked(path: &Path) -> Result<Scene> {
     let mut warnings = Vec::new();
     let mut materials = materials(path, &doc, &mut warnings)?;
     let mut features = super::Features { unmodelled: unmodelled(&doc), notes: Vec::new() };
+    let high_uv_sets: usize = materials.iter_mut().map(Material::drop_textures_above_texcoord_1).sum();
+    if high_uv_sets > 0 {
+        features
+            .unmodelled
+            .push(format!("textures reading TEXCOORD_2 or above ({high_uv_sets}; rendered without them)"));
+    }
     let gscene =
         doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| Error::file(path, "has no scene"))?;
     let loader = Loader { path, buffers: &buffers, materials: &materials };
@@ -755,15 +761,6 @@ impl Loader<'_> {
             if *want {
                 uv[k] = Some(self.uvs(&name, k as u32, positions.len())?);
             }
-        }
-        if let Some(t) = mat.into_iter().flat_map(|m| m.sampled_textures()).find(|t| t.tex_coord > 1) {
-            return Err(Error::file(
-                self.path,
-                format!(
-                    "{name}: a texture reads TEXCOORD_{}; only TEXCOORD_0 and TEXCOORD_1 are supported",
-                    t.tex_coord
-                ),
-            ));
         }
         if !indices.is_empty() {
             let [uvs, uvs1] = uv;
