@@ -30,14 +30,15 @@
 //! light, and its candidates are not paired, so it has no guard.)
 //!
 //! Cost: with both choices left open, the strategy is chosen first (bsdf, env, mis with sobol),
-//! then the sampler for it (sobol, halton, random, stratified, nrooks; another than sobol must
-//! score [`SAMPLER_MARGIN`] times better): 7 candidates, 14 pilot images. Budgets and pilots are
+//! then the sampler for it (sobol, random, stratified, nrooks; another than sobol must score
+//! [`SAMPLER_MARGIN`] times better; halton is not a candidate, see [`SAMPLERS`]): 6 candidates,
+//! 12 pilot images. Budgets and pilots are
 //! counted in the same ray cost: a first 1-spp probe of the robust candidate gives the cost of a
 //! pixel-sample, hence that of an `--spp N` render; a `--time T` budget is T × [`NOMINAL_RATE`]
 //! (a fixed rate, not this machine's: the choice must not depend on timing). The pilots are
 //! sized to take about [`PILOT_SHARE`] of the budget's cost; every pilot image takes
 //! [`PILOT_SPP`] samples per pixel over at least [`MIN_PILOT_PIXELS`] pixels (fewer make the
-//! variance and the guard's mean too rough). A budget too small for all 7 candidates at that
+//! variance and the guard's mean too rough). A budget too small for all 6 candidates at that
 //! size keeps to the strategy stage (sobol stays the sampler); a budget in which even the 3
 //! strategy candidates at that size would cost more than [`MAX_PILOT_SHARE`] of it skips the
 //! pilots and renders mis/sobol (the robust default): such a render is over before a choice
@@ -115,10 +116,19 @@ pub const MIN_PILOT_PIXELS: u64 = 256;
 /// is disqualified.
 pub const GUARD_SIGMAS: f64 = 4.0;
 
-/// In the sampler stage another sampler must beat sobol's score by this factor: a 16-spp pilot
-/// understates quasi-Monte Carlo's advantage, which grows with the sample count (sobol's error
-/// falls faster than 1/n), and pilot timings of a few milliseconds wobble by tens of percent.
-pub const SAMPLER_MARGIN: f64 = 1.5;
+/// In the sampler stage another sampler must beat sobol's score by this factor. A pilot is
+/// biased against sobol twice over: its 16 samples are stratified's best case (one complete
+/// set of 16 strata; a render beyond adds independent sets, at 1/n, where sobol's error falls
+/// faster), and its pixels, 6–7× wider than the final image's at 160×120, carry much more
+/// variance across the pixel's footprint, which 16 strata remove best. On sphere_ground under
+/// `--time 2` mis/stratified's pilot scored 1.77× better than mis/sobol's (rel MSE 0.0044 ±
+/// 0.0004 against 0.0078 ± 0.0009: no noise), yet at full size and equal time it was 2.4×
+/// worse (docs/compare-auto/sphere_ground: 6.3e-4 against 2.66e-4 at 2 s), and with a margin
+/// of 1.5 auto chose it. In the five scenes of scripts/compare-auto.sh no other sampler beats
+/// sobol at equal time from 0.05 s on; at 1.5 stratified or nrooks also won pilots at
+/// `--spp 64` and `--time 4` (by 1.3–1.4×). 3 keeps a choice for a scene whose pilots show
+/// a decisive gain.
+pub const SAMPLER_MARGIN: f64 = 3.0;
 
 /// Most pixels of the probe that prices a pixel-sample (its cost is counted, not timed, so a
 /// small one is as good and keeps large renders' probes cheap).
@@ -127,10 +137,13 @@ const PROBE_PIXELS: u64 = 4096;
 /// Seeds of the two pilot images: far from the seeds of ordinary renders.
 const PILOT_SEEDS: [u64; 2] = [0x7069_6c6f_7400_0001, 0x7069_6c6f_7400_0002];
 
-/// The strategies and samplers a pilot compares.
+/// The strategies a pilot compares.
 const STRATEGIES: [Strategy; 3] = [Strategy::Mis, Strategy::Bsdf, Strategy::Env];
-const SAMPLERS: [SamplerKind; 5] =
-    [SamplerKind::Sobol, SamplerKind::Halton, SamplerKind::Random, SamplerKind::Stratified, SamplerKind::NRooks];
+/// The samplers a pilot compares. Not halton: at 3.5× sobol's cost a sample it would need a
+/// pilot error 10× below sobol's ([`SAMPLER_MARGIN`] × its cost) to be chosen, and it is worse
+/// than sobol at equal samples in every scene of scripts/compare-auto.sh; its pilots took 36 %
+/// of all pilots' cost (3.5 of 9.65 units of a strategy pilot), which the others now share.
+const SAMPLERS: [SamplerKind; 4] = [SamplerKind::Sobol, SamplerKind::Random, SamplerKind::Stratified, SamplerKind::NRooks];
 
 /// One candidate's pilot figures.
 #[derive(Clone, Debug, PartialEq)]

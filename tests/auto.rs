@@ -15,7 +15,8 @@ use embrace::choice::Pick;
 use embrace::env::Filter;
 use embrace::integrator::{Budget, Strategy};
 use embrace::job::{EnvironmentOptions, ImageOptions, MethodOptions, RenderJob, RenderOptions};
-use embrace::scene::procedural::{ground, write_glb, write_latlong_hdr, MaterialData, SceneSpec};
+use embrace::sampling::SamplerKind;
+use embrace::scene::procedural::{ground, uv_sphere, write_glb, write_latlong_hdr, MaterialData, SceneSpec};
 use glam::Vec3;
 
 /// A plane of `material` (half-side `half`) seen from `eye`, under the map `f`, written to `dir`.
@@ -76,12 +77,18 @@ fn choose(files: &[String; 2], budget: Budget) -> Choice {
 
 /// [`choose`] with the map looked up by `filter`.
 fn choose_filtered(files: &[String; 2], budget: Budget, filter: Filter) -> Choice {
+    choose_sized(files, budget, filter, (64, 64))
+}
+
+/// [`choose_filtered`] for an image of `width`×`height`.
+fn choose_sized(files: &[String; 2], budget: Budget, filter: Filter, (width, height): (u32, u32)) -> Choice {
     let render = RenderOptions {
         method: MethodOptions { strategy: Pick::Auto, sampler: Pick::Auto, ..Default::default() },
         ..Default::default()
     };
     let env = EnvironmentOptions { env: Some(files[1].clone().into()), filter, ..Default::default() };
-    let job = RenderJob::load(Path::new(&files[0]), &ImageOptions::new(64, 64), &env, &render, budget).expect("job");
+    let job =
+        RenderJob::load(Path::new(&files[0]), &ImageOptions::new(width, height), &env, &render, budget).expect("job");
     let acc = job.accel().expect("accel");
     let c = auto::choose(&job, acc.as_ref(), &job.settings, job.auto, budget).expect("pilots");
     for p in &c.pilots {
@@ -148,9 +155,46 @@ fn auto_never_picks_a_failing_method_on_the_stability_cases() {
             env.score > mirror.pilots[0].score || env.disqualified.is_some(),
             "near mirror: env looked best: {env:?}"
         );
-        let stages = if budget == Budget::Spp(256) { [7, 7] } else { [3, 7] };
-        assert!(stages.contains(&sun.pilots.len()), "3 strategies, then (budget permitting) 4 more samplers");
+        let stages = if budget == Budget::Spp(256) { [6, 6] } else { [3, 6] };
+        assert!(stages.contains(&sun.pilots.len()), "3 strategies, then (budget permitting) 3 more samplers");
         assert!(sun.skipped.is_none() && sun.pilot_cost <= auto::MAX_PILOT_SHARE * sun.budget_cost, "{sun:?}");
+    }
+}
+
+/// The sampler stage on docs/compare-auto's sphere_ground (a glossy and a matte sphere on a
+/// ground, as examples/docs_scenes.rs writes it) under venice_sunset_1k.hdr at 160×120: with
+/// the margin at 1.5, mis/stratified's reduced-size pilot scored 1.77× better than mis/sobol's
+/// under `--time 2` and was chosen, though at full size and equal time it is 2.4× worse
+/// (`auto::SAMPLER_MARGIN`). The choice is a count, not a timing: this is the same on any machine.
+#[test]
+fn the_sampler_stage_keeps_sobol_where_the_pilots_overstate_stratification() {
+    let Some(venice) = common::asset("hdri/venice_sunset_1k.hdr") else {
+        eprintln!("skipped: venice_sunset_1k.hdr is absent");
+        return;
+    };
+    let dir = tempfile::tempdir().expect("tempdir");
+    let spec = SceneSpec {
+        meshes: vec![
+            uv_sphere(Vec3::new(-0.5, 0.5, 0.0), 0.5, 48, 96, true, 0),
+            uv_sphere(Vec3::new(0.6, 0.35, 0.3), 0.35, 48, 96, true, 1),
+            ground(Vec3::ZERO, 30.0, 2),
+        ],
+        materials: vec![
+            MaterialData::phong("glossy copper", [0.3, 0.15, 0.07], [0.5, 0.4, 0.3], 200.0),
+            MaterialData::phong("matte blue", [0.15, 0.3, 0.7], [0.0; 3], 0.0),
+            MaterialData::phong("ground", [0.6; 3], [0.0; 3], 0.0),
+        ],
+        camera: Some((Vec3::new(0.0, 1.3, 3.6), Vec3::new(0.0, 0.35, 0.0), 40.0)),
+        environment: None,
+    };
+    let scene = dir.path().join("sphere_ground.glb");
+    write_glb(&spec, &scene).expect("scene");
+    let files = [scene.to_string_lossy().into_owned(), venice.to_string_lossy().into_owned()];
+    for budget in [Budget::Seconds(2.0), Budget::Seconds(4.0), Budget::Spp(64)] {
+        eprintln!("{budget:?}:");
+        let c = choose_sized(&files, budget, Filter::default(), (160, 120));
+        assert_eq!(c.pilots.len(), 6, "{budget:?}: both stages ran");
+        assert_eq!((c.strategy, c.sampler), (Strategy::Mis, SamplerKind::Sobol), "{budget:?}");
     }
 }
 
@@ -241,7 +285,7 @@ fn cli_names_the_choice_and_refuses_splits_and_resumes() {
     assert_eq!(stats["auto"]["sampler"], stats["sampler"]);
     assert_ne!(stats["strategy"], "bsdf");
     let pilots = stats["auto"]["pilots"].as_array().map_or(0, Vec::len);
-    assert!(pilots == 3 || pilots == 7, "{pilots} pilots");
+    assert!(pilots == 3 || pilots == 6, "{pilots} pilots");
     for (extra, says) in [
         (&["--samples", "0..32", "--partial", "p.part", "--strategy", "auto"][..], "share one method"),
         (&["--spp", "64", "--sampler", "auto", "--resume", "a.json"][..], "cannot resume"),
