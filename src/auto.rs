@@ -143,7 +143,8 @@ const STRATEGIES: [Strategy; 3] = [Strategy::Mis, Strategy::Bsdf, Strategy::Env]
 /// pilot error 10× below sobol's ([`SAMPLER_MARGIN`] × its cost) to be chosen, and it is worse
 /// than sobol at equal samples in every scene of scripts/compare-auto.sh; its pilots took 36 %
 /// of all pilots' cost (3.5 of 9.65 units of a strategy pilot), which the others now share.
-const SAMPLERS: [SamplerKind; 4] = [SamplerKind::Sobol, SamplerKind::Random, SamplerKind::Stratified, SamplerKind::NRooks];
+const SAMPLERS: [SamplerKind; 4] =
+    [SamplerKind::Sobol, SamplerKind::Random, SamplerKind::Stratified, SamplerKind::NRooks];
 
 /// One candidate's pilot figures.
 #[derive(Clone, Debug, PartialEq)]
