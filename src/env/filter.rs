@@ -42,7 +42,7 @@ crate::choice::named_choice!(Filter, "environment filter");
 /// The four taps of a bilinear look-up at `p`: (dx, dy) offsets from p's texel and their
 /// weights, the texel itself first.
 #[inline]
-fn taps(p: TexelPoint) -> [(i32, i32, f32); 4] {
+pub(super) fn taps(p: TexelPoint) -> [(i32, i32, f32); 4] {
     let (ox, oy) = (p.fx - 0.5, p.fy - 0.5);
     let (sx, sy) = (if ox < 0.0 { -1 } else { 1 }, if oy < 0.0 { -1 } else { 1 });
     let (ax, ay) = (ox.abs(), oy.abs());

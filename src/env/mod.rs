@@ -95,6 +95,18 @@ struct Placement {
     filter: Filter,
 }
 
+/// Scratch space of [`Environment::radiance_pdf_many`]: where each direction falls in the map.
+#[derive(Default)]
+pub struct Lookups {
+    texels: Vec<u32>,
+    points: Vec<TexelPoint>,
+}
+
+impl Lookups {
+    /// Bytes per direction looked up.
+    pub const BYTES_PER_ITEM: usize = std::mem::size_of::<u32>() + std::mem::size_of::<TexelPoint>();
+}
+
 /// An environment map with its mapping, scale, rotation and (when lit) sampling distribution.
 #[derive(Clone, Debug)]
 pub struct Environment {
@@ -301,13 +313,33 @@ impl Environment {
     /// The radiance from map-frame direction `d` as the map's filter reads it.
     #[inline]
     fn radiance_in_map_frame(&self, d: Vec3) -> Rgb {
-        match self.filter {
-            Filter::Nearest => {
+        match (self.filter, &self.layout) {
+            (Filter::Nearest, _) => {
                 let (x, y) = self.mapping.texel(d, self.width, self.height);
                 self.texels[y * self.width + x].radiance
             }
-            Filter::Bilinear => self.radiance_at(self.mapping.texel_point(d, self.width, self.height)),
+            (Filter::Bilinear, Layout::LatLong(rows)) => {
+                self.bilinear_latlong(rows, latlong::texel_point(d, self.width, self.height))
+            }
+            (Filter::Bilinear, _) => self.radiance_at(self.mapping.texel_point(d, self.width, self.height)),
         }
+    }
+
+    /// [`filter::bilinear`] of a lat-long map at `p`, where no neighbour is ever missing
+    /// (columns wrap, rows clamp): the same taps summed in the same order, so the same bits,
+    /// without the mapping's dispatch or the renormalisation's bookkeeping in the loop.
+    #[inline]
+    fn bilinear_latlong(&self, rows: &latlong::LatLong, p: TexelPoint) -> Rgb {
+        let [own, rest @ ..] = filter::taps(p);
+        let mut sum = self.texels[p.y * self.width + p.x].radiance * own.2;
+        for (dx, dy, w) in rest {
+            // As in `filter::bilinear`: a zero weight reads no neighbour.
+            if w != 0.0 {
+                let (x, y) = rows.neighbour(p.x, p.y, dx, dy);
+                sum += self.texels[y * self.width + x].radiance * w;
+            }
+        }
+        sum
     }
 
     /// The mean luminance over the sphere, Ȳ = Σ Y·Ω / Σ Ω over the texels' valid parts.
@@ -426,15 +458,29 @@ impl Environment {
             out.push((pdf > 0.0 && pdf.is_finite()).then_some(EnvSample { dir, radiance: Rgb::ZERO, pdf }));
             pending = true;
         }
-        if pending {
+        if !pending {
+            return;
+        }
+        if self.filter == Filter::Nearest {
             for (c, o) in cells.iter().zip(out.iter_mut()) {
                 if let (Some(s), true) = (o.as_mut(), c.x != u32::MAX) {
-                    s.radiance = match self.filter {
-                        Filter::Nearest => self.texels[c.y as usize * self.width + c.x as usize].radiance,
-                        // The look-up `radiance(dir)` makes, so that the two agree bit for bit.
-                        Filter::Bilinear => self.radiance_in_map_frame(self.to_map * s.dir),
-                    };
+                    s.radiance = self.texels[c.y as usize * self.width + c.x as usize].radiance;
                 }
+            }
+            return;
+        }
+        // Bilinear: the look-up `radiance(dir)` makes, so that the two agree bit for bit. Where
+        // each direction falls first (arithmetic only, kept in the cell), then the texels.
+        for (c, o) in cells.iter_mut().zip(out.iter()) {
+            if let (Some(s), true) = (o.as_ref(), c.x != u32::MAX) {
+                let p = latlong::texel_point(self.to_map * s.dir, self.width, self.height);
+                (c.x, c.y, c.s) = (p.x as u32, p.y as u32, Vec2::new(p.fx, p.fy));
+            }
+        }
+        for (c, o) in cells.iter().zip(out.iter_mut()) {
+            if let (Some(s), true) = (o.as_mut(), c.x != u32::MAX) {
+                let p = TexelPoint { x: c.x as usize, y: c.y as usize, fx: c.s.x, fy: c.s.y };
+                s.radiance = self.bilinear_latlong(rows, p);
             }
         }
     }
@@ -457,24 +503,35 @@ impl Environment {
         &self,
         importance: Importance,
         dirs: &[Vec3],
-        texels: &mut Vec<u32>,
+        scratch: &mut Lookups,
         out: &mut Vec<(Rgb, f32)>,
     ) {
         out.clear();
-        if self.constant().is_some()
-            || self.mapping != Mapping::LatLong
-            || self.filter != Filter::Nearest
-            || self.texels.len() > u32::MAX as usize
-        {
+        let Layout::LatLong(rows) = &self.layout else {
+            out.extend(dirs.iter().map(|&d| self.radiance_pdf_of(importance, d)));
+            return;
+        };
+        if self.constant().is_some() || self.texels.len() > u32::MAX as usize {
             out.extend(dirs.iter().map(|&d| self.radiance_pdf_of(importance, d)));
             return;
         }
+        let sampled = self.distribution(importance).is_some();
+        if self.filter == Filter::Bilinear {
+            let points = &mut scratch.points;
+            points.clear();
+            points.extend(dirs.iter().map(|&d| latlong::texel_point(self.to_map * d, self.width, self.height)));
+            out.extend(points.iter().map(|&p| {
+                let pdf = if sampled { self.texel_pdf(importance, p.y * self.width + p.x) } else { 0.0 };
+                (self.bilinear_latlong(rows, p), pdf)
+            }));
+            return;
+        }
+        let texels = &mut scratch.texels;
         texels.clear();
         texels.extend(dirs.iter().map(|&d| {
             let (x, y) = latlong::texel(self.to_map * d, self.width, self.height);
             (y * self.width + x) as u32
         }));
-        let sampled = self.distribution(importance).is_some();
         out.extend(texels.iter().map(|&i| {
             let i = i as usize;
             (self.texels[i].radiance, if sampled { self.texel_pdf(importance, i) } else { 0.0 })

@@ -33,7 +33,7 @@ use super::settings::Settings;
 use super::shading::{ShadingPoint, Surfaces};
 use super::strategy::Gathering;
 use crate::accel::{Accel, Hit, Ray, PACKET};
-use crate::env::{EnvSample, Environment};
+use crate::env::{EnvSample, Environment, Lookups};
 use crate::sampling::{CellDraw, SampleState, Sequence};
 use crate::scene::Scene;
 use crate::Rgb;
@@ -133,7 +133,7 @@ struct Scratch {
     esc_beta: Vec<Rgb>,
     esc_dir: Vec<Vec3>,
     esc_pdf: Vec<f32>,
-    texels: Vec<u32>,
+    lookups: Lookups,
     looked: Vec<(Rgb, f32)>,
     /// The bounce's four sample dimensions: light sample (0, 1), BRDF sample (2, 3).
     u: Vec<[f32; 4]>,
@@ -155,7 +155,7 @@ pub const BYTES_PER_PATH: usize = std::mem::size_of::<u32>()
     + std::mem::size_of::<Rgb>()
     + std::mem::size_of::<Vec3>()
     + std::mem::size_of::<f32>()
-    + std::mem::size_of::<u32>()
+    + Lookups::BYTES_PER_ITEM
     + std::mem::size_of::<(Rgb, f32)>()
     + std::mem::size_of::<u32>()
     + std::mem::size_of::<SampleState>()
@@ -297,7 +297,7 @@ impl<'a> Paths<'a> {
     /// `depth` surface hits) and end; the paths with a hit are compacted to the front. The
     /// escapes' look-ups of the whole batch go to the map together.
     fn escapes(&self, live: &mut Live, scratch: &mut Scratch, depth: u32, out: &mut [Rgb]) {
-        let Scratch { esc_slot, esc_beta, esc_dir, esc_pdf, texels, looked, .. } = scratch;
+        let Scratch { esc_slot, esc_beta, esc_dir, esc_pdf, lookups, looked, .. } = scratch;
         esc_slot.clear();
         esc_beta.clear();
         esc_dir.clear();
@@ -318,7 +318,7 @@ impl<'a> Paths<'a> {
         if esc_slot.is_empty() {
             return;
         }
-        self.gather.on_escapes(self.env, depth, esc_dir, esc_pdf, texels, looked);
+        self.gather.on_escapes(self.env, depth, esc_dir, esc_pdf, lookups, looked);
         for ((&slot, &beta), &(le, w)) in esc_slot.iter().zip(esc_beta.iter()).zip(looked.iter()) {
             if w != 0.0 {
                 out[slot as usize] += beta * le * w;

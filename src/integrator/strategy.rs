@@ -2,7 +2,7 @@
 //! samples a surface hit draws, what a path adds where it escapes to the environment, and how a
 //! light sample is weighted. The path loop asks; it never looks at the strategy itself.
 
-use crate::env::{EnvSample, Environment, Importance};
+use crate::env::{EnvSample, Environment, Importance, Lookups};
 use crate::sampling::CellDraw;
 use crate::Rgb;
 
@@ -145,14 +145,14 @@ impl Gathering {
     /// [`Gathering::on_escape`] of a batch of paths, all after `depth` surface hits, escaping in
     /// `dirs` with BRDF densities `bsdf_pdf`: `out[i]` = (radiance, weight), weight 0 where the
     /// escape adds nothing. The map's look-ups go through [`Environment::radiance_pdf_many`]
-    /// (`texels` is its scratch space), their cache misses in flight together.
+    /// (`scratch` is its scratch space), their cache misses in flight together.
     pub fn on_escapes(
         &self,
         env: &Environment,
         depth: u32,
         dirs: &[glam::Vec3],
         bsdf_pdf: &[f32],
-        texels: &mut Vec<u32>,
+        scratch: &mut Lookups,
         out: &mut Vec<(Rgb, f32)>,
     ) {
         match self.used {
@@ -161,13 +161,13 @@ impl Gathering {
                 out.resize(dirs.len(), (Rgb::ZERO, 0.0));
             }
             Strategy::Mis if depth > 0 => {
-                env.radiance_pdf_many(self.light, dirs, texels, out);
+                env.radiance_pdf_many(self.light, dirs, scratch, out);
                 for (o, &p) in out.iter_mut().zip(bsdf_pdf) {
                     o.1 = self.heuristic.weight(p, o.1);
                 }
             }
             _ => {
-                env.radiance_pdf_many(self.light, dirs, texels, out);
+                env.radiance_pdf_many(self.light, dirs, scratch, out);
                 for o in out.iter_mut() {
                     o.1 = 1.0;
                 }
