@@ -343,26 +343,39 @@ impl<'a> Tiles<'a> {
         let total = t.active.len() * per_pixel;
         let mut items = Vec::with_capacity(BATCH.min(total));
         let mut out = vec![Rgb::ZERO; BATCH.min(total)];
+        // Item k is sample k % per_pixel of active pixel k / per_pixel: the two are stepped
+        // along rather than divided out per item (a division costs more than the rest of it).
+        let mut next = (0usize, 0usize);
         for start in (0..total).step_by(BATCH) {
             let n = BATCH.min(total - start);
+            let batch_start = next;
             items.clear();
-            items.extend((start..start + n).map(|k| {
-                let pixel = t.active[k / per_pixel];
-                WorkItem {
-                    x: t.tx * TILE + pixel % tile_w,
-                    y: t.ty * TILE + pixel / tile_w,
-                    sample: first + (k % per_pixel) as u32,
+            let (mut a, mut j) = next;
+            while items.len() < n {
+                let pixel = t.active[a];
+                let (x, y) = (t.tx * TILE + pixel % tile_w, t.ty * TILE + pixel / tile_w);
+                let m = (per_pixel - j).min(n - items.len());
+                items.extend((j..j + m).map(|j| WorkItem { x, y, sample: first + j as u32 }));
+                j += m;
+                if j == per_pixel {
+                    (a, j) = (a + 1, 0);
                 }
-            }));
+            }
+            next = (a, j);
             self.paths.radiance(&items, &mut out[..n], &mut t.rays);
-            for (k, &l) in (start..start + n).zip(&out[..n]) {
+            let (mut a, mut j) = batch_start;
+            for &l in &out[..n] {
                 let l = if l.is_finite() {
                     l
                 } else {
                     t.invalid += 1;
                     Rgb::ZERO
                 };
-                t.saturated += u64::from(t.px[t.active[k / per_pixel] as usize].add(l));
+                t.saturated += u64::from(t.px[t.active[a] as usize].add(l));
+                j += 1;
+                if j == per_pixel {
+                    (a, j) = (a + 1, 0);
+                }
             }
         }
     }
