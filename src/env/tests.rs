@@ -561,6 +561,29 @@ fn many_samples_at_once_equal_one_at_a_time() {
 }
 
 #[test]
+fn many_lookups_at_once_equal_one_at_a_time() {
+    // Both importances' pdfs (one beside the radiance, one in an array of its own) and both
+    // filters: bit for bit those of one direction at a time.
+    let mut rng = Rng::new(9);
+    let dirs: Vec<Vec3> = (0..3000).map(|_| crate::sampling::warp::square_to_uniform_sphere(rng.vec2())).collect();
+    let mut maps = compensated_maps();
+    maps.extend(compensated_maps().into_iter().map(bilinear));
+    maps.push(Environment::uniform(Rgb::new(0.2, 0.4, 0.8)));
+    for e in maps {
+        let what = format!("{} {:?}", e.mapping(), e.filter());
+        let (mut scratch, mut out) = (Lookups::default(), Vec::new());
+        for imp in [Importance::Luminance, Importance::Compensated] {
+            e.radiance_pdf_many(imp, &dirs, &mut scratch, &mut out);
+            assert_eq!(out.len(), dirs.len());
+            for (&d, &(l, p)) in dirs.iter().zip(&out) {
+                let (l1, p1) = e.radiance_pdf_of(imp, d);
+                assert_eq!((l, p.to_bits()), (l1, p1.to_bits()), "{what} {imp:?} {d}");
+            }
+        }
+    }
+}
+
+#[test]
 fn a_constant_map_has_no_compensated_distribution() {
     for m in ALL {
         let e = constant(m, size(m, 12), Rgb::new(0.3, 0.6, 0.9));
