@@ -15,7 +15,9 @@
 
 use std::path::PathBuf;
 
-use embrace::scene::procedural::{ground, uv_sphere, write_glb, write_latlong_hdr, MaterialData, SceneSpec};
+use embrace::scene::procedural::{
+    ground, sphere_ground, uv_sphere, write_glb, write_latlong_hdr, MaterialData, SceneSpec,
+};
 use glam::Vec3;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -48,21 +50,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     write_glb(&glossy, &out.join("glossy.glb"))?;
 
-    let sphere_ground = SceneSpec {
-        meshes: vec![
-            uv_sphere(Vec3::new(-0.5, 0.5, 0.0), 0.5, 48, 96, true, 0),
-            uv_sphere(Vec3::new(0.6, 0.35, 0.3), 0.35, 48, 96, true, 1),
-            ground(Vec3::ZERO, 30.0, 2),
-        ],
-        materials: vec![
-            MaterialData::phong("glossy copper", [0.3, 0.15, 0.07], [0.5, 0.4, 0.3], 200.0),
-            MaterialData::phong("matte blue", [0.15, 0.3, 0.7], [0.0; 3], 0.0),
-            MaterialData::phong("ground", [0.6; 3], [0.0; 3], 0.0),
-        ],
-        camera,
-        environment: None,
-    };
-    write_glb(&sphere_ground, &out.join("sphere_ground.glb"))?;
+    write_glb(&sphere_ground(), &out.join("sphere_ground.glb"))?;
 
     // A dim blue sky and a sun of 0.5° radius carrying most of the power, like quarry_01's.
     let sun = Vec3::new(0.4, 0.6, 0.7).normalize();

@@ -16,7 +16,7 @@ use embrace::env::Filter;
 use embrace::integrator::{Budget, Strategy};
 use embrace::job::{EnvironmentOptions, ImageOptions, MethodOptions, RenderJob, RenderOptions};
 use embrace::sampling::SamplerKind;
-use embrace::scene::procedural::{ground, uv_sphere, write_glb, write_latlong_hdr, MaterialData, SceneSpec};
+use embrace::scene::procedural::{ground, sphere_ground, write_glb, write_latlong_hdr, MaterialData, SceneSpec};
 use glam::Vec3;
 
 /// A plane of `material` (half-side `half`) seen from `eye`, under the map `f`, written to `dir`.
@@ -173,22 +173,8 @@ fn the_sampler_stage_keeps_sobol_where_the_pilots_overstate_stratification() {
         return;
     };
     let dir = tempfile::tempdir().expect("tempdir");
-    let spec = SceneSpec {
-        meshes: vec![
-            uv_sphere(Vec3::new(-0.5, 0.5, 0.0), 0.5, 48, 96, true, 0),
-            uv_sphere(Vec3::new(0.6, 0.35, 0.3), 0.35, 48, 96, true, 1),
-            ground(Vec3::ZERO, 30.0, 2),
-        ],
-        materials: vec![
-            MaterialData::phong("glossy copper", [0.3, 0.15, 0.07], [0.5, 0.4, 0.3], 200.0),
-            MaterialData::phong("matte blue", [0.15, 0.3, 0.7], [0.0; 3], 0.0),
-            MaterialData::phong("ground", [0.6; 3], [0.0; 3], 0.0),
-        ],
-        camera: Some((Vec3::new(0.0, 1.3, 3.6), Vec3::new(0.0, 0.35, 0.0), 40.0)),
-        environment: None,
-    };
     let scene = dir.path().join("sphere_ground.glb");
-    write_glb(&spec, &scene).expect("scene");
+    write_glb(&sphere_ground(), &scene).expect("scene");
     let files = [scene.to_string_lossy().into_owned(), venice.to_string_lossy().into_owned()];
     for budget in [Budget::Seconds(2.0), Budget::Seconds(4.0), Budget::Spp(64)] {
         eprintln!("{budget:?}:");

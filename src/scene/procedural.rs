@@ -215,6 +215,26 @@ fn look_at_rotation(eye: Vec3, target: Vec3) -> Quat {
     Quat::from_mat3(&Mat3::from_cols(r, u, -f)).normalize()
 }
 
+/// The docs' `sphere_ground` scene: a glossy copper sphere (n = 200) and a matte blue one on a
+/// grey ground, seen from above the ground (`scripts/make-docs.sh`, `scripts/compare-auto.sh`
+/// and `tests/auto.rs` render this one spec).
+pub fn sphere_ground() -> SceneSpec {
+    SceneSpec {
+        meshes: vec![
+            uv_sphere(Vec3::new(-0.5, 0.5, 0.0), 0.5, 48, 96, true, 0),
+            uv_sphere(Vec3::new(0.6, 0.35, 0.3), 0.35, 48, 96, true, 1),
+            ground(Vec3::ZERO, 30.0, 2),
+        ],
+        materials: vec![
+            MaterialData::phong("glossy copper", [0.3, 0.15, 0.07], [0.5, 0.4, 0.3], 200.0),
+            MaterialData::phong("matte blue", [0.15, 0.3, 0.7], [0.0; 3], 0.0),
+            MaterialData::phong("ground", [0.6; 3], [0.0; 3], 0.0),
+        ],
+        camera: Some((Vec3::new(0.0, 1.3, 3.6), Vec3::new(0.0, 0.35, 0.0), 40.0)),
+        environment: None,
+    }
+}
+
 /// Builds the glTF JSON and the binary buffer for `spec`.
 pub fn to_gltf(spec: &SceneSpec) -> (Value, Vec<u8>) {
     let mut bin: Vec<u8> = Vec::new();
