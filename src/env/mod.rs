@@ -507,14 +507,13 @@ impl Environment {
         out: &mut Vec<(Rgb, f32)>,
     ) {
         out.clear();
-        let Layout::LatLong(rows) = &self.layout else {
-            out.extend(dirs.iter().map(|&d| self.radiance_pdf_of(importance, d)));
-            return;
+        let rows = match &self.layout {
+            Layout::LatLong(rows) if self.constant().is_none() && self.texels.len() <= u32::MAX as usize => rows,
+            _ => {
+                out.extend(dirs.iter().map(|&d| self.radiance_pdf_of(importance, d)));
+                return;
+            }
         };
-        if self.constant().is_some() || self.texels.len() > u32::MAX as usize {
-            out.extend(dirs.iter().map(|&d| self.radiance_pdf_of(importance, d)));
-            return;
-        }
         let sampled = self.distribution(importance).is_some();
         if self.filter == Filter::Bilinear {
             let points = &mut scratch.points;
