@@ -22,8 +22,16 @@
 //! Jacobian's variation across it), it keeps radiance/pdf nearly constant within each texel:
 //! the lowest variance of the choices for a smooth map (a max over the 3×3 neighbourhood would
 //! also cover the support but spreads samples around every bright texel).
+//!
+//! A lat-long texel goes one step further: its light samples are placed inside it in proportion
+//! to the interpolation itself ([`latlong_quadrants`], sampled by
+//! [`crate::sampling::bilinear::Quadrants`]), so radiance/pdf is constant in luminance within
+//! it too; its weight is then that placement's exact integral. Cube and angular texels keep the
+//! uniform placement (their Jacobians vary across a texel anyway, and rim texels are clipped).
 
+use super::latlong::LatLong;
 use super::mapping::{Layout, TexelPoint};
+use crate::sampling::bilinear::Quadrants;
 use crate::Rgb;
 
 /// How radiance is looked up in an environment map (`--env-filter`).
@@ -105,9 +113,19 @@ pub(super) fn radiance(
 /// [⅛ ¾ ⅛]²). Where a neighbour is missing the quarter's kernel is renormalised over the
 /// others, as the look-up renormalises its weights: then the mean is approximate, but it is
 /// still a positive mix of every texel the look-up can read in the texel.
+///
+/// A lat-long texel's mean is that of [`latlong_quadrants`] instead: the same where the texel's
+/// centre line in θ is its middle in cos θ, and the exact integral of the density its light
+/// samples are placed with.
 pub(super) fn texel_luminances(filter: Filter, layout: &Layout, width: usize, height: usize, lum: &[f64]) -> Vec<f64> {
     if filter == Filter::Nearest {
         return lum.to_vec();
+    }
+    if let Layout::LatLong(rows) = layout {
+        let (w, h) = (width, height);
+        return (0..w * h)
+            .map(|i| latlong_quadrants(rows, w, i % w, i / w, |j| lum[j] as f32).integral() as f64)
+            .collect();
     }
     let mut out = vec![0.0; width * height];
     for y in 0..height {
@@ -127,4 +145,35 @@ pub(super) fn texel_luminances(filter: Filter, layout: &Layout, width: usize, he
         }
     }
     out
+}
+
+/// The bilinear luminance over texel (x, y) of a `width`-wide lat-long image as [`Quadrants`] in
+/// the texel's in-texel coordinates ([`LatLong::point_in_texel`]: x along φ, y along cos θ):
+/// its values at the texel's corners, edge midpoints and centre, which the interpolation
+/// mixes from the 3×3 texels around it (`lum` of a row-major index), the middle row of nodes on
+/// the row's centre line in θ. Over each quarter the look-up is bilinear in (φ, θ), so the
+/// nodes are exact and in between `Quadrants` differs from it only by θ's curvature against
+/// cos θ across one row.
+pub(super) fn latlong_quadrants(
+    rows: &LatLong,
+    width: usize,
+    x: usize,
+    y: usize,
+    lum: impl Fn(usize) -> f32,
+) -> Quadrants {
+    let l = |dx: i32, dy: i32| {
+        let (nx, ny) = rows.neighbour(x, y, dx, dy);
+        lum(ny * width + nx)
+    };
+    let c = l(0, 0);
+    let (w, e, n, s) = (l(-1, 0), l(1, 0), l(0, -1), l(0, 1));
+    let corner = |a: f32, b: f32, d: f32| 0.25 * (c + a + b + d);
+    Quadrants {
+        n: [
+            [corner(w, n, l(-1, -1)), 0.5 * (c + n), corner(e, n, l(1, -1))],
+            [0.5 * (c + w), c, 0.5 * (c + e)],
+            [corner(w, s, l(-1, 1)), 0.5 * (c + s), corner(e, s, l(1, 1))],
+        ],
+        m: rows.row_mid(y),
+    }
 }

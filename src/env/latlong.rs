@@ -94,6 +94,11 @@ pub(crate) struct LatLong {
     row_edge_cos: Vec<f64>,
     /// The exact solid angle of a texel in each row, 2π/W·(cos θ₀ − cos θ₁).
     row_solid_angle: Vec<f64>,
+    /// Where each row's centre line θ = π(y + ½)/H falls in its in-texel y, the fraction
+    /// (cos θ₀ − cos θ)/(cos θ₀ − cos θ₁): the middle nodes of a texel's bilinear placement.
+    row_mid: Vec<f32>,
+    /// 1/(cos θ₀ − cos θ₁) of each row.
+    row_inv_span: Vec<f64>,
 }
 
 impl LatLong {
@@ -101,7 +106,14 @@ impl LatLong {
     pub fn new(width: usize, height: usize) -> Self {
         let row_edge_cos: Vec<f64> = (0..=height).map(|y| (PI * y as f64 / height as f64).cos()).collect();
         let row_solid_angle = row_edge_cos.windows(2).map(|c| 2.0 * PI / width as f64 * (c[0] - c[1])).collect();
-        LatLong { width, row_edge_cos, row_solid_angle }
+        let row_mid = (0..height)
+            .map(|y| {
+                let (c0, c1) = (row_edge_cos[y], row_edge_cos[y + 1]);
+                ((c0 - (PI * (y as f64 + 0.5) / height as f64).cos()) / (c0 - c1)) as f32
+            })
+            .collect();
+        let row_inv_span = row_edge_cos.windows(2).map(|c| 1.0 / (c[0] - c[1])).collect();
+        LatLong { width, row_edge_cos, row_solid_angle, row_mid, row_inv_span }
     }
 
     /// The solid angle of any texel of row `y`.
@@ -114,6 +126,19 @@ impl LatLong {
     #[inline]
     pub fn row_span(&self, y: usize) -> f64 {
         self.row_edge_cos[y] - self.row_edge_cos[y + 1]
+    }
+
+    /// The in-texel y of row `y`'s centre line (see `row_mid`), in (0, 1); ½ away from the poles.
+    #[inline]
+    pub fn row_mid(&self, y: usize) -> f32 {
+        self.row_mid[y]
+    }
+
+    /// The in-texel y ∈ [0,1] of a point with cos θ = `cos_theta` in row `y`: the inverse of
+    /// [`LatLong::point_in_texel`]'s cos θ = cos θ₀ + s_y (cos θ₁ − cos θ₀).
+    #[inline]
+    pub fn in_texel_y(&self, y: usize, cos_theta: f32) -> f32 {
+        (((self.row_edge_cos[y] - cos_theta as f64) * self.row_inv_span[y]) as f32).clamp(0.0, 1.0)
     }
 
     /// The direction at in-texel coordinates `s` ∈ [0,1]² of texel (x, y): φ uniform across
@@ -181,6 +206,8 @@ impl LatLong {
     /// Bytes of the row tables.
     pub fn memory_bytes(&self) -> usize {
         (self.row_edge_cos.len() + self.row_solid_angle.len()) * 8
+            + self.row_mid.len() * 4
+            + self.row_inv_span.len() * 8
     }
 }
 

@@ -12,11 +12,18 @@
 //! texel's solid angle (under `bilinear`, the mean of the interpolated luminance over the texel,
 //! so that every lit direction can be drawn), then a point inside the texel. The statements
 //! below about Y(L)/pdf are of `nearest`; under `bilinear` it varies within a texel as the
-//! interpolation does:
+//! interpolation does, except where lat-long texels place their points by it:
 //! - `latlong`: φ uniform across the texel and cos θ uniform between its row's edges, i.e. density
 //!   ∝ |dω/d(u,v)| inside the texel. The solid-angle pdf is then constant over the texel,
 //!   P(texel)/Ω(texel) with Ω = 2π/W·(cos θ₀ − cos θ₁) exact, so Y(L)/pdf equals the map's
 //!   luminance integral Σ Y·Ω for every sample: finite at the poles, exact for a constant map.
+//!   Under `bilinear` the point is instead placed in proportion to the interpolated luminance
+//!   (in the same coordinates, [`filter::latlong_quadrants`]), so Y(L)/pdf stays the integral up
+//!   to θ's curvature across one row; texels whose interpolation is flat to 25 % keep the
+//!   uniform placement (Y(L)/pdf within 0.8–1.25× there), which saves its arithmetic on most of
+//!   a smooth map. Without it, texels beside a sharp bright edge (a sun's disk) read up to 4×
+//!   (beside it) or 16× (diagonally) more light near the edge than their weight says: on a
+//!   diffuse sphere under a sun that made the error 7× that of `nearest` at 16 spp.
 //! - `angular` and `cube`: uniform in uv inside the texel (for angular, inside the texel's part
 //!   of the disk: rim texels are clipped analytically and sampled exactly uniformly there). The
 //!   pdf is p(u,v)/|dω/d(u,v)|, so Y(L)/pdf = Σ · J(u,v)/J̄(texel): within a texel it varies by
@@ -45,6 +52,7 @@ pub use filter::Filter;
 pub use mapping::Mapping;
 
 use crate::error::{Error, Result};
+use crate::sampling::bilinear::bilerp;
 use crate::sampling::{CellDraw, Distribution2D};
 use crate::{luminance, Rgb};
 use glam::{Mat3, Vec2, Vec3};
@@ -99,12 +107,13 @@ struct Placement {
 #[derive(Default)]
 pub struct Lookups {
     texels: Vec<u32>,
-    points: Vec<TexelPoint>,
+    /// Each direction's point in its texel and its map-frame cos θ.
+    points: Vec<(TexelPoint, f32)>,
 }
 
 impl Lookups {
     /// Bytes per direction looked up.
-    pub const BYTES_PER_ITEM: usize = std::mem::size_of::<u32>() + std::mem::size_of::<TexelPoint>();
+    pub const BYTES_PER_ITEM: usize = std::mem::size_of::<u32>() + std::mem::size_of::<(TexelPoint, f32)>();
 }
 
 /// An environment map with its mapping, scale, rotation and (when lit) sampling distribution.
@@ -282,12 +291,26 @@ impl Environment {
                 if env.compensated.is_some() {
                     env.compensated_pdf = vec![0.0; width * height];
                 }
+                // A texel whose light samples are placed in proportion to q has pdf P/Ω · q/q̄:
+                // it stores −P/(Ω q̄), and a look-up multiplies by its q (see `placed_pdf`).
+                let placed = env.places_bilinear();
                 for y in 0..height {
                     for x in 0..width {
                         let i = y * width + x;
-                        env.texels[i].pdf = env.pdf_in_map_frame(Importance::Luminance, Vec3::Y, x, y);
+                        let per = match &env.layout {
+                            Layout::LatLong(rows) if placed && lum[i] > 0.0 => {
+                                let q = filter::latlong_quadrants(rows, width, x, y, |j| own_lum(&env.texels, j));
+                                if Self::flat(&q) {
+                                    1.0
+                                } else {
+                                    -1.0 / lum[i] as f32
+                                }
+                            }
+                            _ => 1.0,
+                        };
+                        env.texels[i].pdf = env.pdf_in_map_frame(Importance::Luminance, Vec3::Y, x, y) * per;
                         if i < env.compensated_pdf.len() {
-                            env.compensated_pdf[i] = env.pdf_in_map_frame(Importance::Compensated, Vec3::Y, x, y);
+                            env.compensated_pdf[i] = env.pdf_in_map_frame(Importance::Compensated, Vec3::Y, x, y) * per;
                         }
                     }
                 }
@@ -340,6 +363,81 @@ impl Environment {
             }
         }
         sum
+    }
+
+    /// Whether a texel's bilinear luminance is so nearly constant (its nodes within 25 % of each
+    /// other) that placing its light samples uniformly loses less than the placement's
+    /// arithmetic costs: luminance/pdf then stays within 0.8–1.25× of the map's integral there.
+    fn flat(q: &crate::sampling::bilinear::Quadrants) -> bool {
+        let nodes = q.n.iter().flatten();
+        let (lo, hi) = nodes.fold((f32::INFINITY, 0.0f32), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+        hi <= 1.25 * lo
+    }
+
+    /// The pdf at a point with placement density `q` in a texel whose stored pdf is `stored`
+    /// (of either importance): a placed texel's (stored < 0) is −stored·q, a flat one's stored.
+    #[inline]
+    fn placed_pdf(stored: f32, q: f32) -> f32 {
+        if stored < 0.0 {
+            -stored * q
+        } else {
+            stored
+        }
+    }
+
+    /// Whether light samples are placed inside their texel in proportion to the bilinear
+    /// luminance ([`filter::latlong_quadrants`]) rather than uniformly: lat-long maps under
+    /// `bilinear`, but not the uniform sky, on which both are the same.
+    #[inline]
+    fn places_bilinear(&self) -> bool {
+        self.filter == Filter::Bilinear && matches!(self.layout, Layout::LatLong(_)) && self.constant().is_none()
+    }
+
+    /// [`Environment::bilinear_latlong`] at `p` with q, the placement's unnormalised density
+    /// there (the bilinear luminance's quarter through the four taps' nodes, at in-texel y from
+    /// `cos_theta`): the radiance is the same bits, and pdf = the texel's stored pdf × q.
+    #[inline]
+    fn bilinear_latlong_q(&self, rows: &latlong::LatLong, p: TexelPoint, cos_theta: f32) -> (Rgb, f32) {
+        let [own, rest @ ..] = filter::taps(p);
+        let texel = self.texels[p.y * self.width + p.x].radiance;
+        let mut sum = texel * own.2;
+        let mut l = [0.0f32; 3];
+        for (k, (dx, dy, w)) in rest.into_iter().enumerate() {
+            let (x, y) = rows.neighbour(p.x, p.y, dx, dy);
+            let r = self.texels[y * self.width + x].radiance;
+            if w != 0.0 {
+                sum += r * w;
+            }
+            l[k] = luminance(r);
+        }
+        let c = luminance(texel);
+        let tx = (2.0 * p.fx - 1.0).abs().min(1.0);
+        let (m, sy) = (rows.row_mid(p.y), rows.in_texel_y(p.y, cos_theta));
+        // The quarter is the taps' (by fy); t runs from the centre line to the texel's edge.
+        let ty = if p.fy < 0.5 { (m - sy) / m } else { (sy - m) / (1.0 - m) }.clamp(0.0, 1.0);
+        let q = bilerp(c, 0.5 * (c + l[0]), 0.5 * (c + l[1]), 0.25 * (c + l[0] + l[1] + l[2]), tx, ty);
+        (sum, q)
+    }
+
+    /// (radiance, pdf of `importance`) at map-frame direction `d` of a map that
+    /// [`Environment::places_bilinear`]: the one look-up both a light sample and
+    /// `radiance_pdf_of` use, so that they agree bit for bit.
+    #[inline]
+    fn bilinear_latlong_radiance_pdf(&self, importance: Importance, rows: &latlong::LatLong, d: Vec3) -> (Rgb, f32) {
+        let p = latlong::texel_point(d, self.width, self.height);
+        let (radiance, q) = self.bilinear_latlong_q(rows, p, d.y);
+        (radiance, Self::placed_pdf(self.texel_pdf(importance, p.y * self.width + p.x), q))
+    }
+
+    /// The in-texel point of uniforms `s` in texel (x, y): placed by the bilinear luminance when
+    /// the map [`Environment::places_bilinear`] and the texel is not flat, else `s` itself
+    /// (uniform).
+    #[inline]
+    fn place_in_texel(&self, rows: &latlong::LatLong, x: usize, y: usize, s: Vec2) -> Vec2 {
+        if !(self.places_bilinear() && self.texels[y * self.width + x].pdf < 0.0) {
+            return s;
+        }
+        filter::latlong_quadrants(rows, self.width, x, y, |i| own_lum(&self.texels, i)).sample(s)
     }
 
     /// The mean luminance over the sphere, Ȳ = Σ Y·Ω / Σ Ω over the texels' valid parts.
@@ -443,18 +541,20 @@ impl Environment {
             return;
         };
         // Lat-long points well inside their texel (the fast path of `sample_in_texel`): the
-        // direction, and the pdf from the probability the draw found (bit for bit the texel's
-        // stored pdf, without reading it); their radiances are gathered in a pass of their own.
+        // direction, and under `nearest` the pdf from the probability the draw found (bit for
+        // bit the texel's stored pdf, without reading it); their radiances (and under
+        // `bilinear`, pdfs) are gathered in a pass of their own.
         let mut pending = false;
         for c in cells.iter_mut() {
             let (x, y) = (c.x as usize, c.y as usize);
-            if !Self::well_inside(rows, y, c.s) {
-                out.push(self.sample_in_texel(importance, x, y, c.s));
+            let s = self.place_in_texel(rows, x, y, c.s);
+            if !Self::well_inside(rows, y, s) {
+                out.push(self.sample_placed(importance, x, y, s));
                 c.x = u32::MAX;
                 continue;
             }
             let pdf = rows.pdf(c.p, y) as f32;
-            let dir = (self.to_world * rows.point_in_texel_f32(x, y, c.s)).normalize();
+            let dir = (self.to_world * rows.point_in_texel_f32(x, y, s)).normalize();
             out.push((pdf > 0.0 && pdf.is_finite()).then_some(EnvSample { dir, radiance: Rgb::ZERO, pdf }));
             pending = true;
         }
@@ -469,18 +569,30 @@ impl Environment {
             }
             return;
         }
-        // Bilinear: the look-up `radiance(dir)` makes, so that the two agree bit for bit. Where
-        // each direction falls first (arithmetic only, kept in the cell), then the texels.
+        // Bilinear: the look-up `radiance_pdf_of(dir)` makes, so that the two agree bit for bit.
+        // Where each direction falls first (arithmetic only, kept in the cell with cos θ in
+        // place of the probability), then the texels.
         for (c, o) in cells.iter_mut().zip(out.iter()) {
             if let (Some(s), true) = (o.as_ref(), c.x != u32::MAX) {
-                let p = latlong::texel_point(self.to_map * s.dir, self.width, self.height);
-                (c.x, c.y, c.s) = (p.x as u32, p.y as u32, Vec2::new(p.fx, p.fy));
+                let d = self.to_map * s.dir;
+                let p = latlong::texel_point(d, self.width, self.height);
+                (c.x, c.y, c.s, c.p) = (p.x as u32, p.y as u32, Vec2::new(p.fx, p.fy), d.y as f64);
             }
         }
         for (c, o) in cells.iter().zip(out.iter_mut()) {
             if let (Some(s), true) = (o.as_mut(), c.x != u32::MAX) {
                 let p = TexelPoint { x: c.x as usize, y: c.y as usize, fx: c.s.x, fy: c.s.y };
-                s.radiance = self.bilinear_latlong(rows, p);
+                if !self.places_bilinear() {
+                    s.radiance = self.bilinear_latlong(rows, p);
+                    continue;
+                }
+                let (radiance, q) = self.bilinear_latlong_q(rows, p, c.p as f32);
+                let pdf = Self::placed_pdf(self.texel_pdf(importance, p.y * self.width + p.x), q);
+                if pdf > 0.0 && pdf.is_finite() {
+                    (s.radiance, s.pdf) = (radiance, pdf);
+                } else {
+                    *o = None;
+                }
             }
         }
     }
@@ -518,10 +630,16 @@ impl Environment {
         if self.filter == Filter::Bilinear {
             let points = &mut scratch.points;
             points.clear();
-            points.extend(dirs.iter().map(|&d| latlong::texel_point(self.to_map * d, self.width, self.height)));
-            out.extend(points.iter().map(|&p| {
-                let pdf = if sampled { self.texel_pdf(importance, p.y * self.width + p.x) } else { 0.0 };
-                (self.bilinear_latlong(rows, p), pdf)
+            points.extend(dirs.iter().map(|&d| {
+                let d = self.to_map * d;
+                (latlong::texel_point(d, self.width, self.height), d.y)
+            }));
+            out.extend(points.iter().map(|&(p, cos_theta)| {
+                if !sampled {
+                    return (self.bilinear_latlong(rows, p), 0.0);
+                }
+                let (radiance, q) = self.bilinear_latlong_q(rows, p, cos_theta);
+                (radiance, Self::placed_pdf(self.texel_pdf(importance, p.y * self.width + p.x), q))
             }));
             return;
         }
@@ -537,10 +655,21 @@ impl Environment {
         }));
     }
 
-    /// The direction at in-texel coordinates `s` of texel (x, y), chosen from the distribution
-    /// of `importance`, with its radiance and pdf.
+    /// The direction from uniforms `s` inside texel (x, y), chosen from the distribution of
+    /// `importance`, with its radiance and pdf.
     #[inline]
     fn sample_in_texel(&self, importance: Importance, x: usize, y: usize, s: Vec2) -> Option<EnvSample> {
+        match &self.layout {
+            Layout::LatLong(rows) => self.sample_placed(importance, x, y, self.place_in_texel(rows, x, y, s)),
+            _ => self.sample_placed(importance, x, y, s),
+        }
+    }
+
+    /// The direction at in-texel coordinates `s` of texel (x, y) (already placed: see
+    /// [`Environment::place_in_texel`]), chosen from the distribution of `importance`, with its
+    /// radiance and pdf.
+    #[inline]
+    fn sample_placed(&self, importance: Importance, x: usize, y: usize, s: Vec2) -> Option<EnvSample> {
         // Fast path (lat-long): a point well inside its texel cannot round into a neighbour, so
         // the look-up below would only confirm (x, y); its pdf depends on the texel alone. The
         // margin covers f32 rounding of the direction: the row's cos θ span must dwarf one ulp.
@@ -550,9 +679,12 @@ impl Environment {
                 let i = y * self.width + x;
                 let (radiance, pdf) = (self.texels[i].radiance, self.texel_pdf(importance, i));
                 let dir = (self.to_world * rows.point_in_texel_f32(x, y, s)).normalize();
-                let radiance = match self.filter {
-                    Filter::Nearest => radiance,
-                    Filter::Bilinear => self.radiance_in_map_frame(self.to_map * dir),
+                let (radiance, pdf) = match self.filter {
+                    Filter::Nearest => (radiance, pdf),
+                    _ if self.places_bilinear() => {
+                        self.bilinear_latlong_radiance_pdf(importance, rows, self.to_map * dir)
+                    }
+                    Filter::Bilinear => (self.radiance_in_map_frame(self.to_map * dir), pdf),
                 };
                 return (pdf > 0.0 && pdf.is_finite()).then_some(EnvSample { dir, radiance, pdf });
             }
@@ -575,11 +707,16 @@ impl Environment {
         let (dir, d_map, (tx, ty)) = found?;
         // The pdf and radiance come from the same lookup as for any other direction, so that
         // pdf(sample.dir) == sample.pdf holds bit for bit.
-        let pdf = self.pdf_in_map_frame(importance, d_map, tx, ty);
+        let (radiance, pdf) = match &self.layout {
+            Layout::LatLong(rows) if self.places_bilinear() => {
+                self.bilinear_latlong_radiance_pdf(importance, rows, d_map)
+            }
+            _ => (self.radiance_in_map_frame(d_map), self.pdf_in_map_frame(importance, d_map, tx, ty)),
+        };
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
         }
-        Some(EnvSample { dir, radiance: self.radiance_in_map_frame(d_map), pdf })
+        Some(EnvSample { dir, radiance, pdf })
     }
 
     /// Density of [`Environment::sample`] per unit solid angle at world direction `dir`:
@@ -611,6 +748,9 @@ impl Environment {
             return (t.radiance, if sampled { self.texel_pdf(importance, 0) } else { 0.0 });
         }
         let d = self.to_map * dir;
+        if let (Layout::LatLong(rows), true) = (&self.layout, sampled && self.places_bilinear()) {
+            return self.bilinear_latlong_radiance_pdf(importance, rows, d);
+        }
         let (x, y, radiance) = match self.filter {
             Filter::Nearest => {
                 let (x, y) = self.mapping.texel(d, self.width, self.height);
@@ -692,6 +832,12 @@ impl Environment {
         let dist = one * (self.dist.is_some() as usize + self.compensated.is_some() as usize);
         std::mem::size_of::<Self>() + texels + self.layout.memory_bytes() + dist
     }
+}
+
+/// The luminance of texel `i`, as the placement's nodes read it.
+#[inline]
+fn own_lum(texels: &[Texel], i: usize) -> f32 {
+    luminance(texels[i].radiance)
 }
 
 /// The texels of a map after the checks every map passes (shape, count, scale, rotation, finite

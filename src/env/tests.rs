@@ -546,7 +546,10 @@ fn compensated_pdf_is_the_luminance_above_the_mean() {
 
 #[test]
 fn many_samples_at_once_equal_one_at_a_time() {
-    for e in compensated_maps() {
+    let mut maps = compensated_maps();
+    maps.extend(compensated_maps().into_iter().map(bilinear));
+    maps.push(sun_map((64, 32), 0.3));
+    for e in maps {
         let mut rng = Rng::new(8);
         let u: Vec<Vec2> = (0..3000).map(|_| rng.vec2()).collect();
         for imp in [Importance::Luminance, Importance::Compensated] {
@@ -636,6 +639,7 @@ fn bilinear_chi2_pdf_and_samples() {
         maps.push(bilinear(random(m, size(m, 12), 41)));
         maps.push(bilinear(single(m, size(m, 12), 5, 5)));
     }
+    maps.push(sun_map((24, 12), 0.5));
     let n = maps.len();
     for (k, e) in maps.iter().enumerate() {
         let m = e.mapping();
@@ -657,6 +661,55 @@ fn bilinear_chi2_pdf_and_samples() {
             }
         }
     }
+}
+
+/// A `w`×`h` lat-long sky read bilinearly: a smooth gradient, and a hard-edged sun of angular
+/// radius `radius` at mid latitude 500× brighter, the case where texels beside a bright edge
+/// read much more light near it than at their far side.
+fn sun_map((w, h): (usize, usize), radius: f32) -> Environment {
+    let sun = latlong::uv_to_dir(Vec2::new(0.3, 0.4));
+    let t = (0..w * h)
+        .map(|i| {
+            let d = latlong::uv_to_dir(Vec2::new(((i % w) as f32 + 0.5) / w as f32, ((i / w) as f32 + 0.5) / h as f32));
+            let sky = Rgb::new(0.6, 0.8, 1.0) * (1.0 + 0.5 * d.y);
+            if d.dot(sun) > radius.cos() {
+                Rgb::splat(500.0)
+            } else {
+                sky
+            }
+        })
+        .collect();
+    bilinear(env(Mapping::LatLong, (w, h), t))
+}
+
+#[test]
+fn bilinear_light_samples_carry_the_luminance_integral() {
+    // Light samples placed in proportion to the bilinear luminance inside their texel have
+    // Y(L)/pdf = Σ Y·Ω up to the texel's flatness (within 25 % where it is not placed) and θ's
+    // curvature across a row (where it is): as under `nearest`, no sample outweighs another.
+    let e = sun_map((64, 32), 0.3);
+    let z = e.luminance_integral();
+    let mut rng = Rng::new(21);
+    let (mut lo, mut hi, mut n) = (f64::MAX, 0.0f64, 0);
+    for _ in 0..50_000 {
+        let Some(s) = e.sample(rng.vec2()) else { continue };
+        let r = luminance(s.radiance) as f64 / s.pdf as f64 / z;
+        (lo, hi, n) = (lo.min(r), hi.max(r), n + 1);
+    }
+    assert!(n > 49_000 && lo > 0.75 && hi < 1.3, "{n} samples, Y/pdf from {lo} to {hi} of the integral");
+    // Teeth: placed uniformly in its texel (pdf P/Ω), a sample beside the sun's edge would
+    // weigh several times the integral.
+    let (w, h) = (e.width(), e.height());
+    let mut worst = 0.0f64;
+    for j in 0..h * 8 {
+        for i in 0..w * 8 {
+            let d = latlong::uv_to_dir(Vec2::new((i as f32 + 0.5) / (w * 8) as f32, (j as f32 + 0.5) / (h * 8) as f32));
+            let (x, y) = latlong::texel(d, w, h);
+            let uniform = e.pdf_in_map_frame(Importance::Luminance, d, x, y) as f64;
+            worst = worst.max(luminance(e.radiance(d)) as f64 / uniform / z);
+        }
+    }
+    assert!(worst > 3.0, "uniform placement would weigh at most {worst} of the integral: no edge to test");
 }
 
 #[test]
