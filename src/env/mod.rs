@@ -395,7 +395,8 @@ impl Environment {
 
     /// [`Environment::bilinear_latlong`] at `p` with q, the placement's unnormalised density
     /// there (the bilinear luminance's quarter through the four taps' nodes, at in-texel y from
-    /// `cos_theta`): the radiance is the same bits, and pdf = the texel's stored pdf × q.
+    /// `cos_theta`): the radiance is the same bits, and the pdf is
+    /// [`Environment::placed_pdf`] of the texel's stored pdf and q.
     #[inline]
     fn bilinear_latlong_q(&self, rows: &latlong::LatLong, p: TexelPoint, cos_theta: f32) -> (Rgb, f32) {
         let [own, rest @ ..] = filter::taps(p);
@@ -671,7 +672,8 @@ impl Environment {
     #[inline]
     fn sample_placed(&self, importance: Importance, x: usize, y: usize, s: Vec2) -> Option<EnvSample> {
         // Fast path (lat-long): a point well inside its texel cannot round into a neighbour, so
-        // the look-up below would only confirm (x, y); its pdf depends on the texel alone. The
+        // the look-up below would only confirm (x, y); its pdf depends on the texel alone (but
+        // in a placed texel, where it comes from the bilinear look-up of the direction). The
         // margin covers f32 rounding of the direction: the row's cos θ span must dwarf one ulp.
         if let Layout::LatLong(rows) = &self.layout {
             if Self::well_inside(rows, y, s) {
