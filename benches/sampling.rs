@@ -132,13 +132,13 @@ fn env_samples(c: &mut Criterion) {
         g.bench_function(BenchmarkId::new("one_at_a_time", name), |b| {
             b.iter(|| pairs.iter().filter(|&&u| env.sample_from(imp, black_box(u)).is_some()).count())
         });
-        let (mut cells, mut out) = (Vec::new(), Vec::new());
+        let (mut draws, mut out) = (embrace::env::Draws::default(), Vec::new());
         g.bench_function(BenchmarkId::new("batch_1024", name), |b| {
             b.iter(|| {
                 pairs
                     .chunks(1024)
                     .map(|p| {
-                        env.sample_many(imp, black_box(p), &mut cells, &mut out);
+                        env.sample_many(imp, black_box(p), &mut draws, &mut out);
                         out.iter().filter(|s| s.is_some()).count()
                     })
                     .sum::<usize>()

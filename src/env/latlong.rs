@@ -75,15 +75,74 @@ pub(crate) fn texel(d: Vec3, width: usize, height: usize) -> (usize, usize) {
 /// [`texel`] with the point's place inside the texel (the same arithmetic, so the same texel).
 #[inline]
 pub(crate) fn texel_point(d: Vec3, width: usize, height: usize) -> TexelPoint {
+    let (x, y, fx, fy) = point_parts(d, width as u32, height as u32);
+    TexelPoint { x: x as usize, y: y as usize, fx, fy }
+}
+
+/// [`texel_point`]'s column, row, fx and fy: straight-line f32 code, so that a loop of it over
+/// separate arrays ([`texel_points`]) vectorises.
+#[inline(always)]
+fn point_parts(d: Vec3, width: u32, height: u32) -> (u32, u32, f32, f32) {
     let (x, y, z) = (d.x, d.y, d.z);
     let u = fastmath::atan2(x, -z) * (0.5 * std::f32::consts::FRAC_1_PI);
     let u = if u < 0.0 { u + 1.0 } else { u };
     let v = fastmath::atan2((x * x + z * z).sqrt(), y) * std::f32::consts::FRAC_1_PI;
     // `max` maps NaN to 0; `as` saturates; for non-negative values truncation is floor.
-    let cell = |t: f32, n: usize| ((t * n as f32).max(0.0) as u32).min(n as u32 - 1) as usize;
+    let cell = |t: f32, n: u32| ((t * n as f32).max(0.0) as u32).min(n - 1);
     let (cx, cy) = (cell(u, width), cell(v, height));
-    let frac = |t: f32, n: usize, c: usize| (t * n as f32 - c as f32).clamp(0.0, 1.0);
-    TexelPoint { x: cx, y: cy, fx: frac(u, width, cx), fy: frac(v, height, cy) }
+    let frac = |t: f32, n: u32, c: u32| (t * n as f32 - c as f32).clamp(0.0, 1.0);
+    (cx, cy, frac(u, width, cx), frac(v, height, cy))
+}
+
+/// Where many directions fall in a lat-long image, one array per field: `x[i]`, `y[i]`,
+/// `fx[i]`, `fy[i]` are [`texel_point`] of the i-th map-frame direction and `cos_theta[i]` its y.
+#[derive(Debug, Default)]
+pub(crate) struct Points {
+    pub x: Vec<u32>,
+    pub y: Vec<u32>,
+    pub fx: Vec<f32>,
+    pub fy: Vec<f32>,
+    pub cos_theta: Vec<f32>,
+}
+
+impl Points {
+    /// Bytes per direction.
+    pub const BYTES_PER_ITEM: usize = 5 * 4;
+
+    /// The i-th point as a [`TexelPoint`].
+    #[inline]
+    pub fn get(&self, i: usize) -> TexelPoint {
+        TexelPoint { x: self.x[i] as usize, y: self.y[i] as usize, fx: self.fx[i], fy: self.fy[i] }
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+}
+
+/// [`texel_point`] (bit for bit) and cos θ of `to_map · d` for every d in `dirs`, into `out`.
+/// Why arrays: the arithmetic (two atan2, a square root) is much of a look-up's time, and over
+/// separate arrays the compiler runs it four directions per SSE2 instruction; the same loop
+/// writing one struct per point stays scalar and took 2.7× as long.
+pub(crate) fn texel_points(dirs: &[Vec3], to_map: glam::Mat3, width: usize, height: usize, out: &mut Points) {
+    let n = dirs.len();
+    for v in [&mut out.x, &mut out.y] {
+        v.clear();
+        v.resize(n, 0);
+    }
+    for v in [&mut out.fx, &mut out.fy, &mut out.cos_theta] {
+        v.clear();
+        v.resize(n, 0.0);
+    }
+    let (w, h) = (width as u32, height as u32);
+    let (xs, ys, fxs, fys, cs) =
+        (&mut out.x[..n], &mut out.y[..n], &mut out.fx[..n], &mut out.fy[..n], &mut out.cos_theta[..n]);
+    for i in 0..n {
+        let d = to_map * dirs[i];
+        (xs[i], ys[i], fxs[i], fys[i]) = point_parts(d, w, h);
+        cs[i] = d.y;
+    }
 }
 
 /// A W×H lat-long image: the cosines of its row edges and each row's texel solid angle.

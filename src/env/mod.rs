@@ -108,12 +108,27 @@ struct Placement {
 pub struct Lookups {
     texels: Vec<u32>,
     /// Each direction's point in its texel and its map-frame cos θ.
-    points: Vec<(TexelPoint, f32)>,
+    points: latlong::Points,
+}
+
+/// Scratch space of [`Environment::sample_many`]: the texels drawn, and where the samples'
+/// directions fall for their look-ups.
+#[derive(Default)]
+pub struct Draws {
+    cells: Vec<CellDraw>,
+    dirs: Vec<Vec3>,
+    points: latlong::Points,
+}
+
+impl Draws {
+    /// Bytes per sample drawn.
+    pub const BYTES_PER_ITEM: usize =
+        std::mem::size_of::<CellDraw>() + std::mem::size_of::<Vec3>() + latlong::Points::BYTES_PER_ITEM;
 }
 
 impl Lookups {
     /// Bytes per direction looked up.
-    pub const BYTES_PER_ITEM: usize = std::mem::size_of::<u32>() + std::mem::size_of::<(TexelPoint, f32)>();
+    pub const BYTES_PER_ITEM: usize = std::mem::size_of::<u32>() + latlong::Points::BYTES_PER_ITEM;
 }
 
 /// An environment map with its mapping, scale, rotation and (when lit) sampling distribution.
@@ -524,14 +539,9 @@ impl Environment {
     /// stage by stage over all of them (rows, then columns, then points in the texels, then
     /// their radiances), so that the table look-ups of many samples are in flight together;
     /// `cells` is scratch space.
-    pub fn sample_many(
-        &self,
-        importance: Importance,
-        u: &[Vec2],
-        cells: &mut Vec<CellDraw>,
-        out: &mut Vec<Option<EnvSample>>,
-    ) {
+    pub fn sample_many(&self, importance: Importance, u: &[Vec2], draws: &mut Draws, out: &mut Vec<Option<EnvSample>>) {
         out.clear();
+        let Draws { cells, dirs, points } = draws;
         let Some(dist) = self.distribution(importance) else {
             out.resize(u.len(), None);
             return;
@@ -571,23 +581,22 @@ impl Environment {
             return;
         }
         // Bilinear: the look-up `radiance_pdf_of(dir)` makes, so that the two agree bit for bit.
-        // Where each direction falls first (arithmetic only, kept in the cell with cos θ in
-        // place of the probability), then the texels.
-        for (c, o) in cells.iter_mut().zip(out.iter()) {
-            if let (Some(s), true) = (o.as_ref(), c.x != u32::MAX) {
-                let d = self.to_map * s.dir;
-                let p = latlong::texel_point(d, self.width, self.height);
-                (c.x, c.y, c.s, c.p) = (p.x as u32, p.y as u32, Vec2::new(p.fx, p.fy), d.y as f64);
-            }
-        }
+        // Where each pending direction falls first (arithmetic over arrays), then the texels.
+        dirs.clear();
+        dirs.extend(
+            cells.iter().zip(out.iter()).filter_map(|(c, o)| o.as_ref().filter(|_| c.x != u32::MAX)).map(|s| s.dir),
+        );
+        latlong::texel_points(dirs, self.to_map, self.width, self.height, points);
+        let mut k = 0;
         for (c, o) in cells.iter().zip(out.iter_mut()) {
             if let (Some(s), true) = (o.as_mut(), c.x != u32::MAX) {
-                let p = TexelPoint { x: c.x as usize, y: c.y as usize, fx: c.s.x, fy: c.s.y };
+                let (p, cos_theta) = (points.get(k), points.cos_theta[k]);
+                k += 1;
                 if !self.places_bilinear() {
                     s.radiance = self.bilinear_latlong(rows, p);
                     continue;
                 }
-                let (radiance, q) = self.bilinear_latlong_q(rows, p, c.p as f32);
+                let (radiance, q) = self.bilinear_latlong_q(rows, p, cos_theta);
                 let pdf = Self::placed_pdf(self.texel_pdf(importance, p.y * self.width + p.x), q);
                 if pdf > 0.0 && pdf.is_finite() {
                     (s.radiance, s.pdf) = (radiance, pdf);
@@ -609,12 +618,13 @@ impl Environment {
         inside(s.x) && inside(s.y) && rows.row_span(y) >= 1e-4
     }
 
-    /// (`radiance(d)`, `pdf_of(importance, d)`) of every direction in `dirs` into `out`: the
-    /// texels of all first (straight-line arithmetic), then their values (independent loads, many
-    /// cache misses in flight at once); `texels` is scratch space.
+    /// (`radiance(d)`, `pdf_of(importance, d)`) of every direction in `dirs` into `out`, or
+    /// (`radiance(d)`, 0) when `importance` is None (no pdf wanted, none computed): the texels of
+    /// all first (straight-line arithmetic), then their values (independent loads, many cache
+    /// misses in flight at once); `scratch` is scratch space.
     pub fn radiance_pdf_many(
         &self,
-        importance: Importance,
+        importance: Option<Importance>,
         dirs: &[Vec3],
         scratch: &mut Lookups,
         out: &mut Vec<(Rgb, f32)>,
@@ -623,23 +633,23 @@ impl Environment {
         let rows = match &self.layout {
             Layout::LatLong(rows) if self.constant().is_none() && self.texels.len() <= u32::MAX as usize => rows,
             _ => {
-                out.extend(dirs.iter().map(|&d| self.radiance_pdf_of(importance, d)));
+                out.extend(dirs.iter().map(|&d| match importance {
+                    Some(importance) => self.radiance_pdf_of(importance, d),
+                    None => (self.radiance(d), 0.0),
+                }));
                 return;
             }
         };
-        let sampled = self.distribution(importance).is_some();
+        let sampled = importance.filter(|&i| self.distribution(i).is_some());
         if self.filter == Filter::Bilinear {
             let points = &mut scratch.points;
-            points.clear();
-            points.extend(dirs.iter().map(|&d| {
-                let d = self.to_map * d;
-                (latlong::texel_point(d, self.width, self.height), d.y)
-            }));
-            out.extend(points.iter().map(|&(p, cos_theta)| {
-                if !sampled {
+            latlong::texel_points(dirs, self.to_map, self.width, self.height, points);
+            out.extend((0..points.len()).map(|i| {
+                let p = points.get(i);
+                let Some(importance) = sampled else {
                     return (self.bilinear_latlong(rows, p), 0.0);
-                }
-                let (radiance, q) = self.bilinear_latlong_q(rows, p, cos_theta);
+                };
+                let (radiance, q) = self.bilinear_latlong_q(rows, p, points.cos_theta[i]);
                 (radiance, Self::placed_pdf(self.texel_pdf(importance, p.y * self.width + p.x), q))
             }));
             return;
@@ -652,7 +662,7 @@ impl Environment {
         }));
         out.extend(texels.iter().map(|&i| {
             let i = i as usize;
-            (self.texels[i].radiance, if sampled { self.texel_pdf(importance, i) } else { 0.0 })
+            (self.texels[i].radiance, sampled.map_or(0.0, |importance| self.texel_pdf(importance, i)))
         }));
     }
 

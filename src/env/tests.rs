@@ -553,8 +553,8 @@ fn many_samples_at_once_equal_one_at_a_time() {
         let mut rng = Rng::new(8);
         let u: Vec<Vec2> = (0..3000).map(|_| rng.vec2()).collect();
         for imp in [Importance::Luminance, Importance::Compensated] {
-            let (mut rows, mut out) = (Vec::new(), Vec::new());
-            e.sample_many(imp, &u, &mut rows, &mut out);
+            let (mut draws, mut out) = (Draws::default(), Vec::new());
+            e.sample_many(imp, &u, &mut draws, &mut out);
             assert_eq!(out.len(), u.len());
             for (u, s) in u.iter().zip(&out) {
                 assert_eq!(*s, e.sample_from(imp, *u), "{} {imp:?}", e.mapping());
@@ -575,11 +575,12 @@ fn many_lookups_at_once_equal_one_at_a_time() {
     for e in maps {
         let what = format!("{} {:?}", e.mapping(), e.filter());
         let (mut scratch, mut out) = (Lookups::default(), Vec::new());
-        for imp in [Importance::Luminance, Importance::Compensated] {
+        for imp in [Some(Importance::Luminance), Some(Importance::Compensated), None] {
             e.radiance_pdf_many(imp, &dirs, &mut scratch, &mut out);
             assert_eq!(out.len(), dirs.len());
             for (&d, &(l, p)) in dirs.iter().zip(&out) {
-                let (l1, p1) = e.radiance_pdf_of(imp, d);
+                // Without an importance, only the radiance is asked for.
+                let (l1, p1) = imp.map_or((e.radiance(d), 0.0), |imp| e.radiance_pdf_of(imp, d));
                 assert_eq!((l, p.to_bits()), (l1, p1.to_bits()), "{what} {imp:?} {d}");
             }
         }

@@ -33,8 +33,8 @@ use super::settings::Settings;
 use super::shading::{ShadingPoint, Surfaces};
 use super::strategy::Gathering;
 use crate::accel::{Accel, Hit, Ray, PACKET};
-use crate::env::{EnvSample, Environment, Lookups};
-use crate::sampling::{CellDraw, SampleState, Sequence};
+use crate::env::{Draws, EnvSample, Environment, Lookups};
+use crate::sampling::{SampleState, Sequence};
 use crate::scene::Scene;
 use crate::Rgb;
 
@@ -139,7 +139,7 @@ struct Scratch {
     u: Vec<[f32; 4]>,
     /// The light samples' uniforms, and the texels drawn for them (scratch of the map's sampling).
     light_u: Vec<Vec2>,
-    cells: Vec<CellDraw>,
+    draws: Draws,
     light: Vec<Option<EnvSample>>,
     shading: Vec<Option<ShadingPoint>>,
     /// Shadow rays towards light samples that can contribute, with the path's slot and the
@@ -165,7 +165,7 @@ pub const BYTES_PER_PATH: usize = std::mem::size_of::<u32>()
     + std::mem::size_of::<Option<Hit>>()
     + std::mem::size_of::<[f32; 4]>()
     + std::mem::size_of::<Vec2>()
-    + std::mem::size_of::<CellDraw>()
+    + Draws::BYTES_PER_ITEM
     + std::mem::size_of::<Option<EnvSample>>()
     + std::mem::size_of::<Option<ShadingPoint>>()
     + std::mem::size_of::<Ray>()
@@ -329,7 +329,7 @@ impl<'a> Paths<'a> {
     /// Stages 3–7 for the live paths (all with a hit, at surface hit number `depth`).
     fn bounce(&self, live: &mut Live, scratch: &mut Scratch, depth: u32, out: &mut [Rgb], rays: &mut RayCounts) {
         let n = live.len();
-        let Scratch { u, light_u, cells, light, shading, shadow, shadow_slot, shadow_radiance, blocked, .. } = scratch;
+        let Scratch { u, light_u, draws, light, shading, shadow, shadow_slot, shadow_radiance, blocked, .. } = scratch;
         // 3. Every hit draws the same dimensions, used or not, so that a sample's values never
         // depend on the strategy's choices.
         u.clear();
@@ -339,7 +339,7 @@ impl<'a> Paths<'a> {
         if self.gather.samples_light() {
             light_u.clear();
             light_u.extend(u.iter().map(|u| Vec2::new(u[0], u[1])));
-            self.gather.light_samples(self.env, light_u, cells, light);
+            self.gather.light_samples(self.env, light_u, draws, light);
         } else {
             light.clear();
             light.resize(n, None);

@@ -2,8 +2,7 @@
 //! samples a surface hit draws, what a path adds where it escapes to the environment, and how a
 //! light sample is weighted. The path loop asks; it never looks at the strategy itself.
 
-use crate::env::{EnvSample, Environment, Importance, Lookups};
-use crate::sampling::CellDraw;
+use crate::env::{Draws, EnvSample, Environment, Importance, Lookups};
 use crate::Rgb;
 
 /// Which estimator gathers light from the environment (`--strategy`).
@@ -99,16 +98,16 @@ impl Gathering {
         self.draws
     }
 
-    /// [`Gathering::light_sample`] of every `u` into `out` (`cells` is scratch space).
+    /// [`Gathering::light_sample`] of every `u` into `out` (`draws` is scratch space).
     pub fn light_samples(
         &self,
         env: &Environment,
         u: &[glam::Vec2],
-        cells: &mut Vec<CellDraw>,
+        draws: &mut Draws,
         out: &mut Vec<Option<EnvSample>>,
     ) {
         if self.draws {
-            env.sample_many(self.light, u, cells, out);
+            env.sample_many(self.light, u, draws, out);
         } else {
             out.clear();
             out.resize(u.len(), None);
@@ -161,13 +160,13 @@ impl Gathering {
                 out.resize(dirs.len(), (Rgb::ZERO, 0.0));
             }
             Strategy::Mis if depth > 0 => {
-                env.radiance_pdf_many(self.light, dirs, scratch, out);
+                env.radiance_pdf_many(Some(self.light), dirs, scratch, out);
                 for (o, &p) in out.iter_mut().zip(bsdf_pdf) {
                     o.1 = self.heuristic.weight(p, o.1);
                 }
             }
             _ => {
-                env.radiance_pdf_many(self.light, dirs, scratch, out);
+                env.radiance_pdf_many(None, dirs, scratch, out);
                 for o in out.iter_mut() {
                     o.1 = 1.0;
                 }
