@@ -60,15 +60,17 @@ pub(crate) fn check_weights<T: Copy + Into<f64>>(weights: &[T], allow_zero_sum: 
     Ok(sum)
 }
 
-/// CDF entries per guide-table cell (a cell's bracket spans about two 64-byte lines of f64).
-const GUIDE_SPAN: usize = 16;
+/// CDF entries per guide-table cell: a cell's bracket is then about half a 64-byte line of f64,
+/// so a draw reads one line of the CDF. With 16 per cell (two lines, two more bisection steps)
+/// the draws of a 1024×512 map's light samples took 14 % longer, for a guide table ¼ the size.
+const GUIDE_SPAN: usize = 4;
 
 /// Discrete distribution over 0..n with P(i) ∝ wᵢ, sampled by bisection on the CDF
 /// `cdf[0] = 0`, `cdf[i] = Σ_{k<i} w_k / Σ w`, `cdf[n] = 1` (stored in f64: weights spanning 10⁸ over
 /// 10⁶ entries keep their relative precision).
 ///
-/// A guide table (Chen and Asau's cutpoint method) of G = ⌈n/16⌉ cells narrows each bisection to
-/// the entries between `guide[⌊u·G⌋]` and `guide[⌊u·G⌋ + 1]` (about 16, two cache lines): the
+/// A guide table (Chen and Asau's cutpoint method) of G = ⌈n/4⌉ cells narrows each bisection to
+/// the entries between `guide[⌊u·G⌋]` and `guide[⌊u·G⌋ + 1]` (about 4, one cache line): the
 /// answer is the same index, with fewer cache misses than log₂ n steps over the whole CDF (the
 /// rows of an environment map's table do not fit in cache; its guide tables do).
 #[derive(Clone, Debug)]
