@@ -538,7 +538,7 @@ impl Environment {
     /// [`Environment::sample_from`] of every `u` (`out[i]` for `u[i]`), the same samples drawn
     /// stage by stage over all of them (rows, then columns, then points in the texels, then
     /// their radiances), so that the table look-ups of many samples are in flight together;
-    /// `cells` is scratch space.
+    /// `draws` is scratch space.
     pub fn sample_many(&self, importance: Importance, u: &[Vec2], draws: &mut Draws, out: &mut Vec<Option<EnvSample>>) {
         out.clear();
         let Draws { cells, dirs, points } = draws;
