@@ -147,12 +147,17 @@ t=$(now)
 # shellcheck disable=SC2086 # TESTS is a list of cargo arguments
 (cd "$ROOT" && cargo test $TESTS --no-run --quiet && cargo test $BIN_BUILD --no-run --quiet)
 if [ ! -d "$TARGET/debug/deps" ]; then
-  mkdir -p "$TARGET/debug"
-  cp -a "$ROOT/target/debug/deps" "$ROOT/target/debug/build" "$ROOT/target/debug/.fingerprint" "$TARGET/debug/"
+  mkdir -p "$TARGET/debug/deps"
+  # The dependencies' libraries (lib*.rlib, lib*.rmeta, proc-macro lib*.so) and dep-info files
+  # only: embrace's test executables are most of target/debug/deps and are built again anyway, so
+  # copying them only costs disk (a CI machine ran out of it here).
+  find "$ROOT/target/debug/deps" -maxdepth 1 -type f \( -name 'lib*' -o -name '*.d' \) \
+    -exec cp -a -t "$TARGET/debug/deps" {} +
+  cp -a "$ROOT/target/debug/build" "$ROOT/target/debug/.fingerprint" "$TARGET/debug/"
   # Not embrace itself: its bindings come from the headers, whose change cargo would not notice.
   cargo clean --manifest-path "$ROOT/Cargo.toml" --target-dir "$TARGET" -p embrace --quiet
 fi
-say "host build and seed: $(($(now) - t)) s"
+say "host build and seed: $(($(now) - t)) s (seed $(du -sh "$TARGET" | cut -f1); $(df -h --output=avail "$ROOT" | tail -n 1 | tr -d ' ') free)"
 
 # 3. Mounts: the kernel's file systems, the toolchain, the checkout at its own path (so that
 #    cargo's fingerprints match), and the shared assets when present.
@@ -177,6 +182,7 @@ in_chroot() {
   chroot "$CHROOT" env -i HOME="$HOME" PATH="$CARGO_DIR/bin:/usr/local/bin:/usr/bin:/bin" \
     CARGO_HOME="$CARGO_DIR" RUSTUP_HOME="$RUSTUP_DIR" ${TOOLCHAIN:+RUSTUP_TOOLCHAIN=$TOOLCHAIN} \
     CARGO_TARGET_DIR="$TARGET" CARGO_TERM_COLOR=never LANG=C.UTF-8 \
+    ${CARGO_INCREMENTAL:+CARGO_INCREMENTAL=$CARGO_INCREMENTAL} \
     bash -c "cd '$ROOT' && $1"
 }
 
@@ -190,7 +196,9 @@ if ! in_chroot "cargo test --offline $TESTS" >"$log" 2>&1; then
   die "cargo test $TESTS failed against Embree $embree (log: $log)"
 fi
 results=$(awk '/^test result:/ { p += $4; f += $6; i += $8 } END { printf "%d passed, %d failed, %d ignored", p, f, i }' "$log")
-say "tests in the chroot: $results in $(($(now) - t)) s"
+# The seed works when embrace is the one crate compiled there.
+compiled=$(grep -o '^ *Compiling [^ ]*' "$log" | awk '{ print $2 }' | sort -u | tr '\n' ' ' || true)
+say "tests in the chroot: $results in $(($(now) - t)) s (compiled there: ${compiled:-nothing})"
 in_chroot "cargo test --offline $BIN_BUILD --no-run --quiet"
 bin="$TARGET/debug/embrace"
 links=$(in_chroot "ldd '$bin'")
