@@ -260,13 +260,14 @@ impl Choice {
 }
 
 /// The cost of a render that traced `rays` with `strategy` and `sampler`, in camera rays:
-/// (Σ rays of each kind × its cost + environment samples × [`COST_LIGHT_SAMPLE`]) × the
-/// sampler's factor. A count, so the same on every run and for any `--threads`.
+/// (Σ rays of each kind × its cost + environment samples × [`COST_LIGHT_SAMPLE`], one per
+/// continuation ray and those beyond a hit's first) × the sampler's factor. A count, so the same on every run and for any `--threads`.
 pub fn cost(rays: &RayCounts, strategy: Strategy, sampler: SamplerKind) -> f64 {
     let light = if strategy == Strategy::Bsdf { 0.0 } else { COST_LIGHT_SAMPLE };
     let per_kind = rays.camera as f64 * COST_CAMERA
         + rays.bounce as f64 * (COST_BOUNCE + light)
-        + rays.shadow as f64 * COST_SHADOW;
+        + rays.shadow as f64 * COST_SHADOW
+        + rays.extra_light as f64 * COST_LIGHT_SAMPLE;
     per_kind * sampler_factor(sampler)
 }
 

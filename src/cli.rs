@@ -590,6 +590,7 @@ impl Run<'_> {
         });
         // Set apart: one more key in the literal above passes json!'s recursion limit.
         stats["env_filter"] = json!(job.map.as_ref().map(|m| m.filter.name()));
+        stats["light_samples"] = json!(s.light_samples);
         stats
     }
 

@@ -74,7 +74,7 @@ pub struct EnvironmentOptions {
 }
 
 /// How light is gathered and sampled.
-#[derive(Args, Clone, Debug, Default, PartialEq, Eq)]
+#[derive(Args, Clone, Debug, PartialEq, Eq)]
 pub struct MethodOptions {
     /// Light-gathering strategy: bsdf, env, mis, or auto (chosen by short pilot renders).
     #[arg(long, value_name = "STRATEGY", default_value_t, value_parser = parse_strategy)]
@@ -89,9 +89,27 @@ pub struct MethodOptions {
     /// luminance max(0, Y − mean) (Karlík et al. 2019), to see what compensation gains.
     #[arg(long)]
     pub no_mis_compensation: bool,
+    /// Light samples (and shadow rays) at each path's first surface hit, each weighted as one of
+    /// N; later hits draw one.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub light_samples: u32,
     /// Use the same sample sequence in every pixel (shows the artefact decorrelation removes).
     #[arg(long)]
     pub no_scramble: bool,
+}
+
+impl Default for MethodOptions {
+    /// The command line's defaults.
+    fn default() -> Self {
+        MethodOptions {
+            strategy: Pick::default(),
+            heuristic: Heuristic::default(),
+            sampler: Pick::default(),
+            no_mis_compensation: false,
+            light_samples: 1,
+            no_scramble: false,
+        }
+    }
 }
 
 fn parse_strategy(text: &str) -> Result<Pick<Strategy>> {
@@ -217,6 +235,7 @@ impl RenderJob {
             strategy,
             heuristic: method.heuristic,
             compensate: !method.no_mis_compensation,
+            light_samples: method.light_samples,
             sampler,
             scramble: !method.no_scramble,
             seed: render.seed,

@@ -114,6 +114,45 @@ fn render_writes_exr_png_stats_and_variance() {
 }
 
 #[test]
+fn light_samples_add_shadow_rays_at_first_hits_and_show_in_the_stats() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scene = common::furnace_sphere(dir.path(), 0.5);
+    // `env` draws light samples from the uniform sky too (compensated `mis` has none to draw there).
+    let stats = |k: &str| -> serde_json::Value {
+        let o = run(
+            &[
+                "render",
+                scene.to_str().expect("utf-8"),
+                "--width",
+                "16",
+                "--height",
+                "16",
+                "--spp",
+                "4",
+                "--strategy",
+                "env",
+                "--light-samples",
+                k,
+                "--stats",
+                "s.json",
+                "-o",
+                "o.exr",
+                "--quiet",
+            ],
+            dir.path(),
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice(&std::fs::read(dir.path().join("s.json")).expect("read")).expect("json")
+    };
+    let (one, three) = (stats("1"), stats("3"));
+    assert_eq!((one["light_samples"].as_u64(), three["light_samples"].as_u64()), (Some(1), Some(3)));
+    let shadow = |s: &serde_json::Value| s["rays_shadow"].as_u64().expect("rays_shadow");
+    // Two more shadow rays at each first hit that sees the sky, none at later hits.
+    let camera = one["rays_camera"].as_u64().expect("rays_camera");
+    assert!(shadow(&three) > shadow(&one) && shadow(&three) <= shadow(&one) + 2 * camera);
+}
+
+#[test]
 fn bad_input_exits_2_with_one_line_and_no_output() {
     let dir = tempfile::tempdir().expect("tempdir");
     let d = dir.path();
@@ -179,6 +218,8 @@ fn bad_input_exits_2_with_one_line_and_no_output() {
         (render("negscale.gltf"), "negative extras.environment.scale", "negscale.gltf"),
         (vec!["info".into(), "truncated.glb".into()], "info on truncated glb", "truncated.glb"),
         (small(&["--spp", "0"]), "--spp 0", "--spp"),
+        (small(&["--light-samples", "0"]), "--light-samples 0", "--light-samples"),
+        (small(&["--light-samples", "65"]), "--light-samples 65", "--light-samples"),
         (small(&["--frobnicate"]), "unknown flag", "--frobnicate"),
         (small(&["-o", "/nonexistent-dir/x.exr"]), "unwritable output", "/nonexistent-dir/x.exr"),
         (small(&["--backend", "optix"]), "unknown backend", "optix"),

@@ -18,7 +18,7 @@ use crate::accel::{self, Accel, Backend};
 use crate::choice::{parse_pick, Pick};
 use crate::error::{Error, Result};
 use crate::film::{self, Film};
-use crate::integrator::{Adaptive, Budget, Flow, Progressive, Settings, Strategy, Work};
+use crate::integrator::{Adaptive, Budget, Flow, Progressive, Settings, Strategy, Work, MAX_LIGHT_SAMPLES};
 use crate::job::AutoRequest;
 use crate::job::{EnvironmentOptions, ImageOptions, RenderJob, RenderOptions, TraceOptions};
 use crate::sampling::SamplerKind;
@@ -37,6 +37,7 @@ pub const REFERENCE_SEED: u64 = 0x7265_6665_7265_6e63;
 pub const REFERENCE: Method = Method {
     strategy: Pick::Fixed(Strategy::Mis),
     compensate: true,
+    light_samples: 1,
     sampler: Pick::Fixed(SamplerKind::Sobol),
     backend: None,
     adaptive: false,
@@ -126,6 +127,8 @@ pub struct Method {
     /// Under `mis`, light samples from the map's compensated distribution (false: its
     /// luminance, strategy label `mis-uncompensated`); see [`Settings::compensate`].
     pub compensate: bool,
+    /// Light samples at the first hit (`strategy:N`, e.g. `mis:3`; see [`Settings::light_samples`]).
+    pub light_samples: u32,
     /// Sample generator.
     pub sampler: Pick<SamplerKind>,
     /// Intersection backend; None is the first compiled.
@@ -135,13 +138,17 @@ pub struct Method {
 }
 
 impl std::fmt::Display for Method {
-    /// `strategy/sampler[/backend][+adaptive]`, the label of charts and CSVs.
+    /// `strategy[:N]/sampler[/backend][+adaptive]`, the label of charts and CSVs.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         if self.strategy == Pick::Fixed(Strategy::Mis) && !self.compensate {
-            write!(f, "{UNCOMPENSATED}/{}", self.sampler)?;
+            write!(f, "{UNCOMPENSATED}")?;
         } else {
-            write!(f, "{}/{}", self.strategy, self.sampler)?;
+            write!(f, "{}", self.strategy)?;
         }
+        if self.light_samples != 1 {
+            write!(f, ":{}", self.light_samples)?;
+        }
+        write!(f, "/{}", self.sampler)?;
         if let Some(b) = self.backend {
             write!(f, "/{b}")?;
         }
@@ -155,7 +162,7 @@ impl std::fmt::Display for Method {
 impl std::str::FromStr for Method {
     type Err = Error;
 
-    /// Parses `strategy/sampler[/backend][+adaptive]`; the error says what is wrong.
+    /// Parses `strategy[:N]/sampler[/backend][+adaptive]`; the error says what is wrong.
     fn from_str(text: &str) -> Result<Self> {
         let text = text.trim();
         let (text, adaptive) = match text.strip_suffix("+adaptive") {
@@ -165,19 +172,32 @@ impl std::str::FromStr for Method {
         let parts: Vec<&str> = text.split('/').map(str::trim).collect();
         if !(2..=3).contains(&parts.len()) || parts.iter().any(|p| p.is_empty()) {
             return Err(Error::input(
-                "expected strategy/sampler[/backend][+adaptive], e.g. mis/sobol, bsdf/random/obvhs, mis/sobol+adaptive or auto/auto",
+                "expected strategy[:N]/sampler[/backend][+adaptive], e.g. mis/sobol, bsdf/random/obvhs, mis:3/sobol, mis/sobol+adaptive or auto/auto",
             ));
         }
         let backend: Option<Backend> = parts.get(2).map(|b| b.parse()).transpose()?;
         if let Some(b) = backend {
             b.check_compiled()?;
         }
-        let (strategy, compensate) = if parts[0] == UNCOMPENSATED {
+        let (name, light_samples) = match parts[0].split_once(':') {
+            None => (parts[0], 1),
+            Some((name, n)) => match n.trim().parse::<u32>() {
+                Ok(n) if (1..=MAX_LIGHT_SAMPLES).contains(&n) => (name.trim(), n),
+                _ => {
+                    return Err(Error::input(format!(
+                        "{}: the light samples after ':' must be a whole number from 1 to {MAX_LIGHT_SAMPLES}",
+                        parts[0]
+                    )))
+                }
+            },
+        };
+        let (strategy, compensate) = if name == UNCOMPENSATED {
             (Pick::Fixed(Strategy::Mis), false)
         } else {
-            (parse_pick("strategy", parts[0])?, true)
+            (parse_pick("strategy", name)?, true)
         };
-        Ok(Method { strategy, compensate, sampler: parse_pick("sampler", parts[1])?, backend, adaptive })
+        let sampler = parse_pick("sampler", parts[1])?;
+        Ok(Method { strategy, compensate, light_samples, sampler, backend, adaptive })
     }
 }
 
@@ -471,6 +491,7 @@ fn settings_for(job: &RenderJob, m: &Method, budget: Budget, seed: u64, threshol
     Settings {
         strategy,
         compensate: m.compensate,
+        light_samples: m.light_samples,
         sampler,
         seed,
         spp: crate::job::strata(budget, sampler, adaptive.is_some()),
@@ -790,5 +811,22 @@ mod tests {
             assert_eq!(m.to_string(), text);
         }
         assert!("mis-uncompensated".parse::<Method>().is_err());
+    }
+
+    #[test]
+    fn light_samples_follow_the_strategy_and_round_trip() {
+        let m: Method = "mis:3/sobol".parse().expect("parse");
+        assert_eq!((m.strategy, m.light_samples), (Pick::Fixed(Strategy::Mis), 3));
+        assert_ne!(m, "mis/sobol".parse::<Method>().expect("parse"));
+        for text in ["mis:3/sobol", "env:2/random/obvhs", "mis-uncompensated:4/sobol+adaptive", "auto:2/auto"] {
+            let m: Method = text.parse().expect(text);
+            assert_eq!(m.to_string(), text);
+        }
+        // `:1` is the default, printed without it.
+        assert_eq!("mis:1/sobol".parse::<Method>().expect("parse").to_string(), "mis/sobol");
+        for bad in ["mis:0/sobol", "mis:65/sobol", "mis:x/sobol", "mis:/sobol"] {
+            let e = bad.parse::<Method>().expect_err(bad).to_string();
+            assert!(e.contains("light samples"), "{bad}: {e}");
+        }
     }
 }

@@ -25,7 +25,7 @@ mod tiles;
 pub use adaptive::{Adaptive, AdaptiveSummary};
 pub use path::{WorkItem, BYTES_PER_PATH};
 pub use rendered::{Accumulated, Progressive, RayCounts, Rendered};
-pub use settings::{all_cores, Budget, Settings, DEFAULT_MAX_DEPTH, MAX_PIXELS, PROGRESSIVE_STRATA};
+pub use settings::{all_cores, Budget, Settings, DEFAULT_MAX_DEPTH, MAX_LIGHT_SAMPLES, MAX_PIXELS, PROGRESSIVE_STRATA};
 pub use strategy::{Gathering, Heuristic, Strategy};
 pub use tiles::{AfterBlock, BlockEnd, Flow, Progress, Work, BATCH, BLOCK, BLOCK_SECONDS, TILE};
 
@@ -48,7 +48,8 @@ impl<'a> Integrator<'a> {
     /// `bsdf` when the map has no sampling distribution.
     pub fn new(scene: &'a Scene, accel: &'a dyn Accel, env: &'a Environment, settings: Settings) -> Result<Self> {
         settings.validate()?;
-        let gather = Gathering::new(settings.strategy, settings.heuristic, settings.compensate, env);
+        let gather = Gathering::new(settings.strategy, settings.heuristic, settings.compensate, env)
+            .with_first_hit_samples(settings.light_samples);
         Ok(Integrator { paths: Paths::new(scene, accel, env, gather, settings.clone()), settings })
     }
 

@@ -335,14 +335,32 @@ impl<'a> Paths<'a> {
         u.clear();
         u.extend(live.sample.iter_mut().map(|s| self.seq.next_4d(s)));
         // 4. Light samples need only their uniforms: drawn for the whole batch before any
-        // shading data is read, their table look-ups are in flight together.
+        // shading data is read, their table look-ups are in flight together. A hit that draws
+        // k > 1 takes the others' uniforms from further sets of four dimensions (two samples a
+        // set), so its samples are light[k·i..k·(i+1)].
+        let k = self.gather.light_count(depth) as usize;
         if self.gather.samples_light() {
             light_u.clear();
-            light_u.extend(u.iter().map(|u| Vec2::new(u[0], u[1])));
+            if k == 1 {
+                light_u.extend(u.iter().map(|u| Vec2::new(u[0], u[1])));
+            } else {
+                for (s, u) in live.sample.iter_mut().zip(u.iter()) {
+                    light_u.push(Vec2::new(u[0], u[1]));
+                    let mut extra = [0.0; 4];
+                    for j in 1..k {
+                        if j % 2 == 1 {
+                            extra = self.seq.next_4d(s);
+                        }
+                        let o = 2 * ((j - 1) % 2);
+                        light_u.push(Vec2::new(extra[o], extra[o + 1]));
+                    }
+                }
+            }
             self.gather.light_samples(self.env, light_u, draws, light);
+            rays.extra_light += ((k - 1) * n) as u64;
         } else {
             light.clear();
-            light.resize(n, None);
+            light.resize(n * k, None);
         }
         // 5. Shading points, the vertex-normal fetches of the whole batch together.
         shading.clear();
@@ -363,17 +381,22 @@ impl<'a> Paths<'a> {
             if sh.le != Rgb::ZERO {
                 out[live.slot[i] as usize] += beta * sh.le;
             }
-            if let Some(es) = &light[i] {
-                if let Some((ray, l)) = self.direct(sh, wo, es) {
+            let mut broken = false;
+            for es in light[k * i..k * (i + 1)].iter().flatten() {
+                if let Some((ray, l)) = self.direct(sh, wo, es, k as u32) {
                     if traceable(&ray) {
                         shadow.push(ray);
                         shadow_slot.push(live.slot[i]);
                         shadow_radiance.push(beta * l);
                     } else {
-                        out[live.slot[i] as usize] = Rgb::NAN;
-                        continue;
+                        broken = true;
+                        break;
                     }
                 }
+            }
+            if broken {
+                out[live.slot[i] as usize] = Rgb::NAN;
+                continue;
             }
             let Some(bs) = sh.phong.sample_2d(wo, Vec2::new(u[i][2], u[i][3])) else { continue };
             let wi = sh.frame.to_world(bs.wi);
@@ -414,10 +437,11 @@ impl<'a> Paths<'a> {
         }
     }
 
-    /// The light sample's shadow ray (not yet checked: [`traceable`]) and the radiance it brings
-    /// (before β) when unblocked, weighted for the strategy; None when it cannot contribute.
+    /// The shadow ray of one of a hit's `n` light samples (not yet checked: [`traceable`]) and
+    /// the radiance it brings (before β) when unblocked, weighted for the strategy and divided
+    /// by n; None when it cannot contribute.
     #[inline]
-    fn direct(&self, sh: &ShadingPoint, wo: Vec3, es: &EnvSample) -> Option<(Ray, Rgb)> {
+    fn direct(&self, sh: &ShadingPoint, wo: Vec3, es: &EnvSample, n: u32) -> Option<(Ray, Rgb)> {
         if es.pdf <= 0.0 || es.dir.dot(sh.ng) <= 0.0 {
             return None;
         }
@@ -426,8 +450,10 @@ impl<'a> Paths<'a> {
         if f == Rgb::ZERO || es.radiance == Rgb::ZERO {
             return None;
         }
-        let w = self.gather.light_weight(es.pdf, bsdf_pdf);
-        Some((Ray::new(sh.p + sh.ng * self.eps, es.dir), f * wi.z * es.radiance * (w / es.pdf)))
+        let w = self.gather.light_weight_of(n, es.pdf, bsdf_pdf);
+        // n = 1 divides by the pdf alone, so that one sample's radiance keeps its bits.
+        let pdf = if n == 1 { es.pdf } else { n as f32 * es.pdf };
+        Some((Ray::new(sh.p + sh.ng * self.eps, es.dir), f * wi.z * es.radiance * (w / pdf)))
     }
 }
 

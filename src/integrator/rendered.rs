@@ -11,6 +11,9 @@ pub struct RayCounts {
     pub bounce: u64,
     /// Shadow rays towards environment samples.
     pub shadow: u64,
+    /// Environment samples drawn beyond a hit's first (`--light-samples` above 1): not rays,
+    /// but a cost that a count of rays alone would miss.
+    pub extra_light: u64,
 }
 
 impl RayCounts {
@@ -24,6 +27,7 @@ impl RayCounts {
         self.camera += o.camera;
         self.bounce += o.bounce;
         self.shadow += o.shadow;
+        self.extra_light += o.extra_light;
     }
 }
 

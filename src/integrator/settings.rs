@@ -12,6 +12,9 @@ use crate::scene::Camera;
 /// film's exact sums (128 bytes a pixel in memory, 116 in a partial file) inside 34 GiB.
 pub const MAX_PIXELS: u64 = 1 << 28;
 
+/// The most light samples a first hit may draw (`--light-samples`).
+pub const MAX_LIGHT_SAMPLES: u32 = 64;
+
 /// The default of `--max-depth`.
 pub const DEFAULT_MAX_DEPTH: u32 = 8;
 
@@ -38,6 +41,8 @@ pub struct Settings {
     /// `mis` draws its light samples from the map's compensated distribution (max(0, Y − Ȳ)),
     /// not its luminance (`--no-mis-compensation` turns it off).
     pub compensate: bool,
+    /// Light samples at the first surface hit (`--light-samples`; 1 at every later hit).
+    pub light_samples: u32,
     /// Sample generator.
     pub sampler: SamplerKind,
     /// Per-pixel decorrelation of the sample sequence.
@@ -65,6 +70,7 @@ impl Settings {
             strategy: Strategy::default(),
             heuristic: Heuristic::default(),
             compensate: true,
+            light_samples: 1,
             sampler: SamplerKind::default(),
             scramble: true,
             seed: 0,
@@ -91,6 +97,9 @@ impl Settings {
         }
         if self.max_depth == 0 {
             return Err(Error::input("--max-depth 0: need at least one bounce"));
+        }
+        if !(1..=MAX_LIGHT_SAMPLES).contains(&self.light_samples) {
+            return Err(Error::input(format!("--light-samples {}: need 1 to {MAX_LIGHT_SAMPLES}", self.light_samples)));
         }
         if self.threads == 0 {
             return Err(Error::input("--threads 0: need at least one thread"));

@@ -65,6 +65,8 @@ pub struct Gathering {
     /// Whether hits draw light samples: not under `bsdf`, nor under compensated `mis` of a map
     /// with no texel above its mean (a constant map), where they would all have weight zero.
     draws: bool,
+    /// Light samples at the first surface hit (1 at every later one).
+    first_hit: u32,
 }
 
 impl Gathering {
@@ -74,7 +76,24 @@ impl Gathering {
         let used = if env.has_distribution() { requested } else { Strategy::Bsdf };
         let light = if used == Strategy::Mis && compensate { Importance::Compensated } else { Importance::Luminance };
         let draws = used != Strategy::Bsdf && env.has(light);
-        Gathering { requested, used, heuristic, light, draws }
+        Gathering { requested, used, heuristic, light, draws, first_hit: 1 }
+    }
+
+    /// This gathering with `n` ≥ 1 light samples at the first surface hit (`--light-samples`).
+    pub fn with_first_hit_samples(self, n: u32) -> Self {
+        Gathering { first_hit: n.max(1), ..self }
+    }
+
+    /// How many light samples a hit draws, at surface hit number `depth` (1 for the first):
+    /// under `mis` each weighs as one of that many (the multi-sample heuristic's n·p), and so
+    /// does the BRDF sample that leaves the hit.
+    #[inline]
+    pub fn light_count(&self, depth: u32) -> u32 {
+        if depth == 1 && self.draws {
+            self.first_hit
+        } else {
+            1
+        }
     }
 
     /// The strategy in use (after any fallback).
@@ -136,7 +155,7 @@ impl Gathering {
             Strategy::Env => None,
             Strategy::Mis => {
                 let (le, env_pdf) = env.radiance_pdf_of(self.light, dir);
-                Some((le, self.heuristic.weight(bsdf_pdf, env_pdf)))
+                Some((le, self.heuristic.weight(bsdf_pdf, self.light_count(depth) as f32 * env_pdf)))
             }
         }
     }
@@ -161,8 +180,10 @@ impl Gathering {
             }
             Strategy::Mis if depth > 0 => {
                 env.radiance_pdf_many(Some(self.light), dirs, scratch, out);
+                // The BRDF sample left hit number `depth`, which drew this many light samples.
+                let n = self.light_count(depth) as f32;
                 for (o, &p) in out.iter_mut().zip(bsdf_pdf) {
-                    o.1 = self.heuristic.weight(p, o.1);
+                    o.1 = self.heuristic.weight(p, n * o.1);
                 }
             }
             _ => {
@@ -178,8 +199,15 @@ impl Gathering {
     /// that the BRDF would draw with density `bsdf_pdf`: the heuristic's under `mis`, else 1.
     #[inline]
     pub fn light_weight(&self, light_pdf: f32, bsdf_pdf: f32) -> f32 {
+        self.light_weight_of(1, light_pdf, bsdf_pdf)
+    }
+
+    /// [`Gathering::light_weight`] of one of `n` light samples at a hit, against its one BRDF
+    /// sample: the heuristic's of n·`light_pdf` against `bsdf_pdf` under `mis`, else 1.
+    #[inline]
+    pub fn light_weight_of(&self, n: u32, light_pdf: f32, bsdf_pdf: f32) -> f32 {
         match self.used {
-            Strategy::Mis => self.heuristic.weight(light_pdf, bsdf_pdf),
+            Strategy::Mis => self.heuristic.weight(n as f32 * light_pdf, bsdf_pdf),
             _ => 1.0,
         }
     }

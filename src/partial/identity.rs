@@ -64,6 +64,10 @@ impl Identity {
             set("strata", json!(s.spp));
         }
         set("scramble", json!(s.scramble));
+        // Only when not the default, so that earlier partial files keep their identity.
+        if s.light_samples != 1 {
+            set("light_samples", json!(s.light_samples));
+        }
         set("max_depth", json!(s.max_depth));
         set("seed", json!(s.seed));
         set("backend", json!(job.backend.name()));

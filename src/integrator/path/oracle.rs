@@ -20,6 +20,8 @@ pub(super) enum Defect {
     NoShadowRays,
     /// Light samples under `mis` get weight 1 (double counting).
     NoLightWeight,
+    /// Each of a hit's k > 1 light samples weighs as if it were the only one (k-fold counting).
+    LightCountIgnored,
 }
 
 impl Paths<'_> {
@@ -65,16 +67,21 @@ impl Paths<'_> {
             let u_comp = sampler.next_1d();
             let u_bsdf = sampler.next_2d();
             let u_rr = sampler.next_1d();
-            let light = self.gather.light_sample(self.env, u_light);
+            // A hit that draws k > 1 light samples takes the others' uniforms after these.
+            let k = self.gather.light_count(depth);
+            let u_lights: Vec<Vec2> = std::iter::once(u_light).chain((1..k).map(|_| sampler.next_2d())).collect();
             let Some(sh) = self.surfaces.at(&hit, ray.dir) else { break };
             radiance += beta * sh.le;
             let wo = sh.frame.to_local(-ray.dir);
-            if let Some(es) = light.filter(|_| defect != Defect::NoShadowRays) {
-                if let Some((shadow, l)) = self.direct(&sh, wo, &es) {
+            for &u in &u_lights {
+                let light = self.gather.light_sample(self.env, u);
+                let Some(es) = light.filter(|_| defect != Defect::NoShadowRays) else { continue };
+                let n = if defect == Defect::LightCountIgnored { 1 } else { k };
+                if let Some((shadow, l)) = self.direct(&sh, wo, &es, n) {
                     if !self.accel.occluded(&shadow) {
                         let l = if defect == Defect::NoLightWeight && mis {
                             let wi = sh.frame.to_local(es.dir);
-                            sh.phong.eval(wo, wi) * wi.z * es.radiance / es.pdf
+                            sh.phong.eval(wo, wi) * wi.z * es.radiance / (k as f32 * es.pdf)
                         } else {
                             l
                         };
@@ -237,6 +244,54 @@ mod tests {
                 eprintln!("  {d:?}: |z| {z:.2}");
                 assert!(z > 8.0, "{strategy}: the comparison misses {d:?} (worst |z| = {z:.2})");
             }
+        }
+    }
+
+    #[test]
+    fn several_light_samples_at_the_first_hit_agree_with_one_and_the_comparison_has_power() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let scene = scene(dir.path());
+        let acc = accel::build(&scene, Backend::default()).expect("accel");
+        let env = sky();
+        let (w, h, spp) = (24, 24, 128);
+        let items = items(w, h, spp);
+        for (strategy, compensate) in [(Strategy::Mis, true), (Strategy::Env, false)] {
+            let camera = scene.camera(None, 1.0).expect("camera");
+            let settings = Settings {
+                strategy,
+                compensate,
+                sampler: SamplerKind::Random,
+                max_depth: 6,
+                seed: 5,
+                ..Settings::new(camera, w, h, spp)
+            };
+            let paths = |k: u32| {
+                let gather = Gathering::new(strategy, Heuristic::Power, compensate, &env).with_first_hit_samples(k);
+                Paths::new(&scene, acc.as_ref(), &env, gather, settings.clone())
+            };
+            let batched = |k: u32| {
+                let mut out = vec![Rgb::ZERO; items.len()];
+                let mut rays = RayCounts::default();
+                paths(k).radiance(&items, &mut out, &mut rays);
+                (block_stats(&out, w, h, spp, 4), rays)
+            };
+            let (three, rays3) = batched(3);
+            let (_, rays1) = batched(1);
+            // Two more shadow rays per first hit that can see the sky, at most.
+            assert!(rays3.shadow > rays1.shadow && rays3.shadow <= rays1.shadow + 2 * rays1.camera);
+            let oracle = |k: u32, defect| {
+                let mut out = vec![Rgb::ZERO; items.len()];
+                paths(k).radiance_one_by_one(&items, &mut out, defect);
+                block_stats(&out, w, h, spp, 4)
+            };
+            for k in [1, 3] {
+                let z = worst_z(&three, &oracle(k, Defect::None));
+                eprintln!("{strategy}: 3 light samples against the oracle's {k}: |z| {z:.2}");
+                assert!(z < 4.5, "{strategy}: 3 light samples and the oracle's {k} differ, worst |z| = {z:.2}");
+            }
+            let z = worst_z(&three, &oracle(3, Defect::LightCountIgnored));
+            eprintln!("  LightCountIgnored: |z| {z:.2}");
+            assert!(z > 8.0, "{strategy}: the comparison misses LightCountIgnored (worst |z| = {z:.2})");
         }
     }
 
