@@ -156,6 +156,7 @@ fn merge_and_resume_refuse_other_renders_overlaps_and_damaged_parts() {
     part("10..20", "depth.part", &["--max-depth", "3"]);
     part("10..20", "sampler.part", &["--sampler", "halton"]);
     part("10..20", "lights.part", &["--light-samples", "2"]);
+    part("10..20", "plain.part", &["--no-mis-compensation"]);
     // A map instead of the uniform sky, and the same map file with other bytes.
     let sky = |v: u8| {
         let mut b = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 1 +X 2\n".to_vec();
@@ -197,6 +198,7 @@ fn merge_and_resume_refuse_other_renders_overlaps_and_damaged_parts() {
         ("depth.part", &["depth.part", "max_depth"]),
         ("sampler.part", &["sampler.part", "sampler halton in sampler.part, sobol in a.part"]),
         ("lights.part", &["lights.part", "light_samples"]),
+        ("plain.part", &["plain.part", "mis_compensation"]),
         ("map.part", &["map.part", "by the uniform sky in a.part"]),
         ("size.part", &["size.part", "width 9 in size.part, 8 in a.part"]),
         ("overlap.part", &["a.part", "overlap.part", "overlap", "5..10"]),

@@ -68,6 +68,9 @@ impl Identity {
         if s.light_samples != 1 {
             set("light_samples", json!(s.light_samples));
         }
+        if !s.compensate {
+            set("mis_compensation", json!(false));
+        }
         set("max_depth", json!(s.max_depth));
         set("seed", json!(s.seed));
         set("backend", json!(job.backend.name()));
