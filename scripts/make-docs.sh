@@ -21,7 +21,7 @@ sun=$(pick quarry_01_1k.hdr "$work/sun.hdr")
 smooth=$(pick blouberg_sunrise_2_1k.hdr "$work/smooth.hdr")
 real=$(pick venice_sunset_1k.hdr scenes/sky.hdr)
 
-methods=bsdf/sobol,env/sobol,mis/sobol,mis-uncompensated/sobol,mis/random,mis/stratified
+methods=bsdf/sobol,env/sobol,mis/sobol,mis-uncompensated/sobol,mis:3/sobol,mis/random,mis/stratified
 if $bin render scenes/furnace.glb --backend obvhs --width 1 --height 1 --spp 1 -o "$work/probe.exr" --quiet 2>/dev/null &&
    $bin render scenes/furnace.glb --backend embree --width 1 --height 1 --spp 1 -o "$work/probe.exr" --quiet 2>/dev/null; then
   methods=$methods,mis/sobol/obvhs   # both backends compiled: the default (Embree) against obvhs
