@@ -146,6 +146,21 @@ const STRATEGIES: [Strategy; 3] = [Strategy::Mis, Strategy::Bsdf, Strategy::Env]
 const SAMPLERS: [SamplerKind; 4] =
     [SamplerKind::Sobol, SamplerKind::Random, SamplerKind::Stratified, SamplerKind::NRooks];
 
+/// The light-sample counts `--light-samples auto` tries against 1 (after the strategy and the
+/// sampler are chosen, under `env` and `mis`).
+const LIGHT_CANDIDATES: [u32; 2] = [2, 4];
+/// A light-sample candidate's pilot cost in pilots of one sample: an extra light sample and
+/// shadow ray at each first hit cost 0.3 of a path of a lone diffuse sphere (`sphere_env` of
+/// ../shared/peers/mitsuba at 256², render seconds 3.6, 4.7 and 7.2 for 1, 2 and 4), which the
+/// pilot sizes assume.
+fn light_stage_weight(k: u32) -> f64 {
+    1.0 + 0.3 * f64::from(k - 1)
+}
+/// Another light-sample count must beat 1's score by this factor: its gain is a smaller share
+/// of a pilot's error (whose pixels are wider, so the pixel footprint's variance weighs more)
+/// than of the final image's, so a small lead is noise or an artefact of the pilot.
+pub const LIGHT_MARGIN: f64 = 1.1;
+
 /// One candidate's pilot figures.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Pilot {
@@ -153,6 +168,8 @@ pub struct Pilot {
     pub strategy: Strategy,
     /// Its sampler.
     pub sampler: SamplerKind,
+    /// Its light samples at the first hit.
+    pub light_samples: u32,
     /// Rays of its two pilot images, by kind.
     pub rays: RayCounts,
     /// Cost of one pilot image (the mean of the two, in camera rays; see [`cost()`]).
@@ -181,6 +198,8 @@ pub struct Choice {
     pub strategy: Strategy,
     /// The chosen sampler.
     pub sampler: SamplerKind,
+    /// The chosen light samples at the first hit (`--light-samples auto`; else the one asked for).
+    pub light_samples: u32,
     /// Every candidate's figures, in the order rendered.
     pub pilots: Vec<Pilot>,
     /// Pilot image size.
@@ -205,6 +224,8 @@ impl Choice {
         json!({
             "strategy": self.strategy.name(),
             "sampler": self.sampler.name(),
+            "light_samples": self.light_samples,
+            "light_margin": LIGHT_MARGIN,
             "pilot_width": self.width,
             "pilot_height": self.height,
             "pilot_spp": PILOT_SPP,
@@ -222,7 +243,9 @@ impl Choice {
             "pilots": self.pilots.iter().map(|p| json!({
                 "strategy": p.strategy.name(),
                 "sampler": p.sampler.name(),
-                "rays": {"camera": p.rays.camera, "bounce": p.rays.bounce, "shadow": p.rays.shadow},
+                "light_samples": p.light_samples,
+                "rays": {"camera": p.rays.camera, "bounce": p.rays.bounce, "shadow": p.rays.shadow,
+                         "extra_light": p.rays.extra_light},
                 "cost_per_image": p.cost,
                 "seconds_per_image": p.seconds,
                 "rel_mse": p.rel_mse,
@@ -235,28 +258,38 @@ impl Choice {
         })
     }
 
+    /// The method as `compare` names it: `strategy[:N]/sampler`.
+    pub fn method(&self) -> String {
+        method_name(self.strategy, self.light_samples, self.sampler)
+    }
+
     /// For the summary line: `auto chose mis/sobol (score 1.2e-3; env out: darker …)`.
     pub fn describe(&self) -> String {
         if let Some(why) = &self.skipped {
-            return format!("auto rendered {}/{} without pilots: {why}", self.strategy, self.sampler);
+            return format!("auto rendered {} without pilots: {why}", self.method());
         }
         let out: Vec<String> = self
             .pilots
             .iter()
             .filter(|p| p.disqualified.is_some())
-            .map(|p| format!("{}/{} out", p.strategy, p.sampler))
+            .map(|p| format!("{} out", method_name(p.strategy, p.light_samples, p.sampler)))
             .collect();
         let others = if out.is_empty() { String::new() } else { format!("; {}", out.join(", ")) };
         format!(
-            "auto chose {}/{} from {} pilots of {}×{} in {:.2} s{others}",
-            self.strategy,
-            self.sampler,
+            "auto chose {} from {} pilots of {}×{} in {:.2} s{others}",
+            self.method(),
             self.pilots.len(),
             self.width,
             self.height,
             self.seconds
         )
     }
+}
+
+/// `strategy[:N]/sampler`, N shown when not 1 (compare's method names).
+fn method_name(strategy: Strategy, light_samples: u32, sampler: SamplerKind) -> String {
+    let n = if light_samples == 1 { String::new() } else { format!(":{light_samples}") };
+    format!("{strategy}{n}/{sampler}")
 }
 
 /// The cost of a render that traced `rays` with `strategy` and `sampler`, in camera rays:
@@ -287,8 +320,11 @@ pub fn choose(
     let full = u64::from(s.width) * u64::from(s.height);
 
     let min_pixels = MIN_PILOT_PIXELS.min(full);
-    let smallest_pilots =
-        |per_sample: f64| per_sample * f64::from(PILOT_SPP) * 2.0 * strategies.len() as f64 * min_pixels as f64;
+    // The light-sample stage's candidates, in pilots of one sample.
+    let light_stage =
+        if request.light_samples { LIGHT_CANDIDATES.iter().map(|&k| light_stage_weight(k)).sum() } else { 0.0 };
+    let first_stages = strategies.len() as f64 + light_stage;
+    let smallest_pilots = |per_sample: f64| per_sample * f64::from(PILOT_SPP) * 2.0 * first_stages * min_pixels as f64;
     // A pixel-sample costs at least its camera ray: a `--time` budget that cannot pay even for
     // such pilots is skipped before the probe (which would take a good share of it).
     if let Budget::Seconds(t) = budget {
@@ -299,7 +335,8 @@ pub fn choose(
     }
     // A 1-spp probe of the first candidate gives the cost of a pixel-sample (its rays: exact).
     let (w0, h0) = scaled(s.width, s.height, (full / 16).clamp(MIN_PILOT_PIXELS, PROBE_PIXELS));
-    let probe = pilot_settings(s, strategies[0], first_sampler, w0, h0, Budget::Spp(1), PILOT_SEEDS[0]);
+    let probe =
+        pilot_settings(s, (strategies[0], first_sampler, s.light_samples), w0, h0, Budget::Spp(1), PILOT_SEEDS[0]);
     let probe_cost = cost(&render(job, accel, probe, 1)?.rays, strategies[0], first_sampler);
     let per_sample = (probe_cost / f64::from(w0 * h0)).max(1.0);
     let budget_cost = match budget {
@@ -309,7 +346,7 @@ pub fn choose(
     // The pilots' cost at `pixels` each: `stages` candidates as costly as the probe's (strategy
     // candidates alike; sampler candidates by their factor).
     let images = |stages: f64, pixels: u64| per_sample * f64::from(PILOT_SPP) * 2.0 * stages * pixels as f64;
-    let strategy_stage = strategies.len() as f64;
+    let strategy_stage = first_stages;
     let all_stages = strategy_stage + SAMPLERS[1..].iter().map(|&k| sampler_factor(k)).sum::<f64>();
     let smallest = probe_cost + smallest_pilots(per_sample);
     if smallest > MAX_PILOT_SHARE * budget_cost {
@@ -324,13 +361,14 @@ pub fn choose(
 
     let mut pilots = Vec::new();
     let mut robust: Option<Robust> = None;
+    let one = s.light_samples;
     for &strategy in &strategies {
-        pilots.push(run_pilot(job, accel, s, (strategy, first_sampler), (w, h), &mut robust)?);
+        pilots.push(run_pilot(job, accel, s, (strategy, first_sampler, one), (w, h), &mut robust)?);
     }
     let strategy = best(&pilots).map_or(s.strategy, |p| p.strategy);
     if sampler_stage {
         for &sampler in &SAMPLERS[1..] {
-            pilots.push(run_pilot(job, accel, s, (strategy, sampler), (w, h), &mut robust)?);
+            pilots.push(run_pilot(job, accel, s, (strategy, sampler, one), (w, h), &mut robust)?);
         }
     }
     let stage: Vec<&Pilot> = pilots.iter().filter(|p| p.strategy == strategy).collect();
@@ -338,10 +376,26 @@ pub fn choose(
     let sampler = best(stage.iter().copied())
         .filter(|p| p.sampler == first_sampler || p.score * SAMPLER_MARGIN < first)
         .map_or(first_sampler, |p| p.sampler);
+    // Light samples last, for the chosen strategy and sampler (bsdf draws none), against that
+    // method's pilot with one.
+    let mut light_samples = one;
+    if request.light_samples && strategy != Strategy::Bsdf {
+        let base = pilots
+            .iter()
+            .find(|p| (p.strategy, p.sampler, p.light_samples) == (strategy, sampler, one))
+            .map_or(f64::INFINITY, |p| p.score);
+        let first_light = pilots.len();
+        for &k in &LIGHT_CANDIDATES {
+            pilots.push(run_pilot(job, accel, s, (strategy, sampler, k), (w, h), &mut robust)?);
+        }
+        light_samples =
+            best(&pilots[first_light..]).filter(|p| p.score * LIGHT_MARGIN < base).map_or(one, |p| p.light_samples);
+    }
     let pilot_cost = probe_cost + pilots.iter().map(|p| 2.0 * p.cost).sum::<f64>();
     Ok(Choice {
         strategy,
         sampler,
+        light_samples,
         pilots,
         width: w,
         height: h,
@@ -372,6 +426,7 @@ fn skip(
     Choice {
         strategy: if request.strategy { Strategy::Mis } else { s.strategy },
         sampler,
+        light_samples: s.light_samples,
         pilots: Vec::new(),
         width: 0,
         height: 0,
@@ -401,8 +456,7 @@ fn scaled(width: u32, height: u32, pixels: u64) -> (u32, u32) {
 
 fn pilot_settings(
     s: &Settings,
-    strategy: Strategy,
-    sampler: SamplerKind,
+    (strategy, sampler, light_samples): (Strategy, SamplerKind, u32),
     w: u32,
     h: u32,
     budget: Budget,
@@ -411,6 +465,7 @@ fn pilot_settings(
     Settings {
         strategy,
         sampler,
+        light_samples,
         seed,
         width: w,
         height: h,
@@ -439,7 +494,7 @@ fn run_pilot(
     job: &RenderJob,
     accel: &dyn Accel,
     s: &Settings,
-    (strategy, sampler): (Strategy, SamplerKind),
+    (strategy, sampler, light_samples): (Strategy, SamplerKind, u32),
     (w, h): (u32, u32),
     robust: &mut Option<Robust>,
 ) -> Result<Pilot> {
@@ -448,7 +503,7 @@ fn run_pilot(
     let mut seconds = f64::INFINITY;
     let mut rays = RayCounts::default();
     for seed in PILOT_SEEDS {
-        let settings = pilot_settings(s, strategy, sampler, w, h, Budget::Spp(PILOT_SPP), seed);
+        let settings = pilot_settings(s, (strategy, sampler, light_samples), w, h, Budget::Spp(PILOT_SPP), seed);
         let t = Instant::now();
         let run = render(job, accel, settings, PILOT_SPP)?;
         seconds = seconds.min(t.elapsed().as_secs_f64());
@@ -498,6 +553,7 @@ fn run_pilot(
     Ok(Pilot {
         strategy,
         sampler,
+        light_samples,
         rays,
         cost,
         seconds,

@@ -424,6 +424,7 @@ fn choose_method(
     crate::job::check_cap(job.budget, choice.sampler, settings.adaptive.is_some())?;
     settings.strategy = choice.strategy;
     settings.sampler = choice.sampler;
+    settings.light_samples = choice.light_samples;
     settings.spp = crate::job::strata(job.budget, choice.sampler, settings.adaptive.is_some());
     if !quiet {
         eprintln!("embrace: {}", choice.describe());
@@ -605,7 +606,7 @@ impl Run<'_> {
             let _ = write!(notes, " (reached within --time {t})");
         }
         if let Some(c) = self.auto {
-            let _ = write!(notes, " (auto: {}/{})", c.strategy, c.sampler);
+            let _ = write!(notes, " (auto: {})", c.method());
         }
         if let Some(a) = self.adaptive() {
             let _ = write!(

@@ -90,9 +90,9 @@ pub struct MethodOptions {
     #[arg(long)]
     pub no_mis_compensation: bool,
     /// Light samples (and shadow rays) at each path's first surface hit, each weighted as one of
-    /// N; later hits draw one.
-    #[arg(long, value_name = "N", default_value_t = 1)]
-    pub light_samples: u32,
+    /// N (later hits draw one), or auto: 1, 2 or 4, chosen by short pilot renders.
+    #[arg(long, value_name = "N|auto", default_value = "1", value_parser = parse_light_samples)]
+    pub light_samples: Pick<u32>,
     /// Use the same sample sequence in every pixel (shows the artefact decorrelation removes).
     #[arg(long)]
     pub no_scramble: bool,
@@ -106,10 +106,19 @@ impl Default for MethodOptions {
             heuristic: Heuristic::default(),
             sampler: Pick::default(),
             no_mis_compensation: false,
-            light_samples: 1,
+            light_samples: Pick::Fixed(1),
             no_scramble: false,
         }
     }
+}
+
+/// `--light-samples`' parser: `auto` or a whole number (its range is checked with the settings).
+fn parse_light_samples(text: &str) -> Result<Pick<u32>> {
+    let text = text.trim();
+    if text.eq_ignore_ascii_case("auto") {
+        return Ok(Pick::Auto);
+    }
+    text.parse().map(Pick::Fixed).map_err(|_| Error::input(format!("'{text}': expected a whole number or auto")))
 }
 
 fn parse_strategy(text: &str) -> Result<Pick<Strategy>> {
@@ -200,12 +209,14 @@ pub struct AutoRequest {
     pub strategy: bool,
     /// `--sampler auto`.
     pub sampler: bool,
+    /// `--light-samples auto`.
+    pub light_samples: bool,
 }
 
 impl AutoRequest {
     /// True when anything is left to choose.
     pub fn any(self) -> bool {
-        self.strategy || self.sampler
+        self.strategy || self.sampler || self.light_samples
     }
 }
 
@@ -226,7 +237,11 @@ impl RenderJob {
         let scene = Scene::load(scene)?;
         let camera = scene.camera(image.camera, image.width as f32 / image.height as f32)?;
         let method = &render.method;
-        let auto = AutoRequest { strategy: method.strategy.is_auto(), sampler: method.sampler.is_auto() };
+        let auto = AutoRequest {
+            strategy: method.strategy.is_auto(),
+            sampler: method.sampler.is_auto(),
+            light_samples: method.light_samples.is_auto(),
+        };
         let (strategy, sampler) = (method.strategy.or(Strategy::Mis), method.sampler.or(SamplerKind::Sobol));
         let adaptive = render.noise_threshold.map(|threshold| Adaptive { threshold });
         check_cap(budget, sampler, adaptive.is_some())?;
@@ -235,7 +250,7 @@ impl RenderJob {
             strategy,
             heuristic: method.heuristic,
             compensate: !method.no_mis_compensation,
-            light_samples: method.light_samples,
+            light_samples: method.light_samples.or(1),
             sampler,
             scramble: !method.no_scramble,
             seed: render.seed,

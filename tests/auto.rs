@@ -283,3 +283,80 @@ fn cli_names_the_choice_and_refuses_splits_and_resumes() {
         assert!(err.contains(says) && err.lines().count() == 1, "{extra:?}: {err}");
     }
 }
+
+/// Pilots of `--light-samples auto` alone (the strategy and sampler fixed: mis, sobol) for a
+/// `size`² image of `files` at `budget`.
+fn choose_light_samples(files: &[String; 2], budget: Budget, size: u32) -> Choice {
+    let render = RenderOptions {
+        method: MethodOptions { light_samples: Pick::Auto, ..Default::default() },
+        ..Default::default()
+    };
+    let env = EnvironmentOptions { env: Some(files[1].clone().into()), ..Default::default() };
+    let job =
+        RenderJob::load(Path::new(&files[0]), &ImageOptions::new(size, size), &env, &render, budget).expect("job");
+    assert!(job.auto.light_samples && !job.auto.strategy && !job.auto.sampler);
+    let acc = job.accel().expect("accel");
+    let c = auto::choose(&job, acc.as_ref(), &job.settings, job.auto, budget).expect("pilots");
+    for p in &c.pilots {
+        eprintln!(
+            "  {}:{} relMSE {:.3e} cost {:.3e} score {:.3e}",
+            p.strategy, p.light_samples, p.rel_mse, p.cost, p.score
+        );
+    }
+    eprintln!("  {}", c.describe());
+    c
+}
+
+/// More light samples at the first hit pay where that hit's direct light from a broad map is
+/// the error (a lone diffuse sphere under a sky with a wide bright window), and not where one
+/// sample already finds the light (a diffuse plane under a small sun): the pilots must see both.
+#[test]
+fn light_samples_auto_takes_more_only_where_the_first_hits_direct_light_is_the_error() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let scene = d.join("sphere.glb");
+    let spec = SceneSpec {
+        meshes: vec![embrace::scene::procedural::uv_sphere(Vec3::ZERO, 1.0, 32, 64, true, 0)],
+        materials: vec![MaterialData::phong("diffuse", [0.8; 3], [0.0; 3], 0.0)],
+        camera: Some((Vec3::new(0.0, 0.0, 4.0), Vec3::ZERO, 40.0)),
+        environment: None,
+    };
+    write_glb(&spec, &scene).expect("scene");
+    let window = |d: Vec3| {
+        let sky = Vec3::new(0.3, 0.45, 0.8) * (0.2 + d.y.max(0.0)) + Vec3::splat(0.05);
+        if d.dot(Vec3::new(0.6, 0.5, 0.62).normalize()) > 0.8 {
+            sky + Vec3::new(6.0, 5.5, 5.0)
+        } else {
+            sky
+        }
+    };
+    let hdr = d.join("window.hdr");
+    write_latlong_hdr(&hdr, 128, 64, window).expect("map");
+    let broad = [scene.to_string_lossy().into_owned(), hdr.to_string_lossy().into_owned()];
+    let c = choose_light_samples(&broad, Budget::Spp(256), 96);
+    assert!(c.skipped.is_none() && c.light_samples > 1, "broad map: {}", c.describe());
+    // Candidates 1, 2 and 4 of the one method, and the choice is the best by the margin.
+    let counts: Vec<u32> = c.pilots.iter().map(|p| p.light_samples).collect();
+    assert_eq!(counts, [1, 2, 4]);
+    assert!(c.pilots.iter().all(|p| (p.strategy, p.sampler) == (Strategy::Mis, SamplerKind::Sobol)));
+    let chosen = c.pilots.iter().find(|p| p.light_samples == c.light_samples).expect("chosen pilot");
+    assert!(chosen.score * auto::LIGHT_MARGIN < c.pilots[0].score);
+    assert!(c.pilots[1].rays.extra_light > 0 && c.pilots[2].rays.extra_light > c.pilots[1].rays.extra_light);
+
+    // The same sky with a sun of about two texels that holds most of the light instead of the
+    // window: its light samples are placed inside the sun's texels, and a second one adds little.
+    let sun_dir = Vec3::new(0.6, 0.5, 0.62).normalize();
+    let sunny = |d: Vec3| {
+        let sky = Vec3::new(0.3, 0.45, 0.8) * (0.2 + d.y.max(0.0)) + Vec3::splat(0.05);
+        if d.dot(sun_dir) > 0.9992 {
+            sky + Vec3::new(3000.0, 2800.0, 2500.0)
+        } else {
+            sky
+        }
+    };
+    let hdr = d.join("sun.hdr");
+    write_latlong_hdr(&hdr, 128, 64, sunny).expect("map");
+    let sun = [scene.to_string_lossy().into_owned(), hdr.to_string_lossy().into_owned()];
+    let c = choose_light_samples(&sun, Budget::Spp(256), 96);
+    assert!(c.skipped.is_none() && c.light_samples == 1, "small sun: {}", c.describe());
+}

@@ -220,6 +220,7 @@ fn bad_input_exits_2_with_one_line_and_no_output() {
         (small(&["--spp", "0"]), "--spp 0", "--spp"),
         (small(&["--light-samples", "0"]), "--light-samples 0", "--light-samples"),
         (small(&["--light-samples", "65"]), "--light-samples 65", "--light-samples"),
+        (small(&["--light-samples", "many"]), "--light-samples many", "--light-samples"),
         (small(&["--frobnicate"]), "unknown flag", "--frobnicate"),
         (small(&["-o", "/nonexistent-dir/x.exr"]), "unwritable output", "/nonexistent-dir/x.exr"),
         (small(&["--backend", "optix"]), "unknown backend", "optix"),

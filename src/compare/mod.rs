@@ -515,7 +515,7 @@ fn render_method(
     threshold: Option<f64>,
 ) -> Result<MethodRender> {
     let mut settings = settings_for(job, m, budget, seed, threshold);
-    let request = AutoRequest { strategy: m.strategy.is_auto(), sampler: m.sampler.is_auto() };
+    let request = AutoRequest { strategy: m.strategy.is_auto(), sampler: m.sampler.is_auto(), light_samples: false };
     let mut pilot_seconds = 0.0;
     let mut budget = budget;
     let mut chosen = None;
@@ -524,6 +524,7 @@ fn render_method(
         crate::job::check_cap(budget, choice.sampler, settings.adaptive.is_some())?;
         settings.strategy = choice.strategy;
         settings.sampler = choice.sampler;
+        settings.light_samples = choice.light_samples;
         settings.spp = crate::job::strata(budget, choice.sampler, settings.adaptive.is_some());
         pilot_seconds = choice.seconds;
         chosen = Some((choice.strategy, choice.sampler));
