@@ -214,9 +214,9 @@ impl BenchConfig {
 
 /// Runs the benchmark over every scene and compiled backend; returns the JSON report.
 pub fn run(cfg: &BenchConfig) -> Result<Value> {
-    if cfg.method.strategy.is_auto() || cfg.method.sampler.is_auto() {
+    if cfg.method.strategy.is_auto() || cfg.method.sampler.is_auto() || cfg.method.light_samples.is_auto() {
         return Err(Error::input(
-            "bench measures one method: name a --strategy and a --sampler (auto is for render and compare)",
+            "bench measures one method: name a --strategy, a --sampler and --light-samples (auto is for render and compare)",
         ));
     }
     let mut scenes = Vec::new();

@@ -221,6 +221,11 @@ fn bad_input_exits_2_with_one_line_and_no_output() {
         (small(&["--light-samples", "0"]), "--light-samples 0", "--light-samples"),
         (small(&["--light-samples", "65"]), "--light-samples 65", "--light-samples"),
         (small(&["--light-samples", "many"]), "--light-samples many", "--light-samples"),
+        (
+            vec!["bench".into(), good_s.clone(), "--light-samples".into(), "auto".into()],
+            "bench measures one method",
+            "--light-samples",
+        ),
         (small(&["--frobnicate"]), "unknown flag", "--frobnicate"),
         (small(&["-o", "/nonexistent-dir/x.exr"]), "unwritable output", "/nonexistent-dir/x.exr"),
         (small(&["--backend", "optix"]), "unknown backend", "optix"),
