@@ -322,17 +322,22 @@ fn light_samples_auto_takes_more_only_where_the_first_hits_direct_light_is_the_e
         environment: None,
     };
     write_glb(&spec, &scene).expect("scene");
-    let window = |d: Vec3| {
-        let sky = Vec3::new(0.3, 0.45, 0.8) * (0.2 + d.y.max(0.0)) + Vec3::splat(0.05);
-        if d.dot(Vec3::new(0.6, 0.5, 0.62).normalize()) > 0.8 {
-            sky + Vec3::new(6.0, 5.5, 5.0)
-        } else {
-            sky
-        }
+    // A blue sky with a light of radiance `l` within angle acos(`cos`) of one direction, as a map.
+    let light = Vec3::new(0.6, 0.5, 0.62).normalize();
+    let map = |name: &str, cos: f32, l: Vec3| {
+        let sky = move |d: Vec3| {
+            let blue = Vec3::new(0.3, 0.45, 0.8) * (0.2 + d.y.max(0.0)) + Vec3::splat(0.05);
+            if d.dot(light) > cos {
+                blue + l
+            } else {
+                blue
+            }
+        };
+        let hdr = d.join(name);
+        write_latlong_hdr(&hdr, 128, 64, sky).expect("map");
+        [scene.to_string_lossy().into_owned(), hdr.to_string_lossy().into_owned()]
     };
-    let hdr = d.join("window.hdr");
-    write_latlong_hdr(&hdr, 128, 64, window).expect("map");
-    let broad = [scene.to_string_lossy().into_owned(), hdr.to_string_lossy().into_owned()];
+    let broad = map("window.hdr", 0.8, Vec3::new(6.0, 5.5, 5.0));
     let c = choose_light_samples(&broad, Budget::Spp(256), 96);
     assert!(c.skipped.is_none() && c.light_samples > 1, "broad map: {}", c.describe());
     // Candidates 1, 2 and 4 of the one method, and the choice is the best by the margin.
@@ -345,18 +350,7 @@ fn light_samples_auto_takes_more_only_where_the_first_hits_direct_light_is_the_e
 
     // The same sky with a sun of about two texels that holds most of the light instead of the
     // window: its light samples are placed inside the sun's texels, and a second one adds little.
-    let sun_dir = Vec3::new(0.6, 0.5, 0.62).normalize();
-    let sunny = |d: Vec3| {
-        let sky = Vec3::new(0.3, 0.45, 0.8) * (0.2 + d.y.max(0.0)) + Vec3::splat(0.05);
-        if d.dot(sun_dir) > 0.9992 {
-            sky + Vec3::new(3000.0, 2800.0, 2500.0)
-        } else {
-            sky
-        }
-    };
-    let hdr = d.join("sun.hdr");
-    write_latlong_hdr(&hdr, 128, 64, sunny).expect("map");
-    let sun = [scene.to_string_lossy().into_owned(), hdr.to_string_lossy().into_owned()];
+    let sun = map("sun.hdr", 0.9992, Vec3::new(3000.0, 2800.0, 2500.0));
     let c = choose_light_samples(&sun, Budget::Spp(256), 96);
     assert!(c.skipped.is_none() && c.light_samples == 1, "small sun: {}", c.describe());
 }

@@ -171,6 +171,25 @@ mod tests {
         v
     }
 
+    /// The comparisons' settings: `w`×`h` at `spp` through the scene's camera, independent
+    /// samples (whose error is what the z-scores assume), depth 6.
+    fn oracle_settings(
+        scene: &Scene,
+        (strategy, compensate): (Strategy, bool),
+        seed: u64,
+        (w, h, spp): (u32, u32, u32),
+    ) -> Settings {
+        let camera = scene.camera(None, 1.0).expect("camera");
+        Settings {
+            strategy,
+            compensate,
+            sampler: SamplerKind::Random,
+            max_depth: 6,
+            seed,
+            ..Settings::new(camera, w, h, spp)
+        }
+    }
+
     /// Per-block means of luminance and their variances over `blocks`×`blocks` blocks.
     fn block_stats(values: &[Rgb], width: u32, height: u32, spp: u32, blocks: u32) -> Vec<(f64, f64)> {
         let mut acc = vec![(0.0f64, 0.0f64, 0usize); (blocks * blocks) as usize];
@@ -207,15 +226,7 @@ mod tests {
         for (strategy, compensate) in
             [(Strategy::Mis, true), (Strategy::Mis, false), (Strategy::Env, false), (Strategy::Bsdf, false)]
         {
-            let camera = scene.camera(None, 1.0).expect("camera");
-            let settings = Settings {
-                strategy,
-                compensate,
-                sampler: SamplerKind::Random,
-                max_depth: 6,
-                seed: 11,
-                ..Settings::new(camera, w, h, spp)
-            };
+            let settings = oracle_settings(&scene, (strategy, compensate), 11, (w, h, spp));
             let gather = Gathering::new(strategy, Heuristic::Power, compensate, &env);
             let paths = Paths::new(&scene, acc.as_ref(), &env, gather, settings);
             let items = items(w, h, spp);
@@ -256,15 +267,7 @@ mod tests {
         let (w, h, spp) = (24, 24, 128);
         let items = items(w, h, spp);
         for (strategy, compensate) in [(Strategy::Mis, true), (Strategy::Env, false)] {
-            let camera = scene.camera(None, 1.0).expect("camera");
-            let settings = Settings {
-                strategy,
-                compensate,
-                sampler: SamplerKind::Random,
-                max_depth: 6,
-                seed: 5,
-                ..Settings::new(camera, w, h, spp)
-            };
+            let settings = oracle_settings(&scene, (strategy, compensate), 5, (w, h, spp));
             let paths = |k: u32| {
                 let gather = Gathering::new(strategy, Heuristic::Power, compensate, &env).with_first_hit_samples(k);
                 Paths::new(&scene, acc.as_ref(), &env, gather, settings.clone())
