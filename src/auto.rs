@@ -45,6 +45,10 @@
 //! could pay for itself (the stats' `auto.skipped` says so).
 //! Under `--time` the final render gets what is left of the wall-clock budget, so its sample
 //! count depends on the machine as for any `--time` render; the choice does not.
+//!
+//! `--light-samples auto` adds a last stage, with or without the other two: the chosen method
+//! with 2 and 4 light samples at the first hit (`LIGHT_CANDIDATES`) against its pilot with
+//! 1, under env and mis; another count must score [`LIGHT_MARGIN`] times better.
 
 use std::time::Instant;
 
@@ -294,7 +298,8 @@ fn method_name(strategy: Strategy, light_samples: u32, sampler: SamplerKind) -> 
 
 /// The cost of a render that traced `rays` with `strategy` and `sampler`, in camera rays:
 /// (Σ rays of each kind × its cost + environment samples × [`COST_LIGHT_SAMPLE`], one per
-/// continuation ray and those beyond a hit's first) × the sampler's factor. A count, so the same on every run and for any `--threads`.
+/// continuation ray and those beyond a hit's first) × the sampler's factor. A count, so the
+/// same on every run and for any `--threads`.
 pub fn cost(rays: &RayCounts, strategy: Strategy, sampler: SamplerKind) -> f64 {
     let light = if strategy == Strategy::Bsdf { 0.0 } else { COST_LIGHT_SAMPLE };
     let per_kind = rays.camera as f64 * COST_CAMERA
