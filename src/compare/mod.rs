@@ -798,12 +798,18 @@ mod tests {
 
     #[test]
     fn uncompensated_mis_is_a_method_of_its_own_and_round_trips() {
-        let plain: Method = "mis-uncompensated/sobol/obvhs".parse().expect("parse");
+        let plain: Method = "mis-uncompensated/sobol".parse().expect("parse");
         assert_eq!(
             (plain.strategy, plain.compensate, plain.sampler),
             (Pick::Fixed(Strategy::Mis), false, Pick::Fixed(SamplerKind::Sobol))
         );
-        assert_eq!(plain.to_string(), "mis-uncompensated/sobol/obvhs");
+        assert_eq!(plain.to_string(), "mis-uncompensated/sobol");
+        // A method names its backend only when this binary has that backend.
+        #[cfg(feature = "obvhs")]
+        assert_eq!(
+            "mis-uncompensated/sobol/obvhs".parse::<Method>().expect("parse").to_string(),
+            "mis-uncompensated/sobol/obvhs"
+        );
         let mis: Method = "mis/sobol".parse().expect("parse");
         assert!(mis.compensate && mis != plain);
         assert_eq!(mis.to_string(), "mis/sobol");
@@ -819,7 +825,8 @@ mod tests {
         let m: Method = "mis:3/sobol".parse().expect("parse");
         assert_eq!((m.strategy, m.light_samples), (Pick::Fixed(Strategy::Mis), 3));
         assert_ne!(m, "mis/sobol".parse::<Method>().expect("parse"));
-        for text in ["mis:3/sobol", "env:2/random/obvhs", "mis-uncompensated:4/sobol+adaptive", "auto:2/auto"] {
+        let with_backend = if cfg!(feature = "obvhs") { "env:2/random/obvhs" } else { "env:2/random" };
+        for text in ["mis:3/sobol", with_backend, "mis-uncompensated:4/sobol+adaptive", "auto:2/auto"] {
             let m: Method = text.parse().expect(text);
             assert_eq!(m.to_string(), text);
         }
