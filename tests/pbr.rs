@@ -212,6 +212,52 @@ fn an_emissive_sphere_in_the_furnace_is_albedo_plus_emission() {
     }
 }
 
+/// Inside a closed, flat-shaded diffuse sphere of albedo ρ that emits Le, every path bounces
+/// until it ends and gathers Le·(1 + ρ + ρ² + …) = Le/(1 − ρ) (cosine samples weigh ρ each, no
+/// light gets in): the paths go far past the start of Russian roulette, so an estimate that
+/// weighs survivors wrongly, or ends paths it should not, lands away from it.
+#[test]
+fn inside_an_emissive_enclosure_the_radiance_is_emission_over_one_minus_albedo() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let albedo = 0.6;
+    let spec = SceneSpec {
+        meshes: vec![uv_sphere(Vec3::ZERO, 1.0, 16, 32, false, 0)],
+        materials: vec![MaterialData {
+            maps: Maps { emissive_factor: [1.0; 3], emissive_strength: Some(1.0), ..Maps::default() },
+            ..MaterialData::phong("walls", [albedo; 3], [0.0; 3], 0.0)
+        }],
+        camera: Some((Vec3::new(0.1, 0.05, 0.2), Vec3::new(0.0, 0.0, -1.0), 60.0)),
+        environment: None,
+    };
+    let scene = load(dir.path(), "enclosure.glb", &spec);
+    let env = Environment::uniform(Rgb::ONE);
+    let acc = accel::build(&scene, accel::Backend::default()).expect("accel");
+    let size = 16;
+    for strategy in [Strategy::Bsdf, Strategy::Mis] {
+        let camera = scene.camera(None, 1.0).expect("camera");
+        // Depth 64: the series' remainder ρ⁶⁴/(1 − ρ) is 10⁻¹⁴.
+        let s = Settings {
+            strategy,
+            sampler: SamplerKind::Random,
+            seed: 11,
+            threads: 2,
+            max_depth: 64,
+            ..Settings::new(camera, size, size, 16)
+        };
+        let out =
+            Integrator::new(&scene, acc.as_ref(), &env, s).expect("integrator").render(&|_, _| {}).expect("render");
+        let n = out.film.pixels.len() as f64;
+        let mean = out.film.pixels.iter().map(|p| p.x as f64).sum::<f64>() / n;
+        let se = out.film.variance.iter().map(|v| v.x as f64).sum::<f64>().sqrt() / n;
+        let expected = 1.0 / (1.0 - albedo as f64);
+        eprintln!("{strategy:?}: {mean} ± {se}, expected {expected}");
+        // The roulette's own noise: without it every path would gather exactly the series.
+        assert!(se > 1e-3, "{strategy:?}: standard error {se}");
+        assert!((mean - expected).abs() <= 4.0 * se, "{strategy:?}: {mean} ≠ {expected} ± {}", 4.0 * se);
+        assert_eq!(out.invalid_samples, 0);
+    }
+}
+
 /// A 4×4 texture of distinct texels, read nearest.
 fn pattern(w: u32, h: u32, f: impl Fn(u32, u32) -> (u32, u32)) -> TextureData {
     let base = |i: u32, j: u32| [(40 + 50 * i) as u8, (30 + 60 * j) as u8, (200 - 20 * (i + j)) as u8, 255];

@@ -97,7 +97,7 @@ impl Paths<'_> {
             beta *= bs.weight;
             bsdf_pdf = bs.pdf;
             if depth >= RR_DEPTH {
-                let survive = beta.max_element().min(1.0);
+                let survive = survival(beta);
                 if u_rr >= survive {
                     break;
                 }
