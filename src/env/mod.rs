@@ -445,6 +445,29 @@ impl Environment {
         (radiance, Self::placed_pdf(self.texel_pdf(importance, p.y * self.width + p.x), q))
     }
 
+    /// Loads, and throws away, the lines a bilinear look-up at each of `points` will read: its
+    /// texel, the other row's tap and (under `importance`) the stored pdf. Why: escaped rays go
+    /// anywhere on a map that does not fit in L2, and in the look-up loop each load waits behind
+    /// the previous look-up's arithmetic, so few misses are in flight; in this loop nothing else
+    /// is, and the look-ups then find their lines in cache. It changes no value. The escapes of
+    /// BRDF samples on a frame-filling sphere under the 1024×512 courtyard map took 25 % less time
+    /// (three alternating runs; whole renders of the peers' sphere_env 2 %, sphere_plane_env 3 %);
+    /// a pass like it before the light samples' placement gained nothing measurable.
+    #[inline]
+    fn touch(&self, points: &latlong::Points, importance: Option<Importance>) {
+        let (w, last_row) = (self.width, self.height - 1);
+        let mut bits = 0u32;
+        for i in 0..points.len() {
+            let (x, y) = (points.x[i] as usize, points.y[i] as usize);
+            let other = if points.fy[i] < 0.5 { y.saturating_sub(1) } else { (y + 1).min(last_row) };
+            bits |= self.texels[y * w + x].pdf.to_bits() | self.texels[other * w + x].pdf.to_bits();
+            if let Some(importance) = importance {
+                bits |= self.texel_pdf(importance, y * w + x).to_bits();
+            }
+        }
+        std::hint::black_box(bits);
+    }
+
     /// The in-texel point of uniforms `s` in texel (x, y): placed by the bilinear luminance when
     /// the map [`Environment::places_bilinear`] and the texel is not flat, else `s` itself
     /// (uniform).
@@ -644,6 +667,7 @@ impl Environment {
         if self.filter == Filter::Bilinear {
             let points = &mut scratch.points;
             latlong::texel_points(dirs, self.to_map, self.width, self.height, points);
+            self.touch(points, sampled);
             out.extend((0..points.len()).map(|i| {
                 let p = points.get(i);
                 let Some(importance) = sampled else {
