@@ -138,7 +138,7 @@ fn env_samples(c: &mut Criterion) {
                 pairs
                     .chunks(1024)
                     .map(|p| {
-                        env.sample_many(imp, black_box(p), &mut draws, &mut out);
+                        env.sample_many(imp, black_box(p), None, &mut draws, &mut out);
                         out.iter().filter(|s| s.is_some()).count()
                     })
                     .sum::<usize>()

@@ -145,6 +145,28 @@ pub(crate) fn texel_points(dirs: &[Vec3], to_map: glam::Mat3, width: usize, heig
     }
 }
 
+/// The unit direction at azimuth φ and polar cosine `ct` (f32, [`fastmath::sin_cos`]):
+/// (sin φ sin θ, cos θ, −cos φ sin θ).
+#[inline]
+pub(crate) fn direction_f32(phi: f32, ct: f32) -> Vec3 {
+    let st = ((1.0 - ct) * (1.0 + ct)).max(0.0).sqrt();
+    let (sp, cp) = fastmath::sin_cos(phi);
+    Vec3::new(sp * st, ct, -cp * st)
+}
+
+/// `dirs[i]` = (`to_world` · [`direction_f32`](φᵢ, cos θᵢ)) normalised, for the angles in
+/// `phi` and `ct`. Why a loop of its own: over separate arrays the compiler runs the sine,
+/// cosine and square roots four directions per SSE2 instruction (see [`texel_points`]).
+pub(crate) fn directions_f32(phi: &[f32], ct: &[f32], to_world: glam::Mat3, dirs: &mut Vec<Vec3>) {
+    let n = phi.len().min(ct.len());
+    dirs.clear();
+    dirs.resize(n, Vec3::ZERO);
+    let (phi, ct, out) = (&phi[..n], &ct[..n], &mut dirs[..n]);
+    for i in 0..n {
+        out[i] = (to_world * direction_f32(phi[i], ct[i])).normalize();
+    }
+}
+
 /// A W×H lat-long image: the cosines of its row edges and each row's texel solid angle.
 #[derive(Clone, Debug)]
 pub(crate) struct LatLong {
@@ -158,6 +180,14 @@ pub(crate) struct LatLong {
     row_mid: Vec<f32>,
     /// 1/(cos θ₀ − cos θ₁) of each row.
     row_inv_span: Vec<f64>,
+    /// (sin θ, cos θ) of each row's centre line θ = π(y + ½)/H.
+    row_centre: Vec<(f32, f32)>,
+    /// (sin φ, cos φ) of each column's centre φ = 2π(x + ½)/W.
+    column_centre: Vec<(f32, f32)>,
+    /// A bound on the angle from a texel's centre to any of its points, π/2H + π/W (along
+    /// the meridian, then along the parallel, whose arc exceeds the great circle's), plus 10⁻⁴
+    /// for the f32 rounding of the centres, of a rotated normal and of a computed direction.
+    centre_margin: f32,
 }
 
 impl LatLong {
@@ -172,7 +202,30 @@ impl LatLong {
             })
             .collect();
         let row_inv_span = row_edge_cos.windows(2).map(|c| 1.0 / (c[0] - c[1])).collect();
-        LatLong { width, row_edge_cos, row_solid_angle, row_mid, row_inv_span }
+        let sin_cos = |a: f64| (a.sin() as f32, a.cos() as f32);
+        let row_centre = (0..height).map(|y| sin_cos(PI * (y as f64 + 0.5) / height as f64)).collect();
+        let column_centre = (0..width).map(|x| sin_cos(2.0 * PI * (x as f64 + 0.5) / width as f64)).collect();
+        let centre_margin = (PI / (2.0 * height as f64) + PI / width as f64 + 1e-4) as f32;
+        LatLong {
+            width,
+            row_edge_cos,
+            row_solid_angle,
+            row_mid,
+            row_inv_span,
+            row_centre,
+            column_centre,
+            centre_margin,
+        }
+    }
+
+    /// Whether every direction d of texel (x, y) has d·n < 0, for a map-frame normal `n` of any
+    /// length: true when the centre c has n·c < −δ·|n| (δ the centre margin), since
+    /// n̂·d ≤ n̂·c + |d − c| ≤ n̂·c + δ. False says nothing (a NaN n gives false).
+    #[inline]
+    pub fn texel_below(&self, x: usize, y: usize, n: Vec3) -> bool {
+        let ((st, ct), (sp, cp)) = (self.row_centre[y], self.column_centre[x]);
+        let c = Vec3::new(sp * st, ct, -cp * st);
+        n.dot(c) < -self.centre_margin * n.length()
     }
 
     /// The solid angle of any texel of row `y`.
@@ -217,12 +270,17 @@ impl LatLong {
     /// (a few 10⁻⁷) cannot move them out of the texel.
     #[inline]
     pub fn point_in_texel_f32(&self, x: usize, y: usize, s: Vec2) -> Vec3 {
+        let (phi, ct) = self.angles_in_texel_f32(x, y, s);
+        direction_f32(phi, ct)
+    }
+
+    /// (φ, cos θ) of [`LatLong::point_in_texel_f32`]'s point, which [`direction_f32`] turns
+    /// into the direction: split so that the trigonometry can run over arrays.
+    #[inline]
+    pub fn angles_in_texel_f32(&self, x: usize, y: usize, s: Vec2) -> (f32, f32) {
         let phi = std::f32::consts::TAU * ((x as f32 + s.x) / self.width as f32);
         let (c0, c1) = (self.row_edge_cos[y] as f32, self.row_edge_cos[y + 1] as f32);
-        let ct = c0 + s.y * (c1 - c0);
-        let st = ((1.0 - ct) * (1.0 + ct)).max(0.0).sqrt();
-        let (sp, cp) = fastmath::sin_cos(phi);
-        Vec3::new(sp * st, ct, -cp * st)
+        (phi, c0 + s.y * (c1 - c0))
     }
 
     /// The solid-angle pdf in texel row `y` of a texel chosen with probability `p`: P/Ω.
@@ -267,6 +325,7 @@ impl LatLong {
         (self.row_edge_cos.len() + self.row_solid_angle.len()) * 8
             + self.row_mid.len() * 4
             + self.row_inv_span.len() * 8
+            + (self.row_centre.len() + self.column_centre.len()) * 8
     }
 }
 
@@ -285,6 +344,45 @@ mod tests {
                     assert_eq!(texel(uv_to_dir(uv), w, h), (x, y), "{uv}");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn a_texel_below_a_normal_has_every_point_below_it() {
+        // Normals tilted so that the horizon cuts through texels of every row; a grid of points
+        // over each texel, its edges and corners included (f64 and f32 directions). The test
+        // must cull texels, and some just below the horizon (within 3 margins of it).
+        for (w, h) in [(8, 4), (64, 32), (1024, 512)] {
+            let rows = LatLong::new(w, h);
+            let (mut culled, mut near) = (0, 0);
+            for k in 0..24 {
+                let a = k as f32 * 0.37;
+                let n = Vec3::new(a.sin() * 0.8, (a * 1.7).cos(), a.cos() * 0.6) * (0.5 + k as f32 * 0.1);
+                let n_hat = n.normalize();
+                let step = (w / 64).max(1);
+                for y in 0..h {
+                    for x in (0..w).step_by(step) {
+                        if !rows.texel_below(x, y, n) {
+                            continue;
+                        }
+                        culled += 1;
+                        let mut highest = f32::NEG_INFINITY;
+                        for i in 0..=4 {
+                            for j in 0..=4 {
+                                let s = Vec2::new(i as f32 / 4.0, j as f32 / 4.0);
+                                let d = rows.point_in_texel(x, y, s);
+                                assert!(d.dot(n) < 0.0, "{w}×{h} texel ({x}, {y}) n = {n}: {d} is above");
+                                if (0.02..=0.98).contains(&s.x) && (0.02..=0.98).contains(&s.y) {
+                                    assert!(rows.point_in_texel_f32(x, y, s).dot(n) < 0.0);
+                                }
+                                highest = highest.max(d.dot(n_hat));
+                            }
+                        }
+                        near += (highest > -3.0 * rows.centre_margin) as usize;
+                    }
+                }
+            }
+            assert!(culled > 0 && near > 0, "{w}×{h}: {culled} texels culled, {near} near the horizon");
         }
     }
 }

@@ -116,14 +116,19 @@ pub struct Lookups {
 #[derive(Default)]
 pub struct Draws {
     cells: Vec<CellDraw>,
+    /// The lat-long angles (φ, cos θ) of each sample's point in its texel.
+    phi: Vec<f32>,
+    cos_theta: Vec<f32>,
     dirs: Vec<Vec3>,
     points: latlong::Points,
 }
 
 impl Draws {
     /// Bytes per sample drawn.
-    pub const BYTES_PER_ITEM: usize =
-        std::mem::size_of::<CellDraw>() + std::mem::size_of::<Vec3>() + latlong::Points::BYTES_PER_ITEM;
+    pub const BYTES_PER_ITEM: usize = std::mem::size_of::<CellDraw>()
+        + 2 * std::mem::size_of::<f32>()
+        + std::mem::size_of::<Vec3>()
+        + latlong::Points::BYTES_PER_ITEM;
 }
 
 impl Lookups {
@@ -561,34 +566,77 @@ impl Environment {
     /// [`Environment::sample_from`] of every `u` (`out[i]` for `u[i]`), the same samples drawn
     /// stage by stage over all of them (rows, then columns, then points in the texels, then
     /// their radiances), so that the table look-ups of many samples are in flight together;
-    /// `draws` is scratch space.
-    pub fn sample_many(&self, importance: Importance, u: &[Vec2], draws: &mut Draws, out: &mut Vec<Option<EnvSample>>) {
+    /// `draws` is scratch space. With `normals` (one per sample), a sample whose direction d has
+    /// d·n ≤ 0, below the surface it was drawn for, comes out as None without its radiance and
+    /// pdf look-up: under a map's own distribution about half the samples of a surface point.
+    pub fn sample_many(
+        &self,
+        importance: Importance,
+        u: &[Vec2],
+        normals: Option<&[Vec3]>,
+        draws: &mut Draws,
+        out: &mut Vec<Option<EnvSample>>,
+    ) {
         out.clear();
-        let Draws { cells, dirs, points } = draws;
+        let Draws { cells, phi, cos_theta, dirs, points } = draws;
         let Some(dist) = self.distribution(importance) else {
             out.resize(u.len(), None);
             return;
         };
+        // `<=` rather than `>`, so that a NaN normal culls nothing (the caller's test decides).
+        let below = |i: usize, d: Vec3| normals.is_some_and(|n| d.dot(n[i]) <= 0.0);
         dist.sample_discrete_many(u, cells);
         let Layout::LatLong(rows) = &self.layout else {
-            out.extend(cells.iter().map(|c| self.sample_in_texel(importance, c.x as usize, c.y as usize, c.s)));
+            out.extend(cells.iter().enumerate().map(|(i, c)| {
+                self.sample_in_texel(importance, c.x as usize, c.y as usize, c.s).filter(|s| !below(i, s.dir))
+            }));
             return;
         };
-        // Lat-long points well inside their texel (the fast path of `sample_in_texel`): the
-        // direction, and under `nearest` the pdf from the probability the draw found (bit for
-        // bit the texel's stored pdf, without reading it); their radiances (and under
-        // `bilinear`, pdfs) are gathered in a pass of their own.
-        let mut pending = false;
-        for c in cells.iter_mut() {
+        // Lat-long points well inside their texel (the fast path of `sample_in_texel`): their
+        // angles, then (over arrays) their directions, then under `nearest` the pdf from the
+        // probability the draw found (bit for bit the texel's stored pdf, without reading it);
+        // their radiances (and under `bilinear`, pdfs) are gathered in a pass of their own.
+        // Other points (φ = NaN here) take `sample_placed`'s careful path; done, x = MAX.
+        // A texel wholly below its sample's normal is culled before its placement (x = MAX).
+        phi.clear();
+        cos_theta.clear();
+        for (i, c) in cells.iter_mut().enumerate() {
             let (x, y) = (c.x as usize, c.y as usize);
+            if normals.is_some_and(|n| rows.texel_below(x, y, self.to_map * n[i])) {
+                c.x = u32::MAX;
+                phi.push(0.0);
+                cos_theta.push(1.0);
+                continue;
+            }
             let s = self.place_in_texel(rows, x, y, c.s);
-            if !Self::well_inside(rows, y, s) {
-                out.push(self.sample_placed(importance, x, y, s));
+            let (a, ct) = if Self::well_inside(rows, y, s) {
+                rows.angles_in_texel_f32(x, y, s)
+            } else {
+                c.s = s;
+                (f32::NAN, 1.0)
+            };
+            phi.push(a);
+            cos_theta.push(ct);
+        }
+        latlong::directions_f32(phi, cos_theta, self.to_world, dirs);
+        let mut pending = false;
+        for (i, ((c, &dir), a)) in cells.iter_mut().zip(dirs.iter()).zip(phi.iter()).enumerate() {
+            let (x, y) = (c.x as usize, c.y as usize);
+            if c.x == u32::MAX {
+                out.push(None);
+                continue;
+            }
+            if a.is_nan() {
+                out.push(self.sample_placed(importance, x, y, c.s).filter(|s| !below(i, s.dir)));
+                c.x = u32::MAX;
+                continue;
+            }
+            if below(i, dir) {
+                out.push(None);
                 c.x = u32::MAX;
                 continue;
             }
             let pdf = rows.pdf(c.p, y) as f32;
-            let dir = (self.to_world * rows.point_in_texel_f32(x, y, s)).normalize();
             out.push((pdf > 0.0 && pdf.is_finite()).then_some(EnvSample { dir, radiance: Rgb::ZERO, pdf }));
             pending = true;
         }
@@ -610,12 +658,12 @@ impl Environment {
             cells.iter().zip(out.iter()).filter_map(|(c, o)| o.as_ref().filter(|_| c.x != u32::MAX)).map(|s| s.dir),
         );
         latlong::texel_points(dirs, self.to_map, self.width, self.height, points);
-        let mut k = 0;
+        let (mut k, places) = (0, self.places_bilinear());
         for (c, o) in cells.iter().zip(out.iter_mut()) {
             if let (Some(s), true) = (o.as_mut(), c.x != u32::MAX) {
                 let (p, cos_theta) = (points.get(k), points.cos_theta[k]);
                 k += 1;
-                if !self.places_bilinear() {
+                if !places {
                     s.radiance = self.bilinear_latlong(rows, p);
                     continue;
                 }

@@ -554,11 +554,29 @@ fn many_samples_at_once_equal_one_at_a_time() {
         let u: Vec<Vec2> = (0..3000).map(|_| rng.vec2()).collect();
         for imp in [Importance::Luminance, Importance::Compensated] {
             let (mut draws, mut out) = (Draws::default(), Vec::new());
-            e.sample_many(imp, &u, &mut draws, &mut out);
+            e.sample_many(imp, &u, None, &mut draws, &mut out);
             assert_eq!(out.len(), u.len());
             for (u, s) in u.iter().zip(&out) {
                 assert_eq!(*s, e.sample_from(imp, *u), "{} {imp:?}", e.mapping());
             }
+            // With a normal per sample (some zero, some NaN): the same samples, but None where
+            // the direction is below the normal, and only there.
+            let normals: Vec<Vec3> = (0..u.len())
+                .map(|i| match i % 50 {
+                    0 => Vec3::ZERO,
+                    1 => Vec3::NAN,
+                    _ => crate::sampling::warp::square_to_uniform_sphere(rng.vec2()),
+                })
+                .collect();
+            e.sample_many(imp, &u, Some(&normals), &mut draws, &mut out);
+            let mut culled = 0;
+            for ((u, s), n) in u.iter().zip(&out).zip(&normals) {
+                let one = e.sample_from(imp, *u);
+                let below = one.is_some_and(|o| o.dir.dot(*n) <= 0.0);
+                culled += below as usize;
+                assert_eq!(*s, one.filter(|_| !below), "{} {imp:?} n = {n}", e.mapping());
+            }
+            assert!(culled > u.len() / 4, "{}: only {culled} of {} culled", e.mapping(), u.len());
         }
     }
 }

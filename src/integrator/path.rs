@@ -13,8 +13,9 @@
 //! 2. escapes: a path whose ray left the scene adds the map's radiance, weighted as the strategy
 //!    says, and ends; the others are compacted to the front;
 //! 3. samples: each path's next four sample dimensions (light sample, BRDF sample);
-//! 4. light samples: one environment sample per path;
-//! 5. shading points: position, normals, frame, BRDF and emission of every hit;
+//! 4. shading points: position, normals, frame, BRDF and emission of every hit;
+//! 5. light samples: one environment sample per path (those below the hit's surface, which
+//!    cannot contribute, without the map's radiance look-up);
 //! 6. light and continuation: the hit's emission, each path's light sample through its BRDF (a
 //!    shadow ray when it can contribute), its BRDF sample, Russian roulette, and the continuing
 //!    paths compacted;
@@ -153,6 +154,8 @@ struct Scratch {
     u: Vec<[f32; 4]>,
     /// The light samples' uniforms, and the texels drawn for them (scratch of the map's sampling).
     light_u: Vec<Vec2>,
+    /// The geometric normal of each light sample's hit: samples below it skip their look-ups.
+    normals: Vec<Vec3>,
     draws: Draws,
     light: Vec<Option<EnvSample>>,
     shading: Vec<Option<ShadingPoint>>,
@@ -179,6 +182,7 @@ pub const BYTES_PER_PATH: usize = std::mem::size_of::<u32>()
     + std::mem::size_of::<Option<Hit>>()
     + std::mem::size_of::<[f32; 4]>()
     + std::mem::size_of::<Vec2>()
+    + std::mem::size_of::<Vec3>()
     + Draws::BYTES_PER_ITEM
     + std::mem::size_of::<Option<EnvSample>>()
     + std::mem::size_of::<Option<ShadingPoint>>()
@@ -343,17 +347,29 @@ impl<'a> Paths<'a> {
     /// Stages 3–7 for the live paths (all with a hit, at surface hit number `depth`).
     fn bounce(&self, live: &mut Live, scratch: &mut Scratch, depth: u32, out: &mut [Rgb], rays: &mut RayCounts) {
         let n = live.len();
-        let Scratch { u, light_u, draws, light, shading, shadow, shadow_slot, shadow_radiance, blocked, .. } = scratch;
+        let Scratch {
+            u, light_u, normals, draws, light, shading, shadow, shadow_slot, shadow_radiance, blocked, ..
+        } = scratch;
         // 3. Every hit draws the same dimensions, used or not, so that a sample's values never
         // depend on the strategy's choices.
         u.clear();
         u.extend(live.sample.iter_mut().map(|s| self.seq.next_4d(s)));
-        // 4. Light samples need only their uniforms: drawn for the whole batch before any
-        // shading data is read, their table look-ups are in flight together. A hit that draws
-        // k > 1 takes the others' uniforms from further sets of four dimensions (two samples a
-        // set), so its samples are light[k·i..k·(i+1)].
+        // 4. Shading points, the vertex-normal fetches of the whole batch together: first, so
+        // that the light samples below a hit's surface (which add nothing) skip their look-ups.
+        shading.clear();
+        shading
+            .extend(live.hit.iter().zip(&live.ray).map(|(h, r)| h.as_ref().and_then(|h| self.surfaces.at(h, r.dir))));
+        // 5. Light samples, drawn for the whole batch, so that their table look-ups are in
+        // flight together. A hit that draws k > 1 takes the others' uniforms from further sets
+        // of four dimensions (two samples a set), so its samples are light[k·i..k·(i+1)].
         let k = self.gather.light_count(depth) as usize;
         if self.gather.samples_light() {
+            // A hit without a shading point gets the zero normal: all its samples are culled.
+            normals.clear();
+            for sh in shading.iter() {
+                let ng = sh.as_ref().map_or(Vec3::ZERO, |sh| sh.ng);
+                normals.extend(std::iter::repeat_n(ng, k));
+            }
             light_u.clear();
             if k == 1 {
                 light_u.extend(u.iter().map(|u| Vec2::new(u[0], u[1])));
@@ -370,16 +386,12 @@ impl<'a> Paths<'a> {
                     }
                 }
             }
-            self.gather.light_samples(self.env, light_u, draws, light);
+            self.gather.light_samples(self.env, light_u, normals, draws, light);
             rays.extra_light += ((k - 1) * n) as u64;
         } else {
             light.clear();
             light.resize(n * k, None);
         }
-        // 5. Shading points, the vertex-normal fetches of the whole batch together.
-        shading.clear();
-        shading
-            .extend(live.hit.iter().zip(&live.ray).map(|(h, r)| h.as_ref().and_then(|h| self.surfaces.at(h, r.dir))));
         // 6. Light samples through the BRDF, BRDF samples, roulette; continuing paths compacted.
         shadow.clear();
         shadow_slot.clear();

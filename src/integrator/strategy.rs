@@ -117,16 +117,18 @@ impl Gathering {
         self.draws
     }
 
-    /// [`Gathering::light_sample`] of every `u` into `out` (`draws` is scratch space).
+    /// [`Gathering::light_sample`] of every `u` into `out` (`draws` is scratch space), None
+    /// where the sample falls below `normals[i]` (see [`Environment::sample_many`]).
     pub fn light_samples(
         &self,
         env: &Environment,
         u: &[glam::Vec2],
+        normals: &[glam::Vec3],
         draws: &mut Draws,
         out: &mut Vec<Option<EnvSample>>,
     ) {
         if self.draws {
-            env.sample_many(self.light, u, draws, out);
+            env.sample_many(self.light, u, Some(normals), draws, out);
         } else {
             out.clear();
             out.resize(u.len(), None);
