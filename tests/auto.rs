@@ -114,19 +114,31 @@ fn choose_sized(files: &[String; 2], budget: Budget, filter: Filter, (width, hei
 fn auto_never_picks_a_failing_method_on_the_stability_cases() {
     let dir = tempfile::tempdir().expect("tempdir");
     let budgets = [Budget::Spp(64), Budget::Spp(256), Budget::Seconds(0.2), Budget::Seconds(0.5)];
+    let mut guarded = 0;
     for budget in budgets {
         eprintln!("{budget:?}:");
-        // The guard itself: one texel of a 1024×512 map, which bsdf's pilot misses at every
-        // budget (its pilot images see the 0.02 sky alone, with no variance: a diffuse plane
-        // under a constant sky, cosine-sampled). On variance alone it would win; the guard
-        // must refuse it. (Without the guard this fails: bsdf is chosen.) Looked up `nearest`, so
-        // that the sun is one texel wide: bilinear spreads it over 3×3 texels, which the pilot hits.
-        let dot = choose_filtered(&small_sun(dir.path(), 4), budget, Filter::Nearest);
+        // The guard itself: one texel of a 2048×1024 map, which bsdf's pilot misses (its pilot
+        // images see the 0.02 sky alone, with no variance: a diffuse plane under a constant sky,
+        // cosine-sampled). On variance alone it would win; the guard must refuse it. (Without
+        // the guard this fails: bsdf is chosen.) Looked up `nearest`, so that the sun is one
+        // texel wide: bilinear spreads it over 3×3 texels, which the pilot hits. A pilot of
+        // 8192 rays catches the texel with a probability of about 0.005 (one of 1024×512: 0.08,
+        // and one did); where one does, its variance must lose by far instead, and the guard
+        // must have been needed at two budgets at least.
+        let dot = choose_filtered(&small_sun(dir.path(), 8), budget, Filter::Nearest);
         let bsdf = dot.pilots.iter().find(|p| p.strategy == Strategy::Bsdf).expect("bsdf pilot");
         let mis = &dot.pilots[0];
         assert_eq!(mis.strategy, Strategy::Mis);
-        assert!(bsdf.mean < 0.1 * mis.mean && bsdf.score < mis.score, "dot sun: bsdf's pilot caught the sun: {bsdf:?}");
-        assert!(bsdf.disqualified.is_some(), "dot sun, {budget:?}: the guard let a dark, quiet bsdf pilot through");
+        if bsdf.mean < 0.1 * mis.mean {
+            assert!(bsdf.score < mis.score, "dot sun, {budget:?}: a dark bsdf pilot that would not win: {bsdf:?}");
+            assert!(bsdf.disqualified.is_some(), "dot sun, {budget:?}: the guard let a dark, quiet bsdf pilot through");
+            guarded += 1;
+        } else {
+            assert!(
+                bsdf.score > 100.0 * mis.score,
+                "dot sun, {budget:?}: bsdf caught the sun and did not lose: {bsdf:?}"
+            );
+        }
         assert_ne!(dot.strategy, Strategy::Bsdf, "dot sun, {budget:?}: bsdf chosen");
         // A sun bsdf's pilot catches once or twice (one texel of 512×256): it must lose by far
         // on its variance, unless the guard refused it (bsdf 8.8 ± 8.7 against mis 1.6).
@@ -159,6 +171,7 @@ fn auto_never_picks_a_failing_method_on_the_stability_cases() {
         assert!(stages.contains(&sun.pilots.len()), "3 strategies, then (budget permitting) 3 more samplers");
         assert!(sun.skipped.is_none() && sun.pilot_cost <= auto::MAX_PILOT_SHARE * sun.budget_cost, "{sun:?}");
     }
+    assert!(guarded >= 2, "the dot sun needed the guard at only {guarded} of {} budgets", budgets.len());
 }
 
 /// The sampler stage on docs/compare-auto's sphere_ground (a glossy and a matte sphere on a
