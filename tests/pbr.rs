@@ -10,7 +10,7 @@ use std::path::Path;
 use embrace::accel::{self, Backend};
 use embrace::env::{Environment, Mapping};
 use embrace::film::Film;
-use embrace::integrator::{Integrator, Settings, Strategy};
+use embrace::integrator::{Integrator, Rendered, Settings, Strategy, DEFAULT_MAX_DEPTH};
 use embrace::sampling::SamplerKind;
 use embrace::scene::procedural::{textured_ground, uv_sphere, write_glb, Maps, MaterialData, SceneSpec, TextureData};
 use embrace::scene::Scene;
@@ -44,16 +44,29 @@ fn sky() -> Environment {
 
 /// Renders `scene` (its own camera) at `size`² with `spp` samples.
 fn render(scene: &Scene, env: &Environment, size: u32, spp: u32, strategy: Strategy) -> Film {
+    render_to_depth(scene, env, size, spp, strategy, DEFAULT_MAX_DEPTH).film
+}
+
+/// [`render`] with paths of up to `max_depth` hits, and all the render returns.
+fn render_to_depth(
+    scene: &Scene,
+    env: &Environment,
+    size: u32,
+    spp: u32,
+    strategy: Strategy,
+    max_depth: u32,
+) -> Rendered {
     let camera = scene.camera(None, 1.0).expect("camera");
     let s = Settings {
         strategy,
         sampler: SamplerKind::Random,
         seed: 5,
         threads: 2,
+        max_depth,
         ..Settings::new(camera, size, size, spp)
     };
     let acc = accel::build(scene, Backend::default()).expect("accel");
-    Integrator::new(scene, acc.as_ref(), env, s).expect("integrator").render(&|_, _| {}).expect("render").film
+    Integrator::new(scene, acc.as_ref(), env, s).expect("integrator").render(&|_, _| {}).expect("render")
 }
 
 /// A camera looking down at the textured ground from above, slightly tilted.
@@ -231,21 +244,9 @@ fn inside_an_emissive_enclosure_the_radiance_is_emission_over_one_minus_albedo()
     };
     let scene = load(dir.path(), "enclosure.glb", &spec);
     let env = Environment::uniform(Rgb::ONE);
-    let acc = accel::build(&scene, accel::Backend::default()).expect("accel");
-    let size = 16;
     for strategy in [Strategy::Bsdf, Strategy::Mis] {
-        let camera = scene.camera(None, 1.0).expect("camera");
         // Depth 64: the series' remainder ρ⁶⁴/(1 − ρ) is 10⁻¹⁴.
-        let s = Settings {
-            strategy,
-            sampler: SamplerKind::Random,
-            seed: 11,
-            threads: 2,
-            max_depth: 64,
-            ..Settings::new(camera, size, size, 16)
-        };
-        let out =
-            Integrator::new(&scene, acc.as_ref(), &env, s).expect("integrator").render(&|_, _| {}).expect("render");
+        let out = render_to_depth(&scene, &env, 16, 16, strategy, 64);
         let n = out.film.pixels.len() as f64;
         let mean = out.film.pixels.iter().map(|p| p.x as f64).sum::<f64>() / n;
         let se = out.film.variance.iter().map(|v| v.x as f64).sum::<f64>().sqrt() / n;
