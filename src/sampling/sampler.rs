@@ -294,10 +294,11 @@ impl Sequence {
     /// Dimensions 4·set..4·set+3: Owen-scrambled Sobol' dimensions 0–3,
     /// `sobol_burley::sample_4d(index, 0, seed)` (clamped below 1), with a seed of the set's own
     /// (hashed from the pixel's key and `set`): each set an independently shuffled and
-    /// scrambled copy, as Burley (2020) pads. Why not Sobol' dimensions 4·set.. (the crate's
-    /// other sets): their two-dimensional projections are poorer, and every bounce's light
-    /// sample (4k, 4k+1) and BRDF sample (4k+2, 4k+3) is a 2D integrand; padding lowered the
-    /// relative MSE of the peers' sphere_env 19–29 % at equal spp (16–256).
+    /// scrambled copy, padded as pbrt-v4's padded Sobol' sampler pads its pairs. Why not Sobol'
+    /// dimensions 4·set.. (the crate's other sets): their two-dimensional projections are
+    /// poorer, and every bounce's light sample (4k, 4k+1) and BRDF sample (4k+2, 4k+3) is a 2D
+    /// integrand; padding lowered the relative MSE of the peers' sphere_env 19–29 % at equal
+    /// spp (16–256).
     #[inline]
     fn sobol_set(&self, s: &SampleState, set: u32) -> [f32; 4] {
         if Self::in_sobol_table(s.index) {
