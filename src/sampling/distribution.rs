@@ -197,14 +197,28 @@ impl Distribution1D {
     /// The bisection's start for a clamped u: (lo, len) with cdf[lo] ≤ u < cdf[lo + len] (or
     /// lo + len = n), from the guide table. The answer, the largest i in 0..n with cdf[i] ≤ u,
     /// lies in lo..lo + len; because cdf[n] = 1 > u, equal neighbours (zero-weight bins) are
-    /// always skipped to the last of the run. u·G may round into the next guide cell, so the
-    /// bracket is widened until the bounds provably hold (at most a step or two).
+    /// always skipped to the last of the run.
     #[inline]
     pub(crate) fn bracket(&self, u: f64) -> (usize, usize) {
-        let n = self.len();
+        self.widen(self.guide_bracket(u), u)
+    }
+
+    /// The guide table's part of [`Distribution1D::bracket`]: (guide[g], guide[g + 1] + 1) for
+    /// u's cell g, not yet checked against the CDF. Apart so that a batch can load every
+    /// sample's guide entry before any of the CDF entries they point to.
+    #[inline]
+    pub(crate) fn guide_bracket(&self, u: f64) -> (usize, usize) {
         let cells = self.guide.len() - 1;
         let g = ((u * cells as f64) as usize).min(cells - 1);
-        let (mut lo, mut hi) = (self.guide[g] as usize, self.guide[g + 1] as usize + 1);
+        (self.guide[g] as usize, self.guide[g + 1] as usize + 1)
+    }
+
+    /// The CDF's part of [`Distribution1D::bracket`]: u·G may round into the next guide cell,
+    /// so the guide's (lo, hi) is widened until the bounds provably hold (at most a step or
+    /// two); returns (lo, hi − lo).
+    #[inline]
+    pub(crate) fn widen(&self, (mut lo, mut hi): (usize, usize), u: f64) -> (usize, usize) {
+        let n = self.len();
         while lo > 0 && self.cdf[lo] > u {
             lo -= 1;
         }

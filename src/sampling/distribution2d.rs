@@ -36,6 +36,32 @@ pub struct CellDraw {
     len: u32,
 }
 
+/// Bisection steps that bring every bracket of `draws` to length 1.
+fn steps_for(draws: &[CellDraw]) -> u32 {
+    draws.iter().map(|c| u32::BITS - (c.len.max(1) - 1).leading_zeros()).max().unwrap_or(0)
+}
+
+/// Bisection steps [`bisect`] takes over the whole batch before it finishes the wider
+/// brackets one by one. Most brackets need one or two (a guide cell spans 4 CDF entries), but
+/// the widest of a batch of 1024 under the courtyard map needed 9: stepping all of them that
+/// often took twice the time (sphere_env: bisection 42 → 20 ms, the marginal 35 → 24 ms, of
+/// 1.66 million draws).
+const BATCH_STEPS: u32 = 2;
+
+/// Steps every bracket of `draws` to length 1 with `step`: all of them together for the
+/// first [`BATCH_STEPS`] steps, then each wider one on its own, rather than all of them as
+/// often as the widest needs.
+fn bisect(draws: &mut [CellDraw], mut step: impl FnMut(&mut CellDraw)) {
+    for _ in 0..steps_for(draws).min(BATCH_STEPS) {
+        draws.iter_mut().for_each(&mut step);
+    }
+    for c in draws.iter_mut() {
+        while c.len > 1 {
+            step(c);
+        }
+    }
+}
+
 /// p(x, y) = p(y)·p(x | y): the marginal over rows p(y) = Σₓ w(x,y)/Σw, then the conditional
 /// within the row p(x | y) = w(x,y)/Σₓ w(x,y); each a [`Distribution1D`] inverted by bisection.
 /// Build O(W·H), sampling O(log W + log H).
@@ -118,31 +144,42 @@ impl Distribution2D {
     }
 
     /// [`Distribution2D::sample_discrete`] of every `u` into `out[i]`. The rows of all are
-    /// drawn first, then the columns: each pass's look-ups are independent of one another, so
-    /// their cache misses overlap instead of each sample's marginal → conditional chain
-    /// waiting on the one before.
+    /// drawn first, then the columns, and each bisection level by level: every sample's step
+    /// of a pass is independent of the others', so their loads (the marginal's in cache, the
+    /// conditionals' mostly not) overlap instead of each sample's chain of dependent loads
+    /// waiting on the one before. A step at bracket length 1 changes nothing, so stepping every
+    /// sample as often as the widest bracket needs gives each the answer it gets alone.
     pub fn sample_discrete_many(&self, u: &[Vec2], out: &mut Vec<CellDraw>) {
         out.clear();
-        out.extend(u.iter().map(|u| {
-            let (y, py, uy) = self.marginal.sample_f64(clamp_unit(u.y) as f64);
-            CellDraw { x: 0, y: y as u32, s: Vec2::new(u.x, uy as f32), p: py, len: 0 }
+        let (m, uy) = (&self.marginal, |c: &CellDraw| clamp_unit(c.s.y) as f64);
+        // While the row is drawn, y and len hold its bracket.
+        out.extend(u.iter().map(|&s| {
+            let (lo, len) = m.bracket(clamp_unit(s.y) as f64);
+            CellDraw { x: 0, y: lo as u32, s, p: 0.0, len: len as u32 }
         }));
-        // The conditionals, whose rows do not all fit in cache, level by level: every sample's
-        // bracket, then one bisection step of every sample at a time, so that each pass has a
-        // load per sample in flight instead of one sample's chain of dependent loads.
-        let ux = |c: &CellDraw| clamp_unit(c.s.x) as f64;
-        let mut steps = 0;
+        bisect(out, |c| {
+            let (lo, len) = m.step(c.y as usize, c.len as usize, uy(c));
+            (c.y, c.len) = (lo as u32, len as u32);
+        });
         for c in out.iter_mut() {
-            let (lo, len) = self.conditional[c.y as usize].bracket(ux(c));
+            let (y, py, uy) = m.finish(c.y as usize, uy(c));
+            (c.y, c.p, c.s.y) = (y as u32, py, uy as f32);
+        }
+        // The columns: every sample's guide entry, then the CDF entries it points to (x and
+        // len hold the guide's bounds in between), then the bisections.
+        let ux = |c: &CellDraw| clamp_unit(c.s.x) as f64;
+        for c in out.iter_mut() {
+            let (lo, hi) = self.conditional[c.y as usize].guide_bracket(ux(c));
+            (c.x, c.len) = (lo as u32, hi as u32);
+        }
+        for c in out.iter_mut() {
+            let (lo, len) = self.conditional[c.y as usize].widen((c.x as usize, c.len as usize), ux(c));
             (c.x, c.len) = (lo as u32, len as u32);
-            steps = steps.max(usize::BITS - (len.max(1) - 1).leading_zeros());
         }
-        for _ in 0..steps {
-            for c in out.iter_mut() {
-                let (lo, len) = self.conditional[c.y as usize].step(c.x as usize, c.len as usize, ux(c));
-                (c.x, c.len) = (lo as u32, len as u32);
-            }
-        }
+        bisect(out, |c| {
+            let (lo, len) = self.conditional[c.y as usize].step(c.x as usize, c.len as usize, ux(c));
+            (c.x, c.len) = (lo as u32, len as u32);
+        });
         for c in out.iter_mut() {
             let (x, px, ux) = self.conditional[c.y as usize].finish(c.x as usize, ux(c));
             c.x = x as u32;
@@ -195,18 +232,48 @@ mod tests {
         assert!(Distribution2D::new(&[1.0; 4], usize::MAX, 2).is_err());
     }
 
-    #[test]
-    fn many_at_once_equals_one_at_a_time() {
-        let w: Vec<f32> = (0..35).map(|i| ((i * 7919) % 13) as f32 * (i % 4) as f32).collect();
-        let d = Distribution2D::new(&w, 7, 5).unwrap();
-        let u: Vec<Vec2> = (0..=900).map(|i| Vec2::new((i % 31) as f32 / 30.0, (i / 31) as f32 / 29.0)).collect();
+    /// Checks that `sample_discrete_many` of `u` gives what `sample_discrete` gives each u.
+    fn assert_many_equals_one(d: &Distribution2D, u: &[Vec2]) {
         let mut many = Vec::new();
-        d.sample_discrete_many(&u, &mut many);
+        d.sample_discrete_many(u, &mut many);
+        assert_eq!(many.len(), u.len());
         for (u, c) in u.iter().zip(&many) {
             let ((x1, y1), _, ur1) = d.sample_discrete(*u);
             assert_eq!((c.x as usize, c.y as usize, c.s), (x1, y1, ur1), "{u}");
             assert_eq!(c.p.to_bits(), d.pmf_f64(x1, y1).to_bits(), "{u}");
         }
+    }
+
+    #[test]
+    fn many_at_once_equals_one_at_a_time() {
+        let w: Vec<f32> = (0..35).map(|i| ((i * 7919) % 13) as f32 * (i % 4) as f32).collect();
+        let d = Distribution2D::new(&w, 7, 5).unwrap();
+        let u: Vec<Vec2> = (0..=900).map(|i| Vec2::new((i % 31) as f32 / 30.0, (i / 31) as f32 / 29.0)).collect();
+        assert_many_equals_one(&d, &u);
+    }
+
+    #[test]
+    fn many_at_once_equals_one_at_a_time_where_brackets_outlast_the_batch_steps() {
+        // One bright column in every row and one bright row: the dim runs between share guide
+        // cells, so their brackets need many more steps than the batch takes together.
+        let (w, h) = (256, 64);
+        let weights: Vec<f32> =
+            (0..w * h).map(|i| if i / w == 17 { 1.0 } else { 1e-4 } * if i % w == 100 { 1e4 } else { 1.0 }).collect();
+        let d = Distribution2D::new(&weights, w, h).unwrap();
+        let mut rng = crate::sampling::xorshift::XorShift64::new(0x2d_d15c);
+        let u: Vec<Vec2> = (0..4096).map(|_| Vec2::new(rng.next_f32(), rng.next_f32())).collect();
+        // Only worth its name if both bisections leave some brackets to finish one by one.
+        let widest = |dist: &Distribution1D, v: &dyn Fn(&Vec2) -> f32| {
+            u.iter().map(|u| dist.bracket(clamp_unit(v(u)) as f64).1).max().unwrap_or(0)
+        };
+        assert!(widest(&d.marginal, &|u| u.y) > 1 << BATCH_STEPS);
+        assert!(widest(&d.conditional[0], &|u| u.x) > 1 << BATCH_STEPS);
+        assert_many_equals_one(&d, &u);
+        // Batches of one and of a few, as the tail of a tile gives.
+        for chunk in u.chunks(3).take(50) {
+            assert_many_equals_one(&d, chunk);
+        }
+        assert_many_equals_one(&d, &[]);
     }
 
     #[test]
