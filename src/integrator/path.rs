@@ -257,7 +257,7 @@ impl<'a> Paths<'a> {
         live: &mut Live,
         scratch: &mut Scratch,
     ) {
-        self.camera_rays(items, live, out);
+        self.camera_rays(items, live, &mut scratch.u, out);
         rays.camera += live.len() as u64;
         self.trace_camera(live);
         let mut depth = 0;
@@ -277,12 +277,16 @@ impl<'a> Paths<'a> {
     }
 
     /// Stage 0: every item's sample state and camera ray through a jittered point of its pixel
-    /// (the sequence's first set of dimensions; 0 and 1 jitter the point).
-    fn camera_rays(&self, items: &[WorkItem], live: &mut Live, out: &mut [Rgb]) {
+    /// (the sequence's first set of dimensions; 0 and 1 jitter the point). The states and
+    /// their dimensions are drawn for the whole batch first, so that a pixel's samples share
+    /// the hashes of its key and scrambles.
+    fn camera_rays(&self, items: &[WorkItem], live: &mut Live, u: &mut Vec<[f32; 4]>, out: &mut [Rgb]) {
         let s = &self.settings;
-        for (i, item) in items.iter().enumerate() {
-            let mut sample = self.seq.start(item.y * s.width + item.x, item.sample);
-            let u = self.seq.next_4d(&mut sample);
+        live.clear();
+        self.seq.start_many(items.iter().map(|item| (item.y * s.width + item.x, item.sample)), &mut live.sample);
+        self.seq.next_4d_many(&mut live.sample, u);
+        let mut kept = 0;
+        for (i, (item, u)) in items.iter().zip(u.iter()).enumerate() {
             let dir =
                 s.camera.direction_with(self.half_tan, item.x as f32 + u[0], item.y as f32 + u[1], s.width, s.height);
             let ray = Ray::new(s.camera.position, dir);
@@ -290,13 +294,15 @@ impl<'a> Paths<'a> {
                 out[i] = Rgb::NAN;
                 continue;
             }
+            live.sample.swap(kept, i);
+            kept += 1;
             live.slot.push(i as u32);
-            live.sample.push(sample);
             live.ray.push(ray);
             live.beta.push(Rgb::ONE);
             live.pdf.push(0.0);
             live.hit.push(None);
         }
+        live.sample.truncate(kept);
     }
 
     /// Stage 1 for camera rays: packets of [`PACKET`] consecutive items where the backend has
@@ -352,8 +358,7 @@ impl<'a> Paths<'a> {
         } = scratch;
         // 3. Every hit draws the same dimensions, used or not, so that a sample's values never
         // depend on the strategy's choices.
-        u.clear();
-        u.extend(live.sample.iter_mut().map(|s| self.seq.next_4d(s)));
+        self.seq.next_4d_many(&mut live.sample, u);
         // 4. Shading points, the vertex-normal fetches of the whole batch together: first, so
         // that the light samples below a hit's surface (which add nothing) skip their look-ups.
         shading.clear();

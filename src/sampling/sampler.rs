@@ -244,8 +244,35 @@ impl Sequence {
     /// Sample `sample_index` of `pixel`, at dimension 0.
     #[inline]
     pub fn start(&self, pixel: u32, sample_index: u32) -> SampleState {
-        let p = if self.scramble { pixel as u64 } else { UNSCRAMBLED };
-        let key = hash2(self.seed, p);
+        self.start_keyed(self.key(pixel), sample_index)
+    }
+
+    /// [`Sequence::start`] of every (pixel, sample index) in turn, appended to `out`; a run of
+    /// one pixel's samples hashes its key once.
+    pub fn start_many(&self, samples: impl Iterator<Item = (u32, u32)>, out: &mut Vec<SampleState>) {
+        let mut last = None;
+        out.extend(samples.map(|(pixel, index)| {
+            let key = match last {
+                Some((p, key)) if p == pixel => key,
+                _ => {
+                    let key = self.key(pixel);
+                    last = Some((pixel, key));
+                    key
+                }
+            };
+            self.start_keyed(key, index)
+        }));
+    }
+
+    /// The key of `pixel`'s samples: every value they draw is hashed from it.
+    #[inline]
+    fn key(&self, pixel: u32) -> u64 {
+        hash2(self.seed, if self.scramble { pixel as u64 } else { UNSCRAMBLED })
+    }
+
+    /// Sample `sample_index` of the pixel whose key is `key`, at dimension 0.
+    #[inline]
+    fn start_keyed(&self, key: u64, sample_index: u32) -> SampleState {
         let rng = if self.kind == SamplerKind::Random {
             let h = hash2(key, sample_index as u64);
             Pcg32::new(h, mix64(h ^ 0xda94_2042_e4dd_58b5))
@@ -302,12 +329,29 @@ impl Sequence {
     #[inline]
     fn sobol_set(&self, s: &SampleState, set: u32) -> [f32; 4] {
         if Self::in_sobol_table(s.index) {
-            let h = hash2(s.key, set as u64);
-            let seed = (h ^ (h >> 32)) as u32;
-            sobol::sample_4d(sobol::shuffled_index(s.index, seed), seed).map(|v| v.min(ONE_MINUS_EPSILON))
+            Self::sobol_in_table(&Self::scrambles(s.key, set), s.index)
         } else {
-            std::array::from_fn(|k| self.hashed(s, 4 * set + k as u32, 0x50b0))
+            self.sobol_hashed(s, set)
         }
+    }
+
+    /// The scramble seeds of set `set` of the pixel whose key is `key` (see `sobol_set`).
+    #[inline]
+    fn scrambles(key: u64, set: u32) -> sobol::Scrambles {
+        let h = hash2(key, set as u64);
+        sobol::Scrambles::new((h ^ (h >> 32)) as u32)
+    }
+
+    /// `sobol_set` of a sample index the table covers, from its set's scramble seeds.
+    #[inline]
+    fn sobol_in_table(scrambles: &sobol::Scrambles, index: u32) -> [f32; 4] {
+        scrambles.sample(index).map(|v| v.min(ONE_MINUS_EPSILON))
+    }
+
+    /// `sobol_set` past the table's indices: hashed values.
+    #[inline]
+    fn sobol_hashed(&self, s: &SampleState, set: u32) -> [f32; 4] {
+        std::array::from_fn(|k| self.hashed(s, 4 * set + k as u32, 0x50b0))
     }
 
     #[inline]
@@ -390,6 +434,35 @@ impl Sequence {
                 [a.x, a.y, b.x, b.y]
             }
         }
+    }
+
+    /// [`Sequence::next_4d`] of every state in turn, into `out`: the same values. Under
+    /// `sobol`, a run of states of one pixel at one set of dimensions (a pixel's samples, which
+    /// a batch keeps together) hashes the set's scramble seeds once instead of once a state.
+    pub fn next_4d_many(&self, states: &mut [SampleState], out: &mut Vec<[f32; 4]>) {
+        out.clear();
+        if self.kind != SamplerKind::Sobol {
+            out.extend(states.iter_mut().map(|s| self.next_4d(s)));
+            return;
+        }
+        let mut last: Option<(u64, u32, sobol::Scrambles)> = None;
+        out.extend(states.iter_mut().map(|s| {
+            let d = s.dim.next_multiple_of(4);
+            s.dim = d + 4;
+            let set = d / 4;
+            if !Self::in_sobol_table(s.index) {
+                return self.sobol_hashed(s, set);
+            }
+            let scrambles = match last {
+                Some((key, at, scrambles)) if key == s.key && at == set => scrambles,
+                _ => {
+                    let scrambles = Self::scrambles(s.key, set);
+                    last = Some((s.key, set, scrambles));
+                    scrambles
+                }
+            };
+            Self::sobol_in_table(&scrambles, s.index)
+        }));
     }
 
     /// A uniform in [0,1) for a decision outside the sequence's dimensions (Russian roulette),
@@ -502,6 +575,38 @@ mod tests {
         assert!(msg.contains("owen") && msg.contains("random|stratified".replace('|', ", ").as_str()));
         assert!(msg.contains("halton") && msg.contains("sobol") && msg.contains("nrooks"));
         assert!(matches!(e, crate::error::Error::Input(_)));
+    }
+
+    #[test]
+    fn batches_of_states_draw_what_each_state_draws_alone() {
+        // Runs of one pixel's samples (which share their hashes), pixels changing back and
+        // forth, indices past the Sobol' table, and states a set ahead of the rest: every kind,
+        // scrambled or not (unscrambled pixels share one key).
+        let samples =
+            [(5, 0), (5, 1), (5, 2), (6, 0), (5, 3), (5, 70_000), (5, 70_001), (1 << 20, 9), (1 << 20, 9), (0, 65_535)];
+        for &kind in SamplerKind::all() {
+            for scramble in [true, false] {
+                let seq = Sequence::new(kind, 3, 16, scramble);
+                let mut many = Vec::new();
+                seq.start_many(samples.iter().copied(), &mut many);
+                let mut one: Vec<SampleState> = samples.iter().map(|&(p, i)| seq.start(p, i)).collect();
+                for k in [2, 7] {
+                    seq.next_4d(&mut many[k]);
+                    seq.next_4d(&mut one[k]);
+                }
+                let mut out = Vec::new();
+                for _ in 0..3 {
+                    seq.next_4d_many(&mut many, &mut out);
+                    assert_eq!(out.len(), samples.len());
+                    for ((s, got), m) in one.iter_mut().zip(&out).zip(&many) {
+                        let want = seq.next_4d(s);
+                        assert_eq!(got.map(f32::to_bits), want.map(f32::to_bits), "{kind}, scramble {scramble}");
+                        assert_eq!(m.dimension(), s.dimension());
+                        assert_eq!(seq.decision(m, 1).to_bits(), seq.decision(s, 1).to_bits());
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -33,7 +33,7 @@ fn table() -> &'static Table {
 /// first Owen scramble, the same for every dimension of a sample (compute it once per sample).
 #[inline]
 pub fn shuffled_index(index: u32, seed: u32) -> u32 {
-    owen_scramble_rev(index.reverse_bits(), hash(seed ^ 0x79c6_8e4a))
+    Scrambles::new(seed).shuffle(index)
 }
 
 /// Dimensions 0–3 of the sample whose [`shuffled_index`] is `shuffled` in the sequence of
@@ -41,15 +41,50 @@ pub fn shuffled_index(index: u32, seed: u32) -> u32 {
 /// checks).
 #[inline]
 pub fn sample_4d(shuffled: u32, seed: u32) -> [f32; 4] {
-    let t = table();
-    let i = (shuffled >> 16) as usize;
-    let (a, b, c, d) = (&t[0][i >> 12], &t[1][(i >> 8) & 15], &t[2][(i >> 4) & 15], &t[3][i & 15]);
-    const SALT: [u32; 4] = [0x912f_69ba, 0x174f_18ab, 0x691e_72ca, 0xb40c_c1b8];
-    let base = seed.wrapping_mul(0x9c8f_2d3b);
-    std::array::from_fn(|k| {
-        let sobol = a[k] ^ b[k] ^ c[k] ^ d[k];
-        u32_to_f32_norm(owen_scramble_rev(sobol, hash(base ^ SALT[k])).reverse_bits())
-    })
+    Scrambles::new(seed).sample_shuffled(shuffled)
+}
+
+/// The hashes every sample of one seed's sequence shares: the index shuffle's and each
+/// dimension's scramble seed, five of the crate's hashes. Computed once for a run of samples
+/// of one seed (a pixel's set of dimensions), they leave a sample two scrambles a dimension.
+#[derive(Clone, Copy, Debug)]
+pub struct Scrambles {
+    index: u32,
+    dims: [u32; 4],
+}
+
+impl Scrambles {
+    /// The scramble seeds of `seed`'s sequence.
+    #[inline]
+    pub fn new(seed: u32) -> Self {
+        const SALT: [u32; 4] = [0x912f_69ba, 0x174f_18ab, 0x691e_72ca, 0xb40c_c1b8];
+        let base = seed.wrapping_mul(0x9c8f_2d3b);
+        Scrambles { index: hash(seed ^ 0x79c6_8e4a), dims: SALT.map(|s| hash(base ^ s)) }
+    }
+
+    /// [`shuffled_index`] of `index` for this seed.
+    #[inline]
+    pub fn shuffle(&self, index: u32) -> u32 {
+        owen_scramble_rev(index.reverse_bits(), self.index)
+    }
+
+    /// Dimensions 0–3 of sample `index` < 2¹⁶: `sobol_burley::sample_4d(index, 0, seed)`.
+    #[inline]
+    pub fn sample(&self, index: u32) -> [f32; 4] {
+        self.sample_shuffled(self.shuffle(index))
+    }
+
+    /// [`sample_4d`] of a shuffled index for this seed.
+    #[inline]
+    fn sample_shuffled(&self, shuffled: u32) -> [f32; 4] {
+        let t = table();
+        let i = (shuffled >> 16) as usize;
+        let (a, b, c, d) = (&t[0][i >> 12], &t[1][(i >> 8) & 15], &t[2][(i >> 4) & 15], &t[3][i & 15]);
+        std::array::from_fn(|k| {
+            let sobol = a[k] ^ b[k] ^ c[k] ^ d[k];
+            u32_to_f32_norm(owen_scramble_rev(sobol, self.dims[k]).reverse_bits())
+        })
+    }
 }
 
 #[cfg(test)]
