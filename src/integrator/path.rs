@@ -282,7 +282,7 @@ impl<'a> Paths<'a> {
     /// the hashes of its key and scrambles.
     fn camera_rays(&self, items: &[WorkItem], live: &mut Live, u: &mut Vec<[f32; 4]>, out: &mut [Rgb]) {
         let s = &self.settings;
-        live.clear();
+        debug_assert_eq!(live.len(), 0, "a batch starts with no paths");
         self.seq.start_many(items.iter().map(|item| (item.y * s.width + item.x, item.sample)), &mut live.sample);
         self.seq.next_4d_many(&mut live.sample, u);
         let mut kept = 0;

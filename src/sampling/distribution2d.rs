@@ -147,8 +147,8 @@ impl Distribution2D {
     /// drawn first, then the columns, and each bisection level by level: every sample's step
     /// of a pass is independent of the others', so their loads (the marginal's in cache, the
     /// conditionals' mostly not) overlap instead of each sample's chain of dependent loads
-    /// waiting on the one before. A step at bracket length 1 changes nothing, so stepping every
-    /// sample as often as the widest bracket needs gives each the answer it gets alone.
+    /// waiting on the one before. A step at bracket length 1 changes nothing, so the passes
+    /// over the whole batch ([`bisect`]) give each sample the answer it gets alone.
     pub fn sample_discrete_many(&self, u: &[Vec2], out: &mut Vec<CellDraw>) {
         out.clear();
         let (m, uy) = (&self.marginal, |c: &CellDraw| clamp_unit(c.s.y) as f64);

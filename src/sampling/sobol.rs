@@ -29,21 +29,6 @@ fn table() -> &'static Table {
     })
 }
 
-/// The shuffled, bit-reversed index of sample `index` in the sequence of `seed`: the crate's
-/// first Owen scramble, the same for every dimension of a sample (compute it once per sample).
-#[inline]
-pub fn shuffled_index(index: u32, seed: u32) -> u32 {
-    Scrambles::new(seed).shuffle(index)
-}
-
-/// Dimensions 0–3 of the sample whose [`shuffled_index`] is `shuffled` in the sequence of
-/// `seed`: equal to `sobol_burley::sample_4d(index, 0, seed)` for index < 2¹⁶ (the caller
-/// checks).
-#[inline]
-pub fn sample_4d(shuffled: u32, seed: u32) -> [f32; 4] {
-    Scrambles::new(seed).sample_shuffled(shuffled)
-}
-
 /// The hashes every sample of one seed's sequence shares: the index shuffle's and each
 /// dimension's scramble seed, five of the crate's hashes. Computed once for a run of samples
 /// of one seed (a pixel's set of dimensions), they leave a sample two scrambles a dimension.
@@ -62,21 +47,13 @@ impl Scrambles {
         Scrambles { index: hash(seed ^ 0x79c6_8e4a), dims: SALT.map(|s| hash(base ^ s)) }
     }
 
-    /// [`shuffled_index`] of `index` for this seed.
-    #[inline]
-    pub fn shuffle(&self, index: u32) -> u32 {
-        owen_scramble_rev(index.reverse_bits(), self.index)
-    }
-
-    /// Dimensions 0–3 of sample `index` < 2¹⁶: `sobol_burley::sample_4d(index, 0, seed)`.
+    /// Dimensions 0–3 of sample `index` < 2¹⁶ (the caller checks):
+    /// `sobol_burley::sample_4d(index, 0, seed)` bit for bit. The crate's first Owen scramble
+    /// shuffles the bit-reversed index, the same for every dimension; its top 16 bits pick the
+    /// table's nibbles.
     #[inline]
     pub fn sample(&self, index: u32) -> [f32; 4] {
-        self.sample_shuffled(self.shuffle(index))
-    }
-
-    /// [`sample_4d`] of a shuffled index for this seed.
-    #[inline]
-    fn sample_shuffled(&self, shuffled: u32) -> [f32; 4] {
+        let shuffled = owen_scramble_rev(index.reverse_bits(), self.index);
         let t = table();
         let i = (shuffled >> 16) as usize;
         let (a, b, c, d) = (&t[0][i >> 12], &t[1][(i >> 8) & 15], &t[2][(i >> 4) & 15], &t[3][i & 15]);
@@ -98,7 +75,7 @@ mod tests {
             let index = if k < 4096 { k } else { (rng.next_u64() % MAX_INDEX as u64) as u32 };
             let seed = rng.next_u64() as u32;
             let want = sobol_burley::sample_4d(index, 0, seed);
-            let got = sample_4d(shuffled_index(index, seed), seed);
+            let got = Scrambles::new(seed).sample(index);
             assert_eq!(got.map(f32::to_bits), want.map(f32::to_bits), "index {index}, seed {seed}");
         }
     }
