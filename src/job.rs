@@ -11,6 +11,7 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
+use glam::Vec3;
 
 use crate::accel::{self, Accel, Backend};
 use crate::choice::{parse_pick, Pick};
@@ -21,11 +22,11 @@ use crate::integrator::{
     PROGRESSIVE_STRATA,
 };
 use crate::sampling::SamplerKind;
-use crate::scene::Scene;
+use crate::scene::{Camera, Scene, MAX_COORDINATE};
 use crate::Rgb;
 
 /// What the image is: its size and the camera it is seen through.
-#[derive(Args, Clone, Debug, PartialEq, Eq)]
+#[derive(Args, Clone, Debug, PartialEq)]
 pub struct ImageOptions {
     /// Image width in pixels.
     #[arg(long, default_value_t = 512)]
@@ -34,16 +35,82 @@ pub struct ImageOptions {
     #[arg(long, default_value_t = 512)]
     pub height: u32,
     /// Index of the glTF camera to use (in node order).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "eye")]
     pub camera: Option<usize>,
+    /// Camera position: with --target, replaces the file's camera by a perspective one.
+    #[arg(long, value_name = "X,Y,Z", requires = "target", value_parser = parse_point, allow_hyphen_values = true)]
+    pub eye: Option<Vec3>,
+    /// The point the camera looks at (with --eye).
+    #[arg(long, value_name = "X,Y,Z", requires = "eye", value_parser = parse_point, allow_hyphen_values = true)]
+    pub target: Option<Vec3>,
+    /// The image's up direction for --eye/--target [default: 0,1,0].
+    #[arg(long, value_name = "X,Y,Z", requires = "eye", value_parser = parse_point, allow_hyphen_values = true)]
+    pub up: Option<Vec3>,
+    /// Vertical field of view in degrees: of the --eye/--target camera [default: 40], else it
+    /// replaces the file's (perspective) camera's, or the default framing's.
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
+    pub fov: Option<f32>,
+}
+
+/// `X,Y,Z`: three finite numbers within the coordinates a scene may have.
+fn parse_point(text: &str) -> std::result::Result<Vec3, String> {
+    let v: Vec<f32> = text
+        .split(',')
+        .map(|c| c.trim().parse::<f32>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| format!("need X,Y,Z, three numbers separated by commas (e.g. 0,1.5,4), not {text:?}"))?;
+    match v[..] {
+        [x, y, z] if v.iter().all(|c| c.is_finite() && c.abs() <= MAX_COORDINATE) => Ok(Vec3::new(x, y, z)),
+        [_, _, _] => Err(format!("{text:?}: each coordinate must be finite and within ±{MAX_COORDINATE:e}")),
+        _ => Err(format!("need X,Y,Z, three numbers separated by commas (e.g. 0,1.5,4), not {text:?}")),
+    }
 }
 
 impl ImageOptions {
     /// `width`×`height` through the scene's first camera.
     pub fn new(width: u32, height: u32) -> Self {
-        ImageOptions { width, height, camera: None }
+        ImageOptions { width, height, camera: None, eye: None, target: None, up: None, fov: None }
+    }
+
+    /// The camera to render `scene` with: `--eye/--target/--up/--fov`, else the file's camera
+    /// (`--camera`, else the first) with `--fov` applied, else the default framing.
+    pub fn camera_of(&self, scene: &Scene) -> Result<Camera> {
+        let yfov = match self.fov {
+            Some(f) if f.is_finite() && f > 0.0 && f < 180.0 => Some(f.to_radians()),
+            Some(f) => {
+                return Err(Error::input(format!("--fov {f}: need a vertical field of view in (0, 180) degrees")))
+            }
+            None => None,
+        };
+        let aspect = self.width as f32 / self.height.max(1) as f32;
+        let (Some(eye), Some(target)) = (self.eye, self.target) else {
+            return scene.view(self.camera, aspect, yfov);
+        };
+        let up = self.up.unwrap_or(Vec3::Y);
+        Camera::look_at(eye, target, up, yfov.unwrap_or(DEFAULT_FOV_DEG.to_radians())).ok_or_else(|| {
+            Error::input(format!(
+                "--eye {eye} --target {target} --up {up}: the eye must differ from the target, and up must not lie along the view"
+            ))
+        })
+    }
+
+    /// The camera flags that replace or change the file's camera, for a partial's identity
+    /// (None when the file's camera or the default framing is used as it is).
+    pub fn view_json(&self) -> Option<serde_json::Value> {
+        (self.eye.is_some() || self.fov.is_some()).then(|| {
+            serde_json::json!({
+                "eye": self.eye.map(|v| v.to_array()),
+                "target": self.target.map(|v| v.to_array()),
+                "up": self.up.map(|v| v.to_array()),
+                "fov": self.fov,
+            })
+        })
     }
 }
+
+/// The vertical field of view of an `--eye/--target` camera without `--fov`, and of the default
+/// framing, in degrees.
+pub const DEFAULT_FOV_DEG: f32 = 40.0;
 
 /// The `--env*` flags: which map lights the scene, and how it is placed.
 #[derive(Args, Clone, Debug, Default, PartialEq)]
@@ -68,7 +135,8 @@ pub struct EnvironmentOptions {
     /// piecewise-constant map that exact references use). Sampling stays unbiased either way.
     #[arg(long = "env-filter", value_name = "FILTER", value_enum, default_value_t)]
     pub filter: Filter,
-    /// Light the scene by the uniform sky of radiance 1, whatever map the scene names.
+    /// Light the scene by the uniform sky of radiance 1 (--env-scale S: radiance S), whatever map
+    /// the scene names.
     #[arg(long = "uniform-env", conflicts_with = "env")]
     pub uniform: bool,
 }
@@ -189,8 +257,15 @@ pub struct RenderJob {
     pub map: Option<MapChoice>,
     /// `--camera`: the index of the glTF camera, if one was chosen.
     pub camera_index: Option<usize>,
-    /// Texels that `--env-sanitize` zeroed.
+    /// `--eye/--target/--up/--fov`, where given (see [`ImageOptions::view_json`]).
+    pub view: Option<serde_json::Value>,
+    /// Texels zeroed: by `--env-sanitize`, or slightly negative ones that carry too little of the
+    /// map's power to matter (see [`crate::env::load::NEGATIVE_POWER_TOLERANCE`]).
     pub texels_zeroed: usize,
+    /// `--uniform-env`: the uniform sky was asked for (no warning that no map was named).
+    pub uniform_requested: bool,
+    /// The radiance of the uniform sky, where it lights the scene: `--env-scale`, else 1.
+    pub uniform_radiance: f32,
     /// Everything that decides the image besides scene and environment, the camera included.
     pub settings: Settings,
     /// The backend that traces the rays.
@@ -235,7 +310,7 @@ impl RenderJob {
         backend.check_compiled()?;
         environment.check()?;
         let scene = Scene::load(scene)?;
-        let camera = scene.camera(image.camera, image.width as f32 / image.height as f32)?;
+        let camera = image.camera_of(&scene)?;
         let method = &render.method;
         let auto = AutoRequest {
             strategy: method.strategy.is_auto(),
@@ -260,8 +335,9 @@ impl RenderJob {
         };
         settings.validate()?;
         let map = environment.choose(&scene);
+        let (uniform_requested, uniform_radiance) = (environment.uniform, environment.scale.unwrap_or(1.0));
         let (environment_file, environment, texels_zeroed) = match &map {
-            None => (None, Environment::uniform(Rgb::ONE), 0),
+            None => (None, Environment::uniform(Rgb::splat(uniform_radiance)), 0),
             Some(map) => {
                 let (env, zeroed) = Environment::load_filtered(
                     &map.path,
@@ -280,12 +356,46 @@ impl RenderJob {
             environment_file,
             map,
             camera_index: image.camera,
+            view: image.view_json(),
             texels_zeroed,
+            uniform_requested,
+            uniform_radiance,
             settings,
             backend,
             budget,
             auto,
         })
+    }
+
+    /// What the user must know before the render, whatever `--quiet` says: the scene's warnings
+    /// and notes, texels the map lost, the default sky, and a strategy that fell back.
+    pub fn notes(&self) -> Vec<String> {
+        let mut out: Vec<String> = self.scene.warnings.iter().map(|w| format!("warning: {w}")).collect();
+        out.extend(self.scene.features.notes.iter().map(|n| format!("note: {n}")));
+        match (&self.environment_file, self.texels_zeroed, self.map.as_ref().is_some_and(|m| m.sanitize)) {
+            (Some(p), n @ 1.., true) => out.push(format!("{}: --env-sanitize zeroed {n} texel(s)", p.display())),
+            (Some(p), n @ 1.., false) => out.push(format!(
+                "warning: {}: {n} texel(s) slightly negative (together at most {} of the map's power, as lossy EXR compression leaves them) were zeroed",
+                p.display(),
+                crate::env::load::NEGATIVE_POWER_TOLERANCE
+            )),
+            _ => {}
+        }
+        if self.map.is_none() && !self.uniform_requested {
+            out.push(format!(
+                "warning: {}: no environment map (no --env, no extras.environment): lit by the default uniform sky of radiance {}",
+                self.scene.path.display(),
+                self.uniform_radiance
+            ));
+        }
+        let s = &self.settings;
+        if crate::integrator::Gathering::new(s.strategy, s.heuristic, s.compensate, &self.environment).fell_back() {
+            out.push(format!(
+                "note: the environment has zero total luminance, so --strategy {} falls back to BRDF sampling",
+                s.strategy
+            ));
+        }
+        out
     }
 
     /// The job with `strategy` and `sampler` (a pilot's choice), its strata made for them.

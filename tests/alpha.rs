@@ -97,7 +97,7 @@ fn checker_scene_in(
 
 fn camera() -> Camera {
     let yfov = 2.0 * (HALF_VIEW / DIST).atan();
-    Camera { position: Vec3::new(0.0, 0.0, DIST), right: Vec3::X, up: Vec3::Y, forward: Vec3::NEG_Z, yfov }
+    Camera { position: Vec3::new(0.0, 0.0, DIST), right: Vec3::X, up: Vec3::Y, forward: Vec3::NEG_Z, yfov, ortho: None }
 }
 
 fn render(scene: &Scene, backend: Backend, strategy: Strategy, env: &Environment, spp: u32) -> Film {
@@ -311,8 +311,14 @@ fn under_occluder(
     std::fs::write(&path, glb_bytes(&json, &bin)).expect("write");
     let scene = Scene::load(&path).expect("load");
     // Between the two, looking down: camera rays never meet the occluder, shadow rays do.
-    let cam =
-        Camera { position: Vec3::new(0.0, 0.4, 0.0), right: Vec3::X, up: Vec3::NEG_Z, forward: Vec3::NEG_Y, yfov: 0.5 };
+    let cam = Camera {
+        position: Vec3::new(0.0, 0.4, 0.0),
+        right: Vec3::X,
+        up: Vec3::NEG_Z,
+        forward: Vec3::NEG_Y,
+        yfov: 0.5,
+        ortho: None,
+    };
     let accel = accel::build(&scene, backend).expect("build");
     let settings = Settings { strategy, threads: 2, ..Settings::new(cam, 16, 16, 16) };
     let env = Environment::uniform(Rgb::ONE);

@@ -287,9 +287,9 @@ impl<'a> Paths<'a> {
         self.seq.next_4d_many(&mut live.sample, u);
         let mut kept = 0;
         for (i, (item, u)) in items.iter().zip(u.iter()).enumerate() {
-            let dir =
-                s.camera.direction_with(self.half_tan, item.x as f32 + u[0], item.y as f32 + u[1], s.width, s.height);
-            let ray = Ray::new(s.camera.position, dir);
+            let (origin, dir) =
+                s.camera.ray_with(self.half_tan, item.x as f32 + u[0], item.y as f32 + u[1], s.width, s.height);
+            let ray = Ray::new(origin, dir);
             if !traceable(&ray) {
                 out[i] = Rgb::NAN;
                 continue;

@@ -1,7 +1,7 @@
 //! What a partial was rendered from: the bytes of the scene and the map, and every setting that
 //! changes the image. Two parts merge, and a checkpoint resumes, only when these agree.
 //!
-//! In the settings: size, camera index, strategy, MIS heuristic, sampler (and the strata of
+//! In the settings: size, camera index (and the camera flags, where given), strategy, MIS heuristic, sampler (and the strata of
 //! stratified and nrooks, which depend on the render's total count; the other samplers' values
 //! do not), scrambling, depth, seed, the map's mapping, scale, rotation, sanitising and filter, and the
 //! backend — both backends find the same hits wherever they agree on the primitive, but at ties
@@ -57,6 +57,10 @@ impl Identity {
         set("width", json!(s.width));
         set("height", json!(s.height));
         set("camera", json!(job.camera_index));
+        // Only when given, so that earlier partial files keep their identity.
+        if let Some(v) = &job.view {
+            set("view", v.clone());
+        }
         set("strategy", json!(s.strategy.name()));
         set("mis", json!(s.heuristic.name()));
         set("sampler", json!(s.sampler.name()));
@@ -76,6 +80,10 @@ impl Identity {
         set("backend", json!(job.backend.name()));
         if let Some(a) = s.adaptive {
             set("noise_threshold", json!(a.threshold));
+        }
+        // Only when not the default, so that earlier partial files keep their identity.
+        if job.map.is_none() && job.uniform_radiance != 1.0 {
+            set("uniform_env_radiance", json!(job.uniform_radiance));
         }
         if let Some(m) = &job.map {
             set("env_mapping", json!(m.mapping.name()));

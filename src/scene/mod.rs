@@ -160,6 +160,8 @@ pub struct Features {
     pub unmodelled: Vec<String>,
     /// Things ignored by design, said once (e.g. occlusion textures).
     pub notes: Vec<String>,
+    /// `KHR_lights_punctual` lights the file defines (not rendered: named in `unmodelled`).
+    pub punctual_lights: usize,
 }
 
 /// A loaded scene.
@@ -193,6 +195,18 @@ impl Scene {
         gltf::load(path)
     }
 
+    /// Triangles whose material emits (an emissive factor or texture), and how many materials do.
+    pub fn emissive_triangles(&self) -> (usize, usize) {
+        let emits = |m: &Material| m.emission != crate::Rgb::ZERO;
+        let triangles = self
+            .meshes
+            .iter()
+            .filter(|m| self.materials.get(m.material as usize).is_some_and(emits))
+            .map(|m| m.indices.len())
+            .sum();
+        (triangles, self.materials.iter().filter(|m| emits(m)).count())
+    }
+
     /// Total triangle count.
     pub fn triangle_count(&self) -> usize {
         self.meshes.iter().map(|m| m.indices.len()).sum()
@@ -205,34 +219,41 @@ impl Scene {
     }
 
     /// The camera to render with: `index` into [`Scene::cameras`], else the first, else a framing
-    /// of the bounding sphere from +Z (SPEC section 2).
+    /// of the bounding sphere from a three-quarter view above (SPEC section 2).
     pub fn camera(&self, index: Option<usize>, aspect: f32) -> Result<Camera> {
-        match index {
-            Some(i) => self.cameras.get(i).map(|c| c.1).ok_or_else(|| {
-                crate::error::Error::file(
-                    &self.path,
-                    format!("--camera {i}: the scene has {} camera(s)", self.cameras.len()),
-                )
-            }),
-            None => match self.cameras.first() {
-                Some(c) => Ok(c.1),
-                None => {
-                    let (c, r) = self.bounding_sphere();
-                    let cam = Camera::framing(c, r, aspect);
-                    // Only at an absurd aspect ratio (a 1×10⁸ image of a 10¹² scene).
-                    if !cam.position.abs().cmple(Vec3::splat(crate::accel::RAY_LIMIT)).all() {
-                        return Err(crate::error::Error::file(
-                            &self.path,
-                            format!(
-                                "too large to frame at aspect ratio {aspect} (the camera would sit at {})",
-                                cam.position
-                            ),
-                        ));
-                    }
-                    Ok(cam)
-                }
-            },
+        self.view(index, aspect, None)
+    }
+
+    /// [`Scene::camera`] with its vertical field of view replaced by `yfov` (radians) where given
+    /// (an orthographic camera has none to replace: an input error).
+    pub fn view(&self, index: Option<usize>, aspect: f32, yfov: Option<f32>) -> Result<Camera> {
+        let file = |what: String| crate::error::Error::file(&self.path, what);
+        let chosen = match index {
+            Some(i) => Some(
+                self.cameras
+                    .get(i)
+                    .map(|c| c.1)
+                    .ok_or_else(|| file(format!("--camera {i}: the scene has {} camera(s)", self.cameras.len())))?,
+            ),
+            None => self.cameras.first().map(|c| c.1),
+        };
+        if let Some(c) = chosen {
+            return match (yfov, c.ortho) {
+                (None, _) => Ok(c),
+                (Some(_), Some(_)) => Err(file("--fov: the scene's camera is orthographic (it has no field of view); use --eye/--target for a perspective view".into())),
+                (Some(yfov), None) => Ok(Camera { yfov, ..c }),
+            };
         }
+        let (c, r) = self.bounding_sphere();
+        let cam = Camera::framing(c, r, aspect, yfov.unwrap_or(40f32.to_radians()));
+        // Only at an absurd aspect ratio (a 1×10⁸ image of a 10¹² scene) or field of view.
+        if !cam.position.abs().cmple(Vec3::splat(crate::accel::RAY_LIMIT)).all() {
+            return Err(file(format!(
+                "too large to frame at aspect ratio {aspect} (the camera would sit at {})",
+                cam.position
+            )));
+        }
+        Ok(cam)
     }
 
     /// Bytes of scene memory: vertex, index, normal, UV and tangent arrays, materials, textures.

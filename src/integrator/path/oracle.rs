@@ -33,14 +33,9 @@ impl Paths<'_> {
         for (item, l) in items.iter().zip(out.iter_mut()) {
             sampler.start(item.y * s.width + item.x, item.sample);
             let jitter = sampler.next_2d();
-            let dir = s.camera.direction_with(
-                self.half_tan,
-                item.x as f32 + jitter.x,
-                item.y as f32 + jitter.y,
-                s.width,
-                s.height,
-            );
-            *l = self.trace_one(Ray::new(s.camera.position, dir), &mut sampler, defect);
+            let (origin, dir) =
+                s.camera.ray_with(self.half_tan, item.x as f32 + jitter.x, item.y as f32 + jitter.y, s.width, s.height);
+            *l = self.trace_one(Ray::new(origin, dir), &mut sampler, defect);
         }
     }
 
