@@ -3,7 +3,9 @@
 //!
 //! A pbrMetallicRoughness material keeps its factors ([`Pbr`]) so that its textures apply per
 //! texel *before* the mapping onto (ρd, ρs, n): base colour c = factor·texel, metallic m =
-//! factor·B, roughness r = factor·G, then ρd = c(1 − m), ρs = mix(0.04, c, m), n = 2/α² − 2.
+//! factor·B, roughness r = factor·G, then ρs = mix(0.04, c, m), ρd = c(1 − m)(1 − ρs),
+//! n = 2/α² − 2: the diffuse lobe gets what the specular one does not reflect, as glTF's model
+//! implies, so ρd + ρs ≤ 1 for every base colour ≤ 1 and stock assets need no rescaling.
 //! A material given as `extras.phong` keeps its (ρd, ρs, n); its base-colour texture scales ρd
 //! and a metallic-roughness texture does not apply (there are no factors to scale).
 //!
@@ -162,10 +164,11 @@ impl Default for Material {
     }
 }
 
-/// The mapping of SPEC section 4 at one point: ρd = c(1 − m), ρs = mix(0.04, c, m) and
-/// n = 2/α² − 2 (α = r²), before conservation.
+/// The mapping of SPEC section 4 at one point: ρs = mix(0.04, c, m), ρd = c(1 − m)(1 − ρs)
+/// and n = 2/α² − 2 (α = r²), before conservation.
 fn metallic_roughness(c: Rgb, metallic: f32, roughness: f32) -> (Rgb, Rgb, f32) {
-    (c * (1.0 - metallic), Rgb::splat(DIELECTRIC_F0).lerp(c, metallic), roughness_to_exponent(roughness))
+    let rho_s = Rgb::splat(DIELECTRIC_F0).lerp(c, metallic);
+    (c * (1.0 - metallic) * (Rgb::ONE - rho_s), rho_s, roughness_to_exponent(roughness))
 }
 
 /// x clamped to [0, 1], NaN → 0 (f32::clamp would keep a NaN; a NaN texel reads as black).
@@ -243,7 +246,7 @@ impl Material {
         Ok(Self::finish(name, Rgb::from_array(diffuse), Rgb::from_array(specular), exponent, warning))
     }
 
-    /// From pbrMetallicRoughness: ρd = c·(1 − m), ρs = mix(0.04, c, m), n = 2/α² − 2 with
+    /// From pbrMetallicRoughness: ρs = mix(0.04, c, m), ρd = c·(1 − m)·(1 − ρs), n = 2/α² − 2 with
     /// α = roughness², clamped to [0, 10⁶]; c = baseColor.rgb (alpha is ignored). Then scaled to
     /// ρd + ρs ≤ 1 with a warning. Negative/non-finite colour or metallic/roughness outside [0, 1]
     /// are input errors naming the material.
@@ -367,15 +370,21 @@ impl Material {
     }
 
     /// The largest ρd + ρs (over channels) any texel can give, from the largest base-colour
-    /// texel (per channel) and the smallest metallic texel: c + 0.04·(1 − m) is largest where c
-    /// is and m is smallest. Above 1 the texels there are scaled down (see
-    /// [`Material::phong_at_texels`]).
+    /// texel (per channel) and the smallest metallic texel. ρd + ρs = ρs + (1 − ρs)·c(1 − m)
+    /// is at most 1 wherever c ≤ 1 (every texel is), so only a base-colour factor above 1 can
+    /// break it, and then most where c is largest.
+    /// Above 1 the texels there are scaled down (see [`Material::phong_at_texels`]).
     pub fn worst_reflectance(&self, max_base: Rgb, min_metallic: f32) -> f32 {
         let Some(pbr) = self.pbr else { return (self.rho_d * max_base + self.rho_s).max_element() };
         let c = pbr.base_color * max_base;
-        let m = pbr.metallic * min_metallic;
-        // c(1 − m) + mix(0.04, c, m) = c + 0.04·(1 − m).
-        (c + Rgb::splat(DIELECTRIC_F0 * (1.0 - m))).max_element()
+        let (lo, hi) = (pbr.metallic * min_metallic, pbr.metallic);
+        // The sum is a quadratic in m: 17 values over the texels' range come close to its maximum.
+        (0..=16u8)
+            .map(|i| {
+                let (d, s, _) = metallic_roughness(c, lo + (hi - lo) * f32::from(i) / 16.0, 1.0);
+                (d + s).max_element()
+            })
+            .fold(0.0, f32::max)
     }
 
     /// The warning for a material some of whose texels break energy conservation (before the
@@ -421,9 +430,9 @@ mod tests {
 
     #[test]
     fn metallic_roughness_mapping() {
-        // Dielectric: ρd = c, ρs = 0.04, roughness 1 → n = 0.
+        // Dielectric: ρd = c·(1 − 0.04), ρs = 0.04, roughness 1 → n = 0.
         let (m, w) = Material::from_metallic_roughness("plastic", [0.5, 0.25, 0.1, 1.0], 0.0, 1.0).unwrap();
-        assert!(close(m.rho_d, Rgb::new(0.5, 0.25, 0.1)));
+        assert!(close(m.rho_d, Rgb::new(0.5, 0.25, 0.1) * 0.96));
         assert!(close(m.rho_s, Rgb::splat(0.04)));
         assert_eq!(m.exponent, 0.0);
         assert!(w.is_none());
@@ -433,9 +442,9 @@ mod tests {
         assert!(close(m.rho_s, Rgb::new(1.0, 0.78, 0.34)));
         assert_eq!(m.exponent, 1e6);
         assert!(w.is_none());
-        // Half metal, roughness 0.5: α = 0.25, n = 2/0.0625 − 2 = 30.
+        // Half metal, roughness 0.5: α = 0.25, n = 2/0.0625 − 2 = 30; ρd = 0.6·0.5·(1 − 0.32).
         let (m, _) = Material::from_metallic_roughness("half", [0.6, 0.6, 0.6, 1.0], 0.5, 0.5).unwrap();
-        assert!(close(m.rho_d, Rgb::splat(0.3)));
+        assert!(close(m.rho_d, Rgb::splat(0.204)));
         assert!(close(m.rho_s, Rgb::splat(0.32)));
         assert!((m.exponent - 30.0).abs() < 1e-4);
         assert_eq!(roughness_to_exponent(1.0), 0.0);
@@ -453,13 +462,17 @@ mod tests {
 
     #[test]
     fn energy_conservation_scales_with_named_warning() {
-        // White dielectric: ρd + ρs = 1.04 → uniform scale 1/1.04.
+        // The mapping conserves energy for every base colour ≤ 1: a white dielectric is silent.
         let (m, w) = Material::from_metallic_roughness("Snow", [1.0; 4], 0.0, 0.5).unwrap();
+        assert!(w.is_none(), "{w:?}");
+        assert!(close(m.rho_d + m.rho_s, Rgb::ONE));
+        // A base-colour factor above 1 breaks it: ρd + ρs = 1.2·0.96 + 0.04 = 1.192.
+        let (m, w) = Material::from_metallic_roughness("Glow", [1.2; 4], 0.0, 0.5).unwrap();
         let w = w.expect("a warning");
-        assert!(w.contains("\"Snow\""), "{w}");
+        assert!(w.contains("\"Glow\""), "{w}");
         assert!((m.rho_d + m.rho_s).max_element() <= 1.0 + 1e-6);
-        assert!(close(m.rho_d, Rgb::splat(1.0 / 1.04)));
-        assert!(close(m.rho_s, Rgb::splat(0.04 / 1.04)));
+        assert!(close(m.rho_d, Rgb::splat(1.152 / 1.192)));
+        assert!(close(m.rho_s, Rgb::splat(0.04 / 1.192)));
 
         let (m, w) = Material::from_phong_extras("Hot", [0.8, 0.4, 0.2], [0.6, 0.1, 0.1], 50.0).unwrap();
         assert!(w.expect("a warning").contains("\"Hot\""));
@@ -518,23 +531,28 @@ mod tests {
         assert_eq!(m.phong_at_texels(Some(Rgb::ONE), Some(Rgb::ONE)), m.phong_at(None));
         // B = 0 makes it a dielectric of the base colour; G = 1 → roughness 0.5 (× factor).
         let p = m.phong_at_texels(Some(Rgb::new(1.0, 0.5, 1.0)), Some(Rgb::new(0.0, 1.0, 0.0)));
-        assert!(close(p.rho_d(), Rgb::new(0.8, 0.3, 0.4)));
+        assert!(close(p.rho_d(), Rgb::new(0.8, 0.3, 0.4) * 0.96));
         assert!(close(p.rho_s(), Rgb::splat(0.04)));
         assert!((p.exponent() - 30.0).abs() < 1e-4);
         // B = 1 → metallic 0.5: ρs = mix(0.04, c, 0.5) with c = factor·texel.
         let p = m.phong_at_texels(Some(Rgb::new(0.5, 1.0, 1.0)), Some(Rgb::new(0.0, 0.5, 1.0)));
         assert!(close(p.rho_s(), Rgb::new(0.22, 0.32, 0.22)));
-        assert!(close(p.rho_d(), Rgb::new(0.2, 0.3, 0.2)));
+        assert!(close(p.rho_d(), Rgb::new(0.156, 0.204, 0.156)));
         // roughness 0.5 × 0.5 = 0.25: α = 1/16, n = 2·256 − 2.
         assert!((p.exponent() - 510.0).abs() < 1e-2);
-        // White dielectric texels break conservation: scaled per texel, and the bound says so.
+        // White texels of a metal-or-dielectric map conserve energy at every texel: no warning.
         let (w, _) = Material::from_metallic_roughness("white", [1.0; 4], 1.0, 1.0).unwrap();
+        let p = w.phong_at_texels(None, Some(Rgb::ZERO));
+        assert!(close(p.rho_d() + p.rho_s(), Rgb::ONE));
+        assert!(w.worst_reflectance(Rgb::ONE, 0.0) <= 1.0 + 1e-6);
+        assert!(w.texel_conservation_warning(w.worst_reflectance(Rgb::ONE, 0.0)).is_none());
+        // Above 1 (a factor of 1.2) they break it: scaled per texel, and the bound says so.
+        let (w, _) = Material::from_metallic_roughness("bright", [1.2; 4], 1.0, 1.0).unwrap();
         let p = w.phong_at_texels(None, Some(Rgb::ZERO));
         assert!((p.rho_d() + p.rho_s()).max_element() <= 1.0 + 1e-6);
         let worst = w.worst_reflectance(Rgb::ONE, 0.0);
-        assert!((worst - 1.04).abs() < 1e-6);
-        assert!(w.texel_conservation_warning(worst).expect("warns").contains("\"white\""));
-        assert!(w.texel_conservation_warning(w.worst_reflectance(Rgb::ONE, 1.0)).is_none());
+        assert!((worst - 1.2).abs() < 1e-5, "{worst}");
+        assert!(w.texel_conservation_warning(worst).expect("warns").contains("\"bright\""));
         // An extras.phong material ignores the metallic-roughness texel.
         let (ph, _) = Material::from_phong_extras("ph", [0.5; 3], [0.2; 3], 10.0).unwrap();
         assert_eq!(ph.phong_at_texels(None, Some(Rgb::ZERO)), ph.phong_at(None));

@@ -133,29 +133,32 @@ fn read_exr(path: &Path) -> Result<Image> {
     Ok(image.layer_data.channel_data.pixels)
 }
 
-/// Counts texels with a negative or non-finite channel; with `sanitize` sets those channels to 0
-/// (a DWAB undershoot of −0.003 becomes 0, not a black dot) and returns the count, otherwise a
+/// The share of a map's power that its negative texels may carry and still be zeroed without
+/// `--env-sanitize`: lossy EXR compression (DWAB, as Blender's own maps use) undershoots near
+/// black by far less, while a map with real negative content carries far more.
+pub const NEGATIVE_POWER_TOLERANCE: f64 = 1e-3;
+
+/// Counts texels with a negative or non-finite channel and sets those channels to 0 (a DWAB
+/// undershoot of −0.003 becomes 0, not a black dot), returning the count, when `sanitize` is
+/// set or when every such texel is finite and their negative luminance sums to at most
+/// [`NEGATIVE_POWER_TOLERANCE`] of the positive (texel sums, each texel alike); otherwise a
 /// count > 0 is an input error naming `what` (the file, or "environment map").
 pub fn check_texels(texels: &mut [Rgb], width: usize, sanitize: bool, what: &str) -> Result<usize> {
     let bad = |c: f32| !c.is_finite() || c < 0.0;
     let mut count = 0usize;
     let mut first: Option<(usize, Rgb)> = None;
-    for (i, t) in texels.iter_mut().enumerate() {
+    let (mut positive, mut negative, mut finite) = (0f64, 0f64, true);
+    for (i, t) in texels.iter().enumerate() {
+        positive += f64::from(crate::luminance(t.max(Rgb::ZERO)));
         if bad(t.x) || bad(t.y) || bad(t.z) {
             count += 1;
-            if first.is_none() {
-                first = Some((i, *t));
-            }
-            if sanitize {
-                for c in [&mut t.x, &mut t.y, &mut t.z] {
-                    if bad(*c) {
-                        *c = 0.0;
-                    }
-                }
-            }
+            first.get_or_insert((i, *t));
+            finite &= t.is_finite();
+            negative -= f64::from(crate::luminance(t.min(Rgb::ZERO)));
         }
     }
-    if count > 0 && !sanitize {
+    let slight = finite && negative <= NEGATIVE_POWER_TOLERANCE * positive;
+    if count > 0 && !sanitize && !slight {
         let (i, t) = first.unwrap_or((0, Rgb::ZERO));
         let w = width.max(1);
         return Err(Error::input(format!(
@@ -168,6 +171,13 @@ pub fn check_texels(texels: &mut [Rgb], width: usize, sanitize: bool, what: &str
             t.y,
             t.z
         )));
+    }
+    for t in texels.iter_mut().filter(|t| bad(t.x) || bad(t.y) || bad(t.z)) {
+        for c in [&mut t.x, &mut t.y, &mut t.z] {
+            if bad(*c) {
+                *c = 0.0;
+            }
+        }
     }
     Ok(count)
 }
@@ -187,6 +197,25 @@ mod tests {
         assert_eq!(t[1], Rgb::new(0.0, 1.0, 1.0));
         assert_eq!(t[2], Rgb::new(0.0, 2.0, 0.0));
         assert_eq!(check_texels(&mut t, 2, false, "m.hdr").ok(), Some(0));
+    }
+
+    #[test]
+    fn slightly_negative_texels_are_zeroed_and_more_refused() {
+        // 1000 texels of luminance 1: a negative luminance of 1 is exactly the tolerance.
+        let mut t = vec![Rgb::ONE; 1000];
+        t[3] = Rgb::splat(-0.5);
+        t[7] = Rgb::new(1.0, -0.5 / 0.7152, 1.0);
+        assert_eq!(check_texels(&mut t.clone(), 10, false, "m.exr").ok(), Some(2));
+        let mut zeroed = t.clone();
+        check_texels(&mut zeroed, 10, false, "m.exr").ok();
+        assert_eq!((zeroed[3], zeroed[7]), (Rgb::ZERO, Rgb::new(1.0, 0.0, 1.0)));
+        // A little more than the tolerance, or any non-finite texel, is refused.
+        t[9] = Rgb::splat(-0.01);
+        assert!(check_texels(&mut t.clone(), 10, false, "m.exr").is_err());
+        assert_eq!(check_texels(&mut t.clone(), 10, true, "m.exr").ok(), Some(3));
+        let mut nan = vec![Rgb::ONE; 1000];
+        nan[0] = Rgb::new(f32::NAN, 1.0, 1.0);
+        assert!(check_texels(&mut nan, 10, false, "m.exr").is_err());
     }
 
     #[test]
