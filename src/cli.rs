@@ -14,7 +14,7 @@ use crate::checkpoint::{self, Outcome, Plan, Target};
 use crate::choice::Pick;
 use crate::error::{Error, Result};
 use crate::film::{self, Written};
-use crate::integrator::{AdaptiveSummary, Budget, Gathering, Progress, Rendered, Strategy};
+use crate::integrator::{AdaptiveSummary, Budget, Progress, Rendered, Strategy};
 use crate::job::{EnvironmentOptions, ImageOptions, MethodOptions, RenderJob, RenderOptions};
 use crate::partial::{self, Identity, Ranges};
 use crate::sampling::SamplerKind;
@@ -222,10 +222,16 @@ fn usage_error(e: clap::Error) -> i32 {
     }
     // One line, as SPEC section 6 asks: clap's first paragraph (what is wrong, then the
     // missing argument or the possible values on lines of their own), joined.
+    // A "tip:" paragraph (a similar flag that exists, for a misspelt one) joins the line.
     let text = e.to_string();
-    let first = text.split("\n\n").next().unwrap_or("bad arguments").trim_start_matches("error: ");
-    let first = first.split_whitespace().collect::<Vec<_>>().join(" ");
-    eprintln!("embrace: {first} (see embrace --help)");
+    let mut paragraphs = text.split("\n\n");
+    let first = paragraphs.next().unwrap_or("bad arguments").trim_start_matches("error: ");
+    let mut line = first.split_whitespace().collect::<Vec<_>>().join(" ");
+    for tip in paragraphs.map(str::trim).filter(|p| p.starts_with("tip:")) {
+        line.push_str("; ");
+        line.push_str(&tip.split_whitespace().collect::<Vec<_>>().join(" "));
+    }
+    eprintln!("embrace: {line} (see embrace --help)");
     2
 }
 
@@ -290,8 +296,10 @@ impl RenderArgs {
                 Err(Error::input(format!("--samples {a}..{b} runs past --spp {n}, the render's total")))
             }
             Some(n) => Ok((Target::Samples { start: a, end: b }, Budget::new(n, None)?)),
+            // The whole render needs no total: it is the range's end.
+            None if stratified && a == 0 => Ok((Target::Samples { start: 0, end: b }, Budget::new(b, None)?)),
             None if stratified => Err(Error::input(format!(
-                "--samples {a}..{b} with --sampler {}: name the render's total with --spp N (its strata depend on it)",
+                "--samples {a}..{b} with --sampler {}: name the render's total with --spp N (its strata depend on it; only 0..N is the whole render)",
                 self.render.method.sampler
             ))),
             None => Ok((Target::Samples { start: a, end: b }, Budget::Spp(b))),
@@ -342,9 +350,8 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
             "cannot resume with --strategy/--sampler auto: auto chooses by measured time; name the method the checkpoint was rendered with (its stats say which)",
         ));
     }
-    if !args.quiet {
-        print_notes(&job);
-    }
+    // --quiet silences progress, not what the user must know about the scene and the map.
+    print_notes(&job);
 
     let tb = Instant::now();
     let accel = job.accel()?;
@@ -401,8 +408,8 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
         written.add(p, film::write_json(p, &stats))?;
     }
     written.keep();
+    warn_saturated(outcome.done.sums.saturated);
     if !args.quiet {
-        warn_saturated(outcome.done.sums.saturated);
         eprintln!("{}", run.summary());
     }
     Ok(RenderReport { stats, signal: outcome.signal })
@@ -473,21 +480,8 @@ fn warn_saturated(n: u64) {
 
 /// The scene's warnings, what sanitising did, and a strategy that fell back.
 fn print_notes(job: &RenderJob) {
-    for w in &job.scene.warnings {
-        eprintln!("embrace: warning: {w}");
-    }
-    for n in &job.scene.features.notes {
-        eprintln!("embrace: note: {n}");
-    }
-    if let (Some(p), n @ 1..) = (&job.environment_file, job.texels_zeroed) {
-        eprintln!("embrace: {}: --env-sanitize zeroed {n} texel(s)", p.display());
-    }
-    let s = &job.settings;
-    if Gathering::new(s.strategy, s.heuristic, s.compensate, &job.environment).fell_back() {
-        eprintln!(
-            "embrace: note: the environment has zero total luminance, so --strategy {} falls back to BRDF sampling",
-            job.settings.strategy
-        );
+    for line in job.notes() {
+        eprintln!("embrace: {line}");
     }
 }
 
@@ -592,6 +586,9 @@ impl Run<'_> {
         // Set apart: one more key in the literal above passes json!'s recursion limit.
         stats["env_filter"] = json!(job.map.as_ref().map(|m| m.filter.name()));
         stats["light_samples"] = json!(s.light_samples);
+        stats["scene"] = json!(job.scene.path.display().to_string());
+        stats["command"] = json!(command_line());
+        stats["version"] = json!(env!("CARGO_PKG_VERSION"));
         stats
     }
 
@@ -656,7 +653,7 @@ pub fn merge(args: &MergeArgs) -> Result<serde_json::Value> {
     let (h, sums) = (&merged.partial.header, &merged.partial.sums);
     let spp = h.samples.count();
     let gaps = h.samples.gaps();
-    if !args.quiet && !gaps.0.is_empty() {
+    if !gaps.0.is_empty() {
         eprintln!(
             "embrace: merge: the parts hold samples {} ({spp} spp); missing: {} — the image is the mean of the samples present",
             h.samples.describe(),
@@ -711,8 +708,8 @@ pub fn merge(args: &MergeArgs) -> Result<serde_json::Value> {
         written.add(p, film::write_json(p, &stats))?;
     }
     written.keep();
+    warn_saturated(h.saturated_samples);
     if !args.quiet {
-        warn_saturated(h.saturated_samples);
         let to: Vec<String> =
             [&args.output, &args.partial].into_iter().flatten().map(|p| p.display().to_string()).collect();
         eprintln!(
@@ -740,7 +737,7 @@ fn progress_bar(quiet: bool, target: Target) -> Option<indicatif::ProgressBar> {
     let bar = indicatif::ProgressBar::new(1);
     let template = match target {
         Target::Seconds(_) => "{spinner} rendering [{bar:40}] {msg}, {elapsed} of the time budget",
-        Target::Samples { .. } => "{spinner} rendering [{bar:40}] {msg}, {elapsed} elapsed, ETA {eta}",
+        Target::Samples { .. } => "{spinner} rendering [{bar:40}] {msg}",
     };
     if let Ok(style) = indicatif::ProgressStyle::with_template(template) {
         bar.set_style(style.progress_chars("=> "));
@@ -754,7 +751,14 @@ fn show_progress(bar: Option<&indicatif::ProgressBar>, target: Target, p: Progre
         (Progress::Tiles { done, total, spp }, Target::Samples { end, .. }) => {
             b.set_length(total.max(1));
             b.set_position(done);
-            b.set_message(format!("{spp}/{end} spp"));
+            // indicatif's own ETA follows the rate of recent steps, which the first block
+            // (warm-up, one sample) misjudges: the mean rate since the start is steadier.
+            let elapsed = b.elapsed().as_secs_f64();
+            let eta = match done {
+                0 => "ETA …".to_string(),
+                _ => format!("ETA {}", seconds(elapsed * (total.saturating_sub(done)) as f64 / done as f64)),
+            };
+            b.set_message(format!("{spp}/{end} spp, {} elapsed, {eta}", seconds(elapsed)));
         }
         (Progress::Pass { spp, elapsed }, Target::Seconds(limit)) => {
             b.set_length((limit * 1000.0) as u64);
@@ -763,6 +767,31 @@ fn show_progress(bar: Option<&indicatif::ProgressBar>, target: Target, p: Progre
         }
         _ => {}
     }
+}
+
+/// Seconds as a progress display shows them: "0.4 s", "12 s", "3 min 05 s".
+fn seconds(t: f64) -> String {
+    match t {
+        t if t < 10.0 => format!("{t:.1} s"),
+        t if t < 60.0 => format!("{t:.0} s"),
+        t => format!("{} min {:02} s", (t / 60.0) as u64, (t % 60.0) as u64),
+    }
+}
+
+/// The command line as given, each argument quoted where a shell would need it (for --stats
+/// and the image's metadata).
+pub fn command_line() -> String {
+    std::env::args()
+        .map(|a| {
+            let plain = !a.is_empty() && a.chars().all(|c| c.is_ascii_alphanumeric() || "-_./,:=+@%".contains(c));
+            if plain {
+                a
+            } else {
+                format!("'{}'", a.replace('\'', "'\\''"))
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// A bar over the bytes of the parts a merge reads.
@@ -788,6 +817,7 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
     });
     let tris = scene.triangle_count();
     let bytes = scene.memory_bytes();
+    let emissive = scene.emissive_triangles();
     let v = json!({
         "file": path.display().to_string(),
         "triangles": tris,
@@ -805,6 +835,15 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
         "camera": camera,
         "cameras": scene.cameras.len(),
         "environment": scene.environment.as_ref().map(|e| e.path.display().to_string()),
+        "environment_mapping": scene.environment.as_ref().map(|e| e.mapping.unwrap_or_default().name()),
+        "environment_scale": scene.environment.as_ref().map(|e| e.scale.unwrap_or(1.0)),
+        "environment_rotate_deg": scene.environment.as_ref().map(|e| e.rotate_deg.unwrap_or(0.0)),
+        "lights": {
+            "emissive_triangles": emissive.0,
+            "emissive_materials": emissive.1,
+            "punctual": scene.features.punctual_lights,
+            "punctual_modelled": false,
+        },
         "scene_bytes": bytes,
         "bytes_per_triangle": bytes as f64 / tris.max(1) as f64,
         "warnings": scene.warnings,
@@ -857,11 +896,31 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
             scene.cameras.len()
         )
         .ok(),
-        None => writeln!(out, "camera      none (framed from +Z, yfov 40°)").ok(),
+        None => writeln!(
+            out,
+            "camera      none (the bounds framed from a three-quarter view above, yfov 40°; or --eye/--target)"
+        )
+        .ok(),
     };
-    if let Some(e) = &scene.environment {
-        let _ = writeln!(out, "environment {}", e.path.display());
+    let _ = match &scene.environment {
+        Some(e) => writeln!(
+            out,
+            "environment {} ({}, scale {}, rotated {}° about +Y; --env overrides it)",
+            e.path.display(),
+            e.mapping.unwrap_or_default().name(),
+            e.scale.unwrap_or(1.0),
+            e.rotate_deg.unwrap_or(0.0)
+        ),
+        None => writeln!(out, "environment none: the default uniform sky of radiance 1 (or --env FILE)"),
+    };
+    let mut lights = vec!["the environment".to_string()];
+    if emissive.0 > 0 {
+        lights.push(format!("{} emissive triangle(s) in {} material(s)", emissive.0, emissive.1));
     }
+    if scene.features.punctual_lights > 0 {
+        lights.push(format!("{} KHR_lights_punctual light(s), not rendered", scene.features.punctual_lights));
+    }
+    let _ = writeln!(out, "lights      {}", lights.join("; "));
     let _ = writeln!(out, "memory      {bytes} bytes ({:.1} bytes/triangle)", bytes as f64 / tris.max(1) as f64);
     if !scene.features.unmodelled.is_empty() {
         let _ = writeln!(out, "unmodelled  {}", scene.features.unmodelled.join(", "));

@@ -56,7 +56,8 @@ pub enum Progress {
         done: u64,
         /// All tile-samples of the range.
         total: u64,
-        /// Samples per pixel of the completed blocks (those of a resumed checkpoint included).
+        /// Samples per pixel done, on average over the image (those of a resumed checkpoint
+        /// included), so that the count follows the bar within a block.
         spp: u32,
     },
     /// A time budget: a pass finished with `spp` samples per pixel after `elapsed` seconds.
@@ -214,12 +215,13 @@ impl<'a> Tiles<'a> {
         while count > 0 {
             let items = u64::from(count) * active;
             let t_block = Instant::now();
-            let spp = base_spp + (next - first);
             pool.install(|| {
                 tiles.par_iter_mut().for_each(|t| {
                     self.add_samples(t, next, count);
                     if let Work::Samples { .. } = work {
                         let done = done.fetch_add(u64::from(count), Ordering::Relaxed) + u64::from(count);
+                        let spp =
+                            base_spp + (u128::from(done) * u128::from(end - first) / u128::from(total.max(1))) as u32;
                         progress(Progress::Tiles { done, total, spp });
                     }
                 })
