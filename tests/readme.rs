@@ -56,11 +56,7 @@ fn example_commands(readme: &str) -> Result<Vec<Vec<String>>, String> {
 
 /// The files a command writes that the test checks: the values of `-o`, `--output` and `--png`.
 fn outputs(words: &[String]) -> Vec<String> {
-    words
-        .windows(2)
-        .filter(|w| matches!(w[0].as_str(), "-o" | "--output" | "--png"))
-        .map(|w| w[1].clone())
-        .collect()
+    words.windows(2).filter(|w| matches!(w[0].as_str(), "-o" | "--output" | "--png")).map(|w| w[1].clone()).collect()
 }
 
 #[test]
