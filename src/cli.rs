@@ -13,7 +13,7 @@ use serde_json::json;
 use crate::checkpoint::{self, Outcome, Plan, Target};
 use crate::choice::Pick;
 use crate::error::{Error, Result};
-use crate::film::{self, Written};
+use crate::film::{self, DisplayOptions, Written};
 use crate::integrator::{AdaptiveSummary, Budget, Gathering, Progress, Rendered, Strategy};
 use crate::job::{EnvironmentOptions, ImageOptions, MethodOptions, RenderJob, RenderOptions};
 use crate::partial::{self, Identity, Ranges};
@@ -78,12 +78,17 @@ struct BenchArgs {
 pub struct RenderArgs {
     /// The scene (.gltf or .glb).
     pub scene: PathBuf,
-    /// Output OpenEXR file [default: SCENE-stem.exr in the current folder].
+    /// Output image, its format by its extension: .exr (OpenEXR, linear float), .png (8-bit sRGB
+    /// through --exposure and --tonemap), .hdr (Radiance RGBE) or .pfm [default: SCENE-stem.exr
+    /// in the current folder].
     #[arg(short = 'o', long = "output")]
     pub output: Option<PathBuf>,
-    /// Also write a clamped sRGB PNG preview.
+    /// Also write an 8-bit sRGB PNG (the name must end in .png), through --exposure and --tonemap.
     #[arg(long)]
     pub png: Option<PathBuf>,
+    /// Exposure and tone curve of the 8-bit outputs.
+    #[command(flatten)]
+    pub display: DisplayOptions,
     /// Size and camera.
     #[command(flatten)]
     pub image: ImageOptions,
@@ -118,11 +123,12 @@ pub struct RenderArgs {
     /// Strategy, sampler, depth, seed, threads and backend.
     #[command(flatten)]
     pub render: RenderOptions,
-    /// Write the per-pixel variance of the mean as OpenEXR.
+    /// Write the per-pixel variance of the mean: .exr, .hdr or .pfm linear, or .png greyscale
+    /// (the mean of R, G and B, scaled to the largest; never tone-mapped).
     #[arg(long)]
     pub variance: Option<PathBuf>,
-    /// Write the samples each pixel took as OpenEXR (the count in every channel), or as a
-    /// picture when FILE ends in .png (log scale, black the fewest, white the most).
+    /// Write the samples each pixel took: .exr, .hdr or .pfm (the count in every channel), or
+    /// .png greyscale (linear, black 0 and white the most samples; never tone-mapped).
     #[arg(long, value_name = "FILE")]
     pub spp_map: Option<PathBuf>,
     /// Write render statistics as JSON.
@@ -139,13 +145,18 @@ pub struct MergeArgs {
     /// Partial files of one render (same scene, map and settings; disjoint sample ranges).
     #[arg(required = true, value_name = "PART")]
     pub parts: Vec<PathBuf>,
-    /// Output OpenEXR file of the merged image.
+    /// The merged image, its format by its extension: .exr (OpenEXR, linear float), .png (8-bit
+    /// sRGB through --exposure and --tonemap), .hdr (Radiance RGBE) or .pfm.
     #[arg(short = 'o', long = "output", required_unless_present = "partial")]
     pub output: Option<PathBuf>,
-    /// Also write a clamped sRGB PNG preview.
+    /// Also write an 8-bit sRGB PNG (the name must end in .png), through --exposure and --tonemap.
     #[arg(long)]
     pub png: Option<PathBuf>,
-    /// Write the per-pixel variance of the mean as OpenEXR.
+    /// Exposure and tone curve of the 8-bit outputs.
+    #[command(flatten)]
+    pub display: DisplayOptions,
+    /// Write the per-pixel variance of the mean: .exr, .hdr or .pfm linear, or .png greyscale
+    /// (the mean of R, G and B, scaled to the largest; never tone-mapped).
     #[arg(long)]
     pub variance: Option<PathBuf>,
     /// Write the merged sums as a partial file (to merge again, or to --resume).
@@ -329,6 +340,9 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
         args.stats.as_ref(),
         args.partial.as_ref(),
     ];
+    let images =
+        [("-o", output.as_deref()), ("--variance", args.variance.as_deref()), ("--spp-map", args.spp_map.as_deref())];
+    film::output::check_names(args.png.as_deref(), &images)?;
     let mut check: Vec<&Path> = outputs.into_iter().flatten().map(PathBuf::as_path).collect();
     check.extend(checkpoint_file.as_deref());
     film::check_outputs(&check)?;
@@ -370,13 +384,13 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
 
     let mut written = Written::default();
     if let Some(o) = &output {
-        written.add(o, rendered.film.write_exr(o))?;
+        written.add(o, rendered.film.write_image(o, &args.display))?;
     }
     if let Some(p) = &args.png {
-        written.add(p, rendered.film.write_png(p))?;
+        written.add(p, rendered.film.write_png(p, &args.display))?;
     }
     if let Some(p) = &args.variance {
-        written.add(p, rendered.film.write_variance_exr(p))?;
+        written.add(p, rendered.film.write_variance(p))?;
     }
     if let Some(p) = &args.spp_map {
         written.add(p, write_spp_map(p, &outcome.done.sums))?;
@@ -437,30 +451,10 @@ fn choose_method(
     Ok((settings, Some(choice), target))
 }
 
-/// The samples of each pixel as an OpenEXR image (the count in R, G and B), or, for a `.png`
-/// name, as a picture: log₂ of the count from the fewest (black) to the most (white) through
-/// blue, red and yellow.
+/// The samples of each pixel as a data map (the count in R, G and B; greyscale when PNG).
 pub fn write_spp_map(path: &Path, sums: &crate::film::Sums) -> Result<()> {
-    use crate::Rgb;
-    let png = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
-    if !png {
-        let counts: Vec<Rgb> = sums.pixels.iter().map(|p| Rgb::splat(p.count as f32)).collect();
-        return film::write_exr(path, sums.width, sums.height, &counts);
-    }
-    let lo = sums.pixels.iter().map(|p| p.count).min().unwrap_or(0).max(1) as f32;
-    let hi = (sums.max_count().max(1) as f32).max(lo * 2.0);
-    let stops = [Rgb::ZERO, Rgb::new(0.1, 0.1, 0.8), Rgb::new(0.85, 0.15, 0.15), Rgb::new(1.0, 0.85, 0.1), Rgb::ONE];
-    let pixels = sums
-        .pixels
-        .iter()
-        .map(|p| {
-            let t = ((p.count.max(1) as f32 / lo).log2() / (hi / lo).log2()).clamp(0.0, 1.0) * 4.0;
-            let i = (t.floor() as usize).min(3);
-            stops[i].lerp(stops[i + 1], t - i as f32)
-        })
-        .collect();
-    let variance = vec![Rgb::ZERO; sums.pixels.len()];
-    film::Film { width: sums.width, height: sums.height, pixels, variance }.write_png(path)
+    let counts: Vec<crate::Rgb> = sums.pixels.iter().map(|p| crate::Rgb::splat(p.count as f32)).collect();
+    film::output::write_data_map(path, sums.width, sums.height, &counts)
 }
 
 fn warn_saturated(n: u64) {
@@ -642,6 +636,10 @@ pub fn merge(args: &MergeArgs) -> Result<serde_json::Value> {
     let t0 = Instant::now();
     let outputs =
         [args.output.as_ref(), args.png.as_ref(), args.variance.as_ref(), args.partial.as_ref(), args.stats.as_ref()];
+    film::output::check_names(
+        args.png.as_deref(),
+        &[("-o", args.output.as_deref()), ("--variance", args.variance.as_deref())],
+    )?;
     film::check_outputs(&outputs.into_iter().flatten().map(PathBuf::as_path).collect::<Vec<_>>())?;
     let bar = bytes_bar(args.quiet);
     let merged = partial::merge(&args.parts, &mut |done, total| {
@@ -666,13 +664,13 @@ pub fn merge(args: &MergeArgs) -> Result<serde_json::Value> {
     let film = sums.film();
     let mut written = Written::default();
     if let Some(o) = &args.output {
-        written.add(o, film.write_exr(o))?;
+        written.add(o, film.write_image(o, &args.display))?;
     }
     if let Some(p) = &args.png {
-        written.add(p, film.write_png(p))?;
+        written.add(p, film.write_png(p, &args.display))?;
     }
     if let Some(p) = &args.variance {
-        written.add(p, film.write_variance_exr(p))?;
+        written.add(p, film.write_variance(p))?;
     }
     if let Some(p) = &args.partial {
         written.add(p, merged.partial.write(p))?;

@@ -10,7 +10,6 @@ use super::{Budgets, Outcome};
 use crate::error::{Error, Result};
 use crate::film::{self, Film};
 use crate::plot::{draw_err, FAMILY};
-use crate::Rgb;
 
 const CHART_W: u32 = 1200;
 const CHART_H: u32 = 480;
@@ -291,9 +290,10 @@ const GAP: u32 = 6;
 
 /// Writes the image grid: one column per method (plus the reference), one row per budget (all
 /// methods at the same budget: equal time with `--times`, equal spp with `--spp`), each cell
-/// the same crop, tonemapped with one exposure taken from the reference, captioned with its
+/// the same crop, scaled by one exposure taken from the reference (its log-average luminance to
+/// mid grey) and then through `display` (so `--exposure` adds stops to that), captioned with its
 /// spp or seconds and relative MSE.
-pub fn write_grid(o: &Outcome, path: &Path) -> Result<()> {
+pub fn write_grid(o: &Outcome, display: &film::DisplayOptions, path: &Path) -> Result<()> {
     let values = o.budgets.values();
     let rows: Vec<usize> = if values.len() <= GRID_ROWS {
         (0..values.len()).collect()
@@ -317,7 +317,7 @@ pub fn write_grid(o: &Outcome, path: &Path) -> Result<()> {
             for x in 0..cw {
                 let p = film.at(c.x + x / scale, c.y + y / scale);
                 let i = (((oy + y) * width + ox + x) * 3) as usize;
-                buf[i..i + 3].copy_from_slice(&tonemap(p * exposure));
+                buf[i..i + 3].copy_from_slice(&display.encode(p * exposure));
             }
         }
     };
@@ -380,14 +380,4 @@ fn exposure(reference: &Film, c: super::Crop) -> f32 {
     }
     let avg = (sum / (c.w * c.h) as f64).exp();
     (0.18 / avg).clamp(1e-4, 1e4) as f32
-}
-
-/// Narkowicz's fit of the ACES filmic curve per channel, then sRGB encoding: highlights such as
-/// the sun's reflections roll off instead of clipping.
-fn tonemap(c: Rgb) -> [u8; 3] {
-    let f = |x: f32| {
-        let x = x.max(0.0);
-        film::srgb8((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14))
-    };
-    [f(c.x), f(c.y), f(c.z)]
 }

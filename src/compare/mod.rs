@@ -89,6 +89,9 @@ pub struct CompareArgs {
     /// Depth and threads.
     #[command(flatten)]
     pub trace: TraceOptions,
+    /// Exposure and tone curve of the image grid.
+    #[command(flatten)]
+    pub display: crate::film::DisplayOptions,
     /// Crop of the image grid as X,Y,W,H [default: a centred square of side min(W,H)/2, at most 48].
     #[arg(long, value_name = "X,Y,W,H", value_delimiter = ',')]
     pub crop: Option<Vec<u32>>,
@@ -612,7 +615,7 @@ fn write_outcome(outcome: &Outcome, args: &CompareArgs) -> Result<()> {
     let summary = summary_csv(outcome, args.target);
     film::write_bytes(&out.join("summary.csv"), summary.as_bytes())?;
     charts::write_charts(outcome, out)?;
-    charts::write_grid(outcome, &out.join("grid.png"))?;
+    charts::write_grid(outcome, &args.display, &out.join("grid.png"))?;
     if !args.quiet {
         eprint!("{}", summary_table(outcome, args.target));
         eprintln!(

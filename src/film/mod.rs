@@ -1,11 +1,16 @@
-//! The image: per-pixel means and variances, written as OpenEXR (RGB f32) and a PNG preview.
+//! The image: per-pixel means and variances, written in the format the file's name picks
+//! ([`output`]; 8-bit colour through the [`display`] transform).
 //!
 //! Files are written to a temporary name beside the target and renamed into place, so a failed
 //! write never leaves a partial output file behind. The exact per-pixel sums an image is made of
 //! are in [`sums`].
 
+pub mod display;
+pub mod output;
 pub mod sums;
 
+pub use display::{srgb8, DisplayOptions, Tonemap};
+pub use output::{read_exr, write_exr, Format};
 pub use sums::{PixelSum, Sums, SQ_BITS, SUM_BITS};
 
 use std::fs::File;
@@ -34,61 +39,25 @@ impl Film {
         self.pixels[(y * self.width + x) as usize]
     }
 
+    /// Writes the pixel means in the format the name picks (PNG through `display`).
+    pub fn write_image(&self, path: &Path, display: &DisplayOptions) -> Result<()> {
+        output::write_image(path, self.width, self.height, &self.pixels, display)
+    }
+
     /// Writes an OpenEXR file of the pixel means (RGB, 32-bit float).
     pub fn write_exr(&self, path: &Path) -> Result<()> {
         write_exr(path, self.width, self.height, &self.pixels)
     }
 
-    /// Writes the per-pixel variance of the mean as OpenEXR.
-    pub fn write_variance_exr(&self, path: &Path) -> Result<()> {
-        write_exr(path, self.width, self.height, &self.variance)
+    /// Writes the per-pixel variance of the mean as a data map (greyscale when PNG).
+    pub fn write_variance(&self, path: &Path) -> Result<()> {
+        output::write_data_map(path, self.width, self.height, &self.variance)
     }
 
-    /// Writes a PNG preview: linear values clamped to [0, 1] and sRGB-encoded.
-    pub fn write_png(&self, path: &Path) -> Result<()> {
-        let mut bytes = Vec::with_capacity(self.pixels.len() * 3);
-        for p in &self.pixels {
-            bytes.extend([srgb8(p.x), srgb8(p.y), srgb8(p.z)]);
-        }
-        let img = image::RgbImage::from_raw(self.width, self.height, bytes)
-            .ok_or_else(|| Error::internal("PNG buffer size mismatch"))?;
-        atomically(path, |tmp| img.save_with_format(tmp, image::ImageFormat::Png).map_err(|e| e.to_string()))
+    /// Writes an 8-bit sRGB PNG of the pixel means through `display`, whatever the name.
+    pub fn write_png(&self, path: &Path, display: &DisplayOptions) -> Result<()> {
+        output::write_png(path, self.width, self.height, &self.pixels, display)
     }
-}
-
-/// Encodes a linear value as an 8-bit sRGB code, clamping to [0, 1] (NaN → 0).
-pub fn srgb8(linear: f32) -> u8 {
-    let c = if linear.is_nan() { 0.0 } else { linear.clamp(0.0, 1.0) };
-    let s = if c <= 0.003_130_8 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 };
-    (s * 255.0 + 0.5) as u8
-}
-
-/// Writes an RGB f32 OpenEXR image, its blocks in increasing order so that the same pixels
-/// always give the same bytes (exr's default order is the order its threads finish the blocks in).
-pub fn write_exr(path: &Path, width: u32, height: u32, pixels: &[Rgb]) -> Result<()> {
-    use exr::prelude::{Encoding, Image, LineOrder, SpecificChannels, Vec2, WritableImage};
-    let w = width as usize;
-    let encoding = Encoding { line_order: LineOrder::Increasing, ..Encoding::FAST_LOSSLESS };
-    let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
-        let p: Rgb = pixels[y * w + x];
-        (p.x, p.y, p.z)
-    });
-    let image = Image::from_encoded_channels((w, height as usize), encoding, channels);
-    atomically(path, |tmp| image.write().to_file(tmp).map_err(|e| e.to_string()))
-}
-
-/// Reads the RGB channels of an OpenEXR file as (width, height, row-major pixels).
-pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<Rgb>)> {
-    use exr::prelude::read_first_rgba_layer_from_file;
-    let image = read_first_rgba_layer_from_file(
-        path,
-        |res, _| (res.width(), vec![Rgb::ZERO; res.width() * res.height()]),
-        |(w, px), pos, (r, g, b, _a): (f32, f32, f32, f32)| px[pos.y() * *w + pos.x()] = Rgb::new(r, g, b),
-    )
-    .map_err(|e| Error::file(path, format!("cannot read OpenEXR: {e}")))?;
-    let size = image.layer_data.size;
-    let (_, px) = image.layer_data.channel_data.pixels;
-    Ok((size.width() as u32, size.height() as u32, px))
 }
 
 /// Checks before a long render that `path` can be created, so a bad `-o` fails fast (exit 2).
@@ -193,28 +162,6 @@ pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn exr_bytes_depend_only_on_the_pixels() {
-        // 300×200 is 5×4 tiles of 64², compressed on several threads: written in the order the
-        // threads finished, two writes of one image differed in their bytes.
-        let dir = tempfile::tempdir().expect("tempdir");
-        let (w, h) = (300u32, 200u32);
-        let pixels: Vec<Rgb> =
-            (0..w * h).map(|i| Rgb::new((i % 97) as f32, (i % 13) as f32 * 0.5, (i / w) as f32)).collect();
-        let files: Vec<Vec<u8>> = (0..4)
-            .map(|k| {
-                let p = dir.path().join(format!("{k}.exr"));
-                write_exr(&p, w, h, &pixels).expect("write");
-                std::fs::read(&p).expect("read")
-            })
-            .collect();
-        assert!(files.windows(2).all(|f| f[0] == f[1]), "two writes of one image differ");
-        let meta = exr::meta::MetaData::read_from_file(dir.path().join("0.exr"), false).expect("meta");
-        assert_eq!(meta.headers[0].line_order, exr::meta::attribute::LineOrder::Increasing);
-        let (_, _, back) = read_exr(&dir.path().join("0.exr")).expect("read back");
-        assert_eq!(back, pixels);
-    }
 
     #[test]
     fn written_files_go_unless_kept() {
