@@ -1,0 +1,155 @@
+//! `embrace info`: what a scene holds, what lights it, and what it costs in memory.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde_json::json;
+
+use crate::error::{Error, Result};
+use crate::scene::Scene;
+
+use super::emit;
+
+/// `embrace info`: what the scene holds and what it costs in memory.
+pub fn info(path: &Path, as_json: bool) -> Result<()> {
+    let scene = Scene::load(path)?;
+    let (lo, hi) = scene.bounds;
+    let camera = scene.cameras.first().map(|(name, c)| {
+        json!({"name": name, "position": c.position.to_array(), "forward": c.forward.to_array(), "yfov_deg": c.yfov.to_degrees(), "orthographic_ymag": c.ortho})
+    });
+    let tris = scene.triangle_count();
+    let bytes = scene.memory_bytes();
+    let emissive = scene.emissive_triangles();
+    let v = json!({
+        "file": path.display().to_string(),
+        "triangles": tris,
+        "meshes": scene.meshes.len(),
+        "vertices": scene.meshes.iter().map(|m| m.positions.len()).sum::<usize>(),
+        "materials": scene.materials.iter().map(|m| json!({
+            "name": m.name, "diffuse": m.rho_d.to_array(), "specular": m.rho_s.to_array(), "exponent": m.exponent,
+            "textured": m.base_color_texture.is_some(), "emission": m.emission.to_array(),
+            "textures": material_textures(m).iter().map(|(kind, t, used)| json!({
+                "kind": kind, "texcoord": t.tex_coord, "transformed": t.transform.is_some(), "used": used}))
+                .collect::<Vec<_>>()})).collect::<Vec<_>>(),
+        "unmodelled": scene.features.unmodelled,
+        "notes": scene.features.notes,
+        "bounds": {"min": lo.to_array(), "max": hi.to_array()},
+        "camera": camera,
+        "cameras": scene.cameras.len(),
+        "environment": scene.environment.as_ref().map(|e| e.path.display().to_string()),
+        "environment_mapping": scene.environment.as_ref().map(|e| e.mapping.unwrap_or_default().name()),
+        "environment_scale": scene.environment.as_ref().map(|e| e.scale.unwrap_or(1.0)),
+        "environment_rotate_deg": scene.environment.as_ref().map(|e| e.rotate_deg.unwrap_or(0.0)),
+        "lights": {
+            "emissive_triangles": emissive.0,
+            "emissive_materials": emissive.1,
+            "punctual": scene.features.punctual_lights,
+            "punctual_modelled": false,
+        },
+        "scene_bytes": bytes,
+        "bytes_per_triangle": bytes as f64 / tris.max(1) as f64,
+        "warnings": scene.warnings,
+    });
+    let mut out = String::new();
+    if as_json {
+        let _ = writeln!(out, "{}", serde_json::to_string_pretty(&v).map_err(Error::internal)?);
+        return emit(&out);
+    }
+    let _ = writeln!(out, "file        {}", path.display());
+    let _ = writeln!(out, "triangles   {tris}");
+    let _ = writeln!(out, "meshes      {}", scene.meshes.len());
+    let _ = writeln!(out, "materials   {}", scene.materials.len());
+    for m in &scene.materials {
+        let _ = writeln!(
+            out,
+            "  {:<20} diffuse {:.3?} specular {:.3?} exponent {}{}",
+            m.name,
+            m.rho_d.to_array(),
+            m.rho_s.to_array(),
+            m.exponent,
+            if m.base_color_texture.is_some() { " (textured)" } else { "" }
+        );
+        if m.emission != crate::Rgb::ZERO {
+            let _ = writeln!(out, "  {:<20} emission {:.3?}", "", m.emission.to_array());
+        }
+        let textures: Vec<String> = material_textures(m)
+            .iter()
+            .map(|(kind, t, used)| {
+                format!(
+                    "{kind} (TEXCOORD_{}{}{})",
+                    t.tex_coord,
+                    if t.transform.is_some() { ", transformed" } else { "" },
+                    if *used { "" } else { ", ignored" }
+                )
+            })
+            .collect();
+        if !textures.is_empty() {
+            let _ = writeln!(out, "  {:<20} textures: {}", "", textures.join(", "));
+        }
+    }
+    let _ = writeln!(out, "bounds      {:.4?} .. {:.4?}", lo.to_array(), hi.to_array());
+    match scene.cameras.first() {
+        Some((name, c)) => writeln!(
+            out,
+            "camera      \"{name}\" at {:.3?} looking {:.3?}, {} ({} in file)",
+            c.position.to_array(),
+            c.forward.to_array(),
+            match c.ortho {
+                Some(h) => format!("orthographic, half-height {h}"),
+                None => format!("yfov {:.1}°", c.yfov.to_degrees()),
+            },
+            scene.cameras.len()
+        )
+        .ok(),
+        None => writeln!(
+            out,
+            "camera      none (the bounds framed from a three-quarter view above, yfov 40°; or --eye/--target)"
+        )
+        .ok(),
+    };
+    let _ = match &scene.environment {
+        Some(e) => writeln!(
+            out,
+            "environment {} ({}, scale {}, rotated {}° about +Y; --env overrides it)",
+            e.path.display(),
+            e.mapping.unwrap_or_default().name(),
+            e.scale.unwrap_or(1.0),
+            e.rotate_deg.unwrap_or(0.0)
+        ),
+        None => writeln!(out, "environment none: the default uniform sky of radiance 1 (or --env FILE)"),
+    };
+    let mut lights = vec!["the environment".to_string()];
+    if emissive.0 > 0 {
+        lights.push(format!("{} emissive triangle(s) in {} material(s)", emissive.0, emissive.1));
+    }
+    if scene.features.punctual_lights > 0 {
+        lights.push(format!("{} KHR_lights_punctual light(s), not rendered", scene.features.punctual_lights));
+    }
+    let _ = writeln!(out, "lights      {}", lights.join("; "));
+    let _ = writeln!(out, "memory      {bytes} bytes ({:.1} bytes/triangle)", bytes as f64 / tris.max(1) as f64);
+    if !scene.features.unmodelled.is_empty() {
+        let _ = writeln!(out, "unmodelled  {}", scene.features.unmodelled.join(", "));
+    }
+    for w in &scene.warnings {
+        let _ = writeln!(out, "warning     {w}");
+    }
+    for n in &scene.features.notes {
+        let _ = writeln!(out, "note        {n}");
+    }
+    emit(&out)
+}
+
+/// A material's textures by kind (baseColor, metallicRoughness, normal, emissive, occlusion) and
+/// whether shading reads them (occlusion never; metallicRoughness not under `extras.phong`).
+fn material_textures(m: &crate::bsdf::Material) -> Vec<(&'static str, crate::bsdf::TextureRef, bool)> {
+    [
+        ("baseColor", m.base_color_texture, true),
+        ("metallicRoughness", m.metallic_roughness_texture, m.pbr.is_some()),
+        ("normal", m.normal_map.map(|n| n.texture), true),
+        ("emissive", m.emissive_texture, true),
+        ("occlusion", m.occlusion_texture, false),
+    ]
+    .into_iter()
+    .filter_map(|(kind, t, used)| t.map(|t| (kind, t, used)))
+    .collect()
+}

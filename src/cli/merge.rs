@@ -1,0 +1,140 @@
+//! `embrace merge`: partial renders of one scene and settings added up into one image.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use serde_json::json;
+
+use crate::error::Result;
+use crate::film::{self, DisplayOptions, Written};
+use crate::partial::{self};
+
+use super::progress::bytes_bar;
+use super::render::{path_json, ranges_json, warn_saturated};
+
+/// Arguments of `embrace merge` (SPEC section 6).
+#[derive(Args, Debug, Clone)]
+pub struct MergeArgs {
+    /// Partial files of one render (same scene, map and settings; disjoint sample ranges).
+    #[arg(required = true, value_name = "PART")]
+    pub parts: Vec<PathBuf>,
+    /// The merged image, its format by its extension: .exr (OpenEXR, linear float), .png (8-bit
+    /// sRGB through --exposure and --tonemap), .hdr (Radiance RGBE) or .pfm.
+    #[arg(short = 'o', long = "output", required_unless_present = "partial")]
+    pub output: Option<PathBuf>,
+    /// Also write an 8-bit sRGB PNG (the name must end in .png), through --exposure and --tonemap.
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+    /// Exposure and tone curve of the 8-bit outputs.
+    #[command(flatten)]
+    pub display: DisplayOptions,
+    /// Write the per-pixel variance of the mean: .exr, .hdr or .pfm linear, or .png greyscale
+    /// (the mean of R, G and B, scaled to the largest; never tone-mapped).
+    #[arg(long)]
+    pub variance: Option<PathBuf>,
+    /// Write the merged sums as a partial file (to merge again, or to --resume).
+    #[arg(long, value_name = "FILE")]
+    pub partial: Option<PathBuf>,
+    /// Write merge statistics as JSON.
+    #[arg(long)]
+    pub stats: Option<PathBuf>,
+    /// No progress bar or summary on stderr.
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
+}
+
+/// `embrace merge`: the parts' sums added up, written as an image (and a partial file).
+pub fn merge(args: &MergeArgs) -> Result<serde_json::Value> {
+    let t0 = Instant::now();
+    let outputs =
+        [args.output.as_ref(), args.png.as_ref(), args.variance.as_ref(), args.partial.as_ref(), args.stats.as_ref()];
+    film::output::check_names(
+        args.png.as_deref(),
+        &[("-o", args.output.as_deref()), ("--variance", args.variance.as_deref())],
+    )?;
+    film::check_outputs(&outputs.into_iter().flatten().map(PathBuf::as_path).collect::<Vec<_>>())?;
+    let bar = bytes_bar(args.quiet);
+    let merged = partial::merge(&args.parts, &mut |done, total| {
+        if let Some(b) = &bar {
+            b.set_length(total);
+            b.set_position(done);
+        }
+    })?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let (h, sums) = (&merged.partial.header, &merged.partial.sums);
+    let spp = h.samples.count();
+    let gaps = h.samples.gaps();
+    if !gaps.0.is_empty() {
+        eprintln!(
+            "embrace: merge: the parts hold samples {} ({spp} spp); missing: {} — the image is the mean of the samples present",
+            h.samples.describe(),
+            gaps.describe()
+        );
+    }
+    let film = sums.film();
+    let mut written = Written::default();
+    if let Some(o) = &args.output {
+        written.add(o, film.write_image(o, &args.display))?;
+    }
+    if let Some(p) = &args.png {
+        written.add(p, film.write_png(p, &args.display))?;
+    }
+    if let Some(p) = &args.variance {
+        written.add(p, film.write_variance(p))?;
+    }
+    if let Some(p) = &args.partial {
+        written.add(p, merged.partial.write(p))?;
+    }
+    let id = &h.identity;
+    let stats = json!({
+        "command": "merge",
+        "width": h.width,
+        "height": h.height,
+        "spp": spp,
+        "samples": ranges_json(&h.samples),
+        "gaps": ranges_json(&gaps),
+        "parts": merged.parts.iter().map(|(p, r)| json!({
+            "file": p.display().to_string(), "samples": ranges_json(r), "spp": r.count()
+        })).collect::<Vec<_>>(),
+        "sampler": h.sampler,
+        "strategy": id.settings.get("strategy"),
+        "seed": id.settings.get("seed"),
+        "backend": id.settings.get("backend"),
+        "settings": id.settings,
+        "scene": id.scene,
+        "environment": id.environment,
+        "embrace": id.embrace,
+        "seconds_total": t0.elapsed().as_secs_f64(),
+        "seconds_render_parts": h.seconds_render,
+        "rays_traced": h.rays.total(),
+        "rays_camera": h.rays.camera,
+        "rays_bounce": h.rays.bounce,
+        "rays_shadow": h.rays.shadow,
+        "invalid_samples": h.invalid_samples,
+        "saturated_samples": h.saturated_samples,
+        "output": path_json(args.output.as_deref()),
+        "partial": path_json(args.partial.as_deref()),
+    });
+    if let Some(p) = &args.stats {
+        written.add(p, film::write_json(p, &stats))?;
+    }
+    written.keep();
+    warn_saturated(h.saturated_samples);
+    if !args.quiet {
+        let to: Vec<String> =
+            [&args.output, &args.partial].into_iter().flatten().map(|p| p.display().to_string()).collect();
+        eprintln!(
+            "embrace: merged {} part(s): {}×{}, samples {} ({spp} spp) in {:.2} s → {}",
+            merged.parts.len(),
+            h.width,
+            h.height,
+            h.samples.describe(),
+            t0.elapsed().as_secs_f64(),
+            to.join(", ")
+        );
+    }
+    Ok(stats)
+}
