@@ -6,7 +6,7 @@
 # Writes docs/compare-auto/SCENE/ (summary.csv, results.csv, charts, grid). About 15 minutes on
 # 2 cores, the 2048-spp references included (cached in each folder).
 #
-# Usage: scripts/compare-auto.sh [SCENE...]   (default: all five; TARGET=0.01 sets --target)
+# Usage: scripts/compare-auto.sh [SCENE...]   (default: all five; TARGET=0.01 sets --target-error)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 FEATURES=${FEATURES:---features obvhs}
@@ -31,6 +31,6 @@ for s in "${scenes[@]}"; do
   echo "compare-auto: $s under ${map[$s]}"
   $bin compare "$work/$s.glb" --env "${map[$s]}" --out "docs/compare-auto/$s" --width 160 --height 120 \
     --times 0.02,0.05,0.1,0.2,0.5,1,2,4 --seeds 3 --reference-spp 2048 --methods "$methods" \
-    --noise-threshold 0.02 --target "${TARGET:-0.01}" --quiet
+    --noise-threshold 0.02 --target-error "${TARGET:-0.01}" --quiet
   cat "docs/compare-auto/$s/summary.csv"
 done

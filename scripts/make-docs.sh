@@ -27,7 +27,7 @@ if $bin render scenes/furnace.glb --backend obvhs --width 1 --height 1 --spp 1 -
   methods=$methods,mis/sobol/obvhs   # both backends compiled: the default (Embree) against obvhs
 fi
 common=(--width 160 --height 120 --times 0.02,0.05,0.1,0.2,0.5,1,2 --seeds 3 --reference-spp 4096
-        --methods "$methods" --target 0.05 --quiet)
+        --methods "$methods" --target-error 0.05 --quiet)
 
 run() { # NAME MAP
   echo "make-docs: $1 under $2"

@@ -44,6 +44,9 @@ pub struct Plan<'a> {
     pub checkpoint: Option<(&'a Path, f64)>,
     /// Asked to stop by a signal.
     pub stop: &'a StopRequest,
+    /// Called once the render is sure to start (a checkpoint to resume from has been accepted),
+    /// so that what it prints never precedes the one line of a refusal.
+    pub on_start: &'a dyn Fn(),
 }
 
 /// What a resumed render started from.
@@ -171,6 +174,7 @@ pub fn run(integrator: &Integrator, plan: &Plan, progress: &(dyn Fn(Progress) + 
         (Some(_), None) => return Err(Error::internal("resuming needs the render's identity")),
         (None, _) => (None, None, start),
     };
+    (plan.on_start)();
     let prior_seconds = resumed.as_ref().map_or(0.0, |(_, h)| h.seconds_render);
     let work = match plan.target {
         Target::Samples { end, .. } => Work::Samples { first: next, end },

@@ -79,23 +79,23 @@ fn real_assets_load() {
 }
 
 #[test]
-fn dwab_negatives_are_rejected_then_sanitized() {
+fn dwab_negatives_are_zeroed_by_default_as_sanitizing_would() {
     let Some(dir) = assets() else { return };
+    // Blender's DWAB maps undershoot near black: thousands of texels, a negligible share of power.
     let path = dir.join("blender_interior_1k.exr");
-    let msg = input_error(load(&path, Mapping::LatLong, false), &path);
-    assert!(msg.contains("negative") && msg.contains("--env-sanitize"), "{msg}");
-    let (env, zeroed) = load(&path, Mapping::LatLong, true).unwrap_or_else(|e| panic!("{e}"));
-    eprintln!("{msg}\nsanitized: {zeroed} texels");
+    let (env, zeroed) = load(&path, Mapping::LatLong, false).unwrap_or_else(|e| panic!("{e}"));
+    let (sanitized, zeroed_too) = load(&path, Mapping::LatLong, true).unwrap_or_else(|e| panic!("{e}"));
+    eprintln!("blender_interior_1k.exr: {zeroed} texels zeroed");
     assert!(zeroed > 1000 && zeroed < 20_000, "{zeroed} texels zeroed");
-    assert!(msg.contains(&format!("{zeroed} of ")), "{msg} vs {zeroed}");
+    assert_eq!(zeroed, zeroed_too);
     assert_eq!((env.width(), env.height()), (1024, 512));
-    // The studio EXR is DWAB too: it loads either cleanly or, sanitized, with its count reported.
+    assert_eq!(env.luminance_integral(), sanitized.luminance_integral(), "the same map either way");
+    // The studio EXR is DWAB too: it loads either way, with the same count.
     let path = dir.join("blender_studio_1k.exr");
-    let clean = load(&path, Mapping::LatLong, false).is_ok();
-    let (env, zeroed) = load(&path, Mapping::LatLong, true).unwrap_or_else(|e| panic!("{e}"));
-    assert_eq!(clean, zeroed == 0, "{zeroed}");
+    let (env, zeroed) = load(&path, Mapping::LatLong, false).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(load(&path, Mapping::LatLong, true).map(|l| l.1).ok(), Some(zeroed));
     assert!(env.has_distribution());
-    eprintln!("blender_studio_1k.exr: {zeroed} texels sanitized");
+    eprintln!("blender_studio_1k.exr: {zeroed} texels zeroed");
 }
 
 #[test]

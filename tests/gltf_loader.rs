@@ -163,7 +163,8 @@ fn metallic_roughness_mapping_and_default_material() {
         json!({"baseColorFactor": [0.5, 0.25, 0.8, 1], "metallicFactor": 0.5, "roughnessFactor": 0.5});
     let scene = Scene::load(&write(dir.path(), "mr.gltf", &doc)).expect("load");
     let m = &scene.materials[0];
-    assert!(close(m.rho_d, Vec3::new(0.25, 0.125, 0.4)), "{:?}", m.rho_d);
+    // ρd = c(1 − m)(1 − ρs): the diffuse lobe gets what the specular one does not reflect.
+    assert!(close(m.rho_d, Vec3::new(0.25 * 0.73, 0.125 * 0.855, 0.4 * 0.58)), "{:?}", m.rho_d);
     assert!(close(m.rho_s, Vec3::new(0.27, 0.145, 0.42)), "{:?}", m.rho_s);
     assert!((m.exponent - 30.0).abs() < 1e-3, "n = 2/α² − 2 with α = 0.25: {}", m.exponent);
 

@@ -243,7 +243,7 @@ fn merge_and_resume_refuse_other_renders_overlaps_and_damaged_parts() {
         (&["--samples", "4..4"], "--samples"),
         (&["--samples", "x..9"], "--samples"),
         (&["--samples", "0..10", "--spp", "8"], "--spp 8"),
-        (&["--samples", "0..10", "--sampler", "stratified"], "--spp N"),
+        (&["--samples", "5..10", "--sampler", "stratified"], "--spp N"),
         (&["--samples", "0..10", "--time", "1"], "--time"),
         (&["--checkpoint", "c.part", "--checkpoint-every", "-1"], "--checkpoint-every"),
         (&["--checkpoint", "out.exr"], "out.exr"),

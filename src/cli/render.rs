@@ -190,8 +190,6 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
             "cannot resume with --strategy/--sampler auto: auto chooses by measured time; name the method the checkpoint was rendered with (its stats say which)",
         ));
     }
-    // --quiet silences progress, not what the user must know about the scene and the map.
-    print_notes(&job);
 
     let tb = Instant::now();
     let accel = job.accel()?;
@@ -208,6 +206,8 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
         resume: args.resume.as_deref(),
         checkpoint: checkpoint_file.as_deref().map(|p| (p, args.checkpoint_every)),
         stop: &stop,
+        // --quiet silences progress, not what the user must know about the scene and the map.
+        on_start: &|| print_notes(&job),
     };
     let outcome = checkpoint::run(&integrator, &plan, &|p| show_progress(bar.as_ref(), target, p))?;
     if let Some(b) = bar {

@@ -95,9 +95,9 @@ pub struct CompareArgs {
     /// Crop of the image grid as X,Y,W,H [default: a centred square of side min(W,H)/2, at most 48].
     #[arg(long, value_name = "X,Y,W,H", value_delimiter = ',')]
     pub crop: Option<Vec<u32>>,
-    /// Relative MSE whose time and spp the summary interpolates.
-    #[arg(long, default_value_t = 0.05)]
-    pub target: f64,
+    /// Relative MSE whose time and spp the summary interpolates (`--target` is the camera's).
+    #[arg(long = "target-error", value_name = "RELMSE", default_value_t = 0.05)]
+    pub target_error: f64,
     /// No per-render lines on stderr.
     #[arg(long, short = 'q')]
     pub quiet: bool,
@@ -427,8 +427,8 @@ impl Plan {
         if !(t.is_finite() && t > 0.0 && t <= 1.0) {
             return Err(Error::input(format!("--noise-threshold {t}: need a relative error in (0, 1]")));
         }
-        if !(args.target.is_finite() && args.target > 0.0) {
-            return Err(Error::input(format!("--target {}: need a positive relative MSE", args.target)));
+        if !(args.target_error.is_finite() && args.target_error > 0.0) {
+            return Err(Error::input(format!("--target-error {}: need a positive relative MSE", args.target_error)));
         }
         let crop = Crop::new(args.crop.as_deref(), args.image.width, args.image.height)?;
         Ok(Plan { methods: args.methods.clone(), budgets, crop })
@@ -612,12 +612,12 @@ fn measure(
 fn write_outcome(outcome: &Outcome, args: &CompareArgs) -> Result<()> {
     let out = &args.out;
     film::write_bytes(&out.join("results.csv"), results_csv(outcome).as_bytes())?;
-    let summary = summary_csv(outcome, args.target);
+    let summary = summary_csv(outcome, args.target_error);
     film::write_bytes(&out.join("summary.csv"), summary.as_bytes())?;
     charts::write_charts(outcome, out)?;
     charts::write_grid(outcome, &args.display, &out.join("grid.png"))?;
     if !args.quiet {
-        eprint!("{}", summary_table(outcome, args.target));
+        eprint!("{}", summary_table(outcome, args.target_error));
         eprintln!(
             "compare: wrote {} (results.csv, summary.csv, error_vs_time.svg/png, error_vs_spp.svg/png, grid.png)",
             out.display()

@@ -201,16 +201,16 @@ mod tests {
 
     #[test]
     fn slightly_negative_texels_are_zeroed_and_more_refused() {
-        // 1000 texels of luminance 1: a negative luminance of 1 is exactly the tolerance.
+        // About 998.3 of positive luminance: 0.9 of negative is within 1e-3 of it, 1.1 is not.
         let mut t = vec![Rgb::ONE; 1000];
-        t[3] = Rgb::splat(-0.5);
+        t[3] = Rgb::splat(-0.4);
         t[7] = Rgb::new(1.0, -0.5 / 0.7152, 1.0);
         assert_eq!(check_texels(&mut t.clone(), 10, false, "m.exr").ok(), Some(2));
         let mut zeroed = t.clone();
         check_texels(&mut zeroed, 10, false, "m.exr").ok();
         assert_eq!((zeroed[3], zeroed[7]), (Rgb::ZERO, Rgb::new(1.0, 0.0, 1.0)));
         // A little more than the tolerance, or any non-finite texel, is refused.
-        t[9] = Rgb::splat(-0.01);
+        t[9] = Rgb::splat(-0.2);
         assert!(check_texels(&mut t.clone(), 10, false, "m.exr").is_err());
         assert_eq!(check_texels(&mut t.clone(), 10, true, "m.exr").ok(), Some(3));
         let mut nan = vec![Rgb::ONE; 1000];
