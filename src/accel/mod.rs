@@ -9,6 +9,7 @@
 use glam::Vec3;
 
 use crate::error::{Error, Result};
+pub use crate::scene::RAY_LIMIT;
 use crate::scene::{Mesh, Scene};
 
 #[cfg(feature = "embree")]
@@ -47,9 +48,6 @@ impl Ray {
         (org & dir).all() && !self.tnear.is_nan() && !self.tfar.is_nan()
     }
 }
-
-/// Embree's `FLT_LARGE`: the largest ray origin or direction component it accepts.
-pub const RAY_LIMIT: f32 = 1.844e18;
 
 /// The closest hit: p = (1 − u − v)·v0 + u·v1 + v·v2 of triangle `prim` of mesh `geom`.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -28,6 +28,11 @@ use crate::error::Result;
 /// [`Scene::camera`]). 10¹² m is seven times the Earth–Sun distance; f32 has 10⁵-m steps there.
 pub const MAX_COORDINATE: f32 = 1e12;
 
+/// Embree's `FLT_LARGE`: the largest ray origin or direction component it accepts. It lives with
+/// the scene's own limits because a scene places its framing camera within it ([`Scene::camera`]);
+/// `accel`, which builds from scenes, re-exports it and refuses rays beyond it.
+pub const RAY_LIMIT: f32 = 1.844e18;
+
 /// One glTF primitive, transformed to world space.
 #[derive(Clone, Debug, Default)]
 pub struct Mesh {
@@ -220,7 +225,7 @@ impl Scene {
                     let (c, r) = self.bounding_sphere();
                     let cam = Camera::framing(c, r, aspect);
                     // Only at an absurd aspect ratio (a 1×10⁸ image of a 10¹² scene).
-                    if !cam.position.abs().cmple(Vec3::splat(crate::accel::RAY_LIMIT)).all() {
+                    if !cam.position.abs().cmple(Vec3::splat(RAY_LIMIT)).all() {
                         return Err(crate::error::Error::file(
                             &self.path,
                             format!(
