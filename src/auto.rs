@@ -55,11 +55,11 @@ use std::time::Instant;
 use serde_json::{json, Value};
 
 use crate::accel::Accel;
-use crate::compare::REL_EPS;
 use crate::error::Result;
 use crate::film::Sums;
 use crate::integrator::{Accumulated, Budget, Flow, RayCounts, Settings, Strategy, Work};
 use crate::job::{strata, AutoRequest, RenderJob};
+use crate::metrics::REL_EPS;
 use crate::sampling::SamplerKind;
 use crate::{luminance, Rgb};
 

@@ -6,7 +6,7 @@
 //! environment, settings) whose settings each method and seed vary.
 
 mod charts;
-pub mod metrics;
+pub use crate::metrics;
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -24,7 +24,7 @@ use crate::job::{EnvironmentOptions, ImageOptions, RenderJob, RenderOptions, Tra
 use crate::sampling::SamplerKind;
 use crate::Rgb;
 
-pub use metrics::{cost_to_reach, errors, Errors, Reach, REL_EPS};
+pub use crate::metrics::{cost_to_reach, errors, Errors, Reach, REL_EPS};
 
 /// Samples per pixel of a rendered reference when `--reference-spp` is not given.
 pub const DEFAULT_REFERENCE_SPP: u32 = 4096;
