@@ -11,7 +11,7 @@ use glam::{Vec2, Vec3};
 use std::f64::consts::PI;
 
 use super::disk::{self, ClippedTexel};
-use super::mapping::{clamp01, TexelPoint};
+use super::texel::{clamp01, TexelPoint};
 
 /// The direction at probe-plane point (x, y), in units of the disk radius with y up, clamped
 /// onto the disk: the centre is +Z, radius ρ is polar angle πρ.

@@ -9,7 +9,7 @@
 
 use glam::{Vec2, Vec3};
 
-use super::mapping::TexelPoint;
+use super::texel::TexelPoint;
 
 /// A face of the horizontal cross.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -30,7 +30,8 @@
 //! uniform placement (their Jacobians vary across a texel anyway, and rim texels are clipped).
 
 use super::latlong::LatLong;
-use super::mapping::{Layout, TexelPoint};
+use super::mapping::Layout;
+use super::texel::TexelPoint;
 use crate::sampling::bilinear::Quadrants;
 use crate::Rgb;
 

@@ -9,7 +9,7 @@
 use glam::{Vec2, Vec3};
 use std::f64::consts::PI;
 
-use super::mapping::{clamp01, TexelPoint};
+use super::texel::{clamp01, TexelPoint};
 use crate::fastmath;
 
 /// The map-frame direction at azimuth φ and polar angle θ (given as cos θ and sin θ).

@@ -1,7 +1,7 @@
 //! How an environment image wraps the sphere of directions (SPEC section 3): the [`Mapping`]
 //! names the three, each in its own file (`latlong.rs`, `angular.rs`, `cube.rs`) with its
 //! direction ↔ uv, Jacobian, texel lookup, texel solid angle, point inside a texel and pdf;
-//! this file dispatches to them.
+//! this file dispatches to them, and they answer look-ups in the terms of [`super::texel`].
 //!
 //! One internal convention for all three mappings: `uv` covers the **whole image**, u to the right
 //! and v **down** (v = row / H), both in [0,1). SPEC writes the angular map with its v pointing up;
@@ -13,7 +13,7 @@ use glam::{Vec2, Vec3};
 use super::angular::{self, Angular};
 use super::cube::{self, Cube};
 use super::latlong::{self, LatLong};
-use crate::sampling::ONE_MINUS_EPSILON;
+use super::texel::TexelPoint;
 
 /// An environment-map parameterisation of the sphere of directions (`--env-mapping`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, clap::ValueEnum)]
@@ -100,27 +100,6 @@ impl Mapping {
     }
 }
 
-/// Where a direction falls in the image: its texel (column `x`, row `y`, as [`Mapping::texel`])
-/// and its place inside it, (`fx`, `fy`) ∈ [0,1]² from the texel's top-left corner.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct TexelPoint {
-    pub x: usize,
-    pub y: usize,
-    pub fx: f32,
-    pub fy: f32,
-}
-
-impl TexelPoint {
-    /// The point at texel coordinates (`px`, `py`) of a `w`×`h` grid: texel (floor, floor)
-    /// clamped as [`floor_clamp`] does, the fractions clamped into [0,1].
-    #[inline]
-    pub(super) fn of(px: f64, py: f64, w: usize, h: usize) -> Self {
-        let (x, y) = (floor_clamp(px, w), floor_clamp(py, h));
-        let frac = |p: f64, c: usize| if p.is_nan() { 0.5 } else { (p - c as f64).clamp(0.0, 1.0) as f32 };
-        TexelPoint { x, y, fx: frac(px, x), fy: frac(py, y) }
-    }
-}
-
 /// A mapping at one image size: what an [`super::Environment`] asks of its texels.
 #[derive(Clone, Debug)]
 pub(crate) enum Layout {
@@ -192,22 +171,6 @@ impl Layout {
             _ => 0,
         }
     }
-}
-
-/// floor(x) as an index clamped to [0, n−1] (n ≥ 1); NaN goes to 0.
-#[inline]
-pub(super) fn floor_clamp(x: f64, n: usize) -> usize {
-    if x.is_nan() || x <= 0.0 {
-        0
-    } else {
-        // For x > 0 truncation is floor (and saturates): no libm call on baseline x86-64.
-        (x as usize).min(n.saturating_sub(1))
-    }
-}
-
-/// Clamp a coordinate into [0, 1) so that it floors into a texel of the image, not past the last.
-pub(super) fn clamp01(x: f64) -> f32 {
-    (x as f32).clamp(0.0, ONE_MINUS_EPSILON)
 }
 
 #[cfg(test)]

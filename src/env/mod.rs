@@ -47,6 +47,7 @@ pub mod filter;
 pub(crate) mod latlong;
 pub mod load;
 pub mod mapping;
+pub(crate) mod texel;
 
 pub use filter::Filter;
 pub use mapping::Mapping;
@@ -57,7 +58,8 @@ use crate::sampling::{CellDraw, Distribution2D};
 use crate::{luminance, Rgb};
 use glam::{Mat3, Vec2, Vec3};
 use load::Image;
-use mapping::{Layout, TexelPoint};
+use mapping::Layout;
+use texel::TexelPoint;
 use std::f64::consts::PI;
 use std::path::Path;
 
