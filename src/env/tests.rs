@@ -4,8 +4,12 @@
 use super::*;
 use crate::env::cube::Face;
 use crate::env::disk::{self, ClippedTexel};
+use crate::error::Result;
 use crate::sampling::chi2::{self, ChiSquareConfig, ChiSquareResult, SphereCap};
 use crate::sampling::xorshift::XorShift64;
+use glam::{Vec2, Vec3};
+use std::f64::consts::PI;
+use std::path::Path;
 
 const ALL: [Mapping; 3] = [Mapping::LatLong, Mapping::Angular, Mapping::Cube];
 
