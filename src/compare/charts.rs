@@ -6,7 +6,8 @@ use std::path::Path;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::{Budgets, Outcome};
+use super::measure::Outcome;
+use super::plan::Budgets;
 use crate::error::{Error, Result};
 use crate::film::{self, Film};
 use crate::plot::{draw_err, FAMILY};
