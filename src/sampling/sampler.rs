@@ -6,6 +6,8 @@
 //! the order in which threads visit pixels.
 
 use super::distribution::ONE_MINUS_EPSILON;
+use super::hash::{hash2, hash3, hash_to_unit, mix64, permute};
+use super::radical_inverse::{scrambled_radical_inverse, PRIMES};
 use super::sobol;
 use glam::Vec2;
 use rand_core::RngCore;
@@ -46,137 +48,6 @@ impl SamplerKind {
     pub fn all() -> &'static [SamplerKind] {
         <SamplerKind as clap::ValueEnum>::value_variants()
     }
-}
-
-/// SplitMix64's finaliser: a bijective 64-bit mix with full avalanche.
-#[inline]
-pub fn mix64(mut x: u64) -> u64 {
-    x ^= x >> 30;
-    x = x.wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    x ^= x >> 27;
-    x = x.wrapping_mul(0x94d0_49bb_1331_11eb);
-    x ^ (x >> 31)
-}
-
-/// Order-dependent hash of two words: mix64(a ⊕ mix64(b + φ·2⁶⁴)).
-#[inline]
-pub fn hash2(a: u64, b: u64) -> u64 {
-    mix64(a ^ mix64(b.wrapping_add(0x9e37_79b9_7f4a_7c15)))
-}
-
-/// Hash of three words, hash2(hash2(a, b), c).
-#[inline]
-pub fn hash3(a: u64, b: u64, c: u64) -> u64 {
-    hash2(hash2(a, b), c)
-}
-
-/// The top 24 bits of h as a uniform in [0,1) (exact in f32).
-#[inline]
-pub fn hash_to_unit(h: u64) -> f32 {
-    (h >> 40) as f32 * (1.0 / 16_777_216.0)
-}
-
-/// Kensler's hash-based permutation ("Correlated Multi-Jittered Sampling", 2013): the image
-/// of i under a pseudo-random permutation of 0..l chosen by p (cycle-walking within the next
-/// power of two).
-pub fn permute(i: u32, l: u32, p: u32) -> u32 {
-    if l <= 1 {
-        return 0;
-    }
-    let mut w = l - 1;
-    w |= w >> 1;
-    w |= w >> 2;
-    w |= w >> 4;
-    w |= w >> 8;
-    w |= w >> 16;
-    let mut i = i;
-    loop {
-        i ^= p;
-        i = i.wrapping_mul(0xe170_893d);
-        i ^= p >> 16;
-        i ^= (i & w) >> 4;
-        i ^= p >> 8;
-        i = i.wrapping_mul(0x0929_eb3f);
-        i ^= p >> 23;
-        i ^= (i & w) >> 1;
-        i = i.wrapping_mul(1 | p >> 27);
-        i = i.wrapping_mul(0x6935_fa69);
-        i ^= (i & w) >> 11;
-        i = i.wrapping_mul(0x74dc_b303);
-        i ^= (i & w) >> 2;
-        i = i.wrapping_mul(0x9e50_1cc3);
-        i ^= (i & w) >> 2;
-        i = i.wrapping_mul(0xc860_a3df);
-        i &= w;
-        i ^= i >> 5;
-        if i < l {
-            break;
-        }
-    }
-    ((i as u64 + p as u64) % l as u64) as u32
-}
-
-const fn first_primes<const N: usize>() -> [u32; N] {
-    let mut out = [0u32; N];
-    let mut count = 0;
-    let mut c = 2u32;
-    while count < N {
-        let mut d = 2;
-        let mut prime = true;
-        while d * d <= c {
-            if c.is_multiple_of(d) {
-                prime = false;
-                break;
-            }
-            d += 1;
-        }
-        if prime {
-            out[count] = c;
-            count += 1;
-        }
-        c += 1;
-    }
-    out
-}
-
-/// Bases of the Halton dimensions: dimension d uses `PRIMES[d]`; beyond, hashed random values.
-pub const PRIMES: [u32; 128] = first_primes::<128>();
-
-/// Radical inverse of `a` in `base` with digit j permuted by Kensler's permute seeded by
-/// (seed, j) — Matoušek's random digit scrambling; digits continue past the index's own
-/// (permuted zeros) until they no longer change an f32.
-pub fn scrambled_radical_inverse(base: u32, mut a: u64, seed: u64) -> f32 {
-    let b = base as u64;
-    let inv_base = 1.0 / base as f64;
-    let mut inv_base_m = 1.0f64;
-    let mut reversed = 0u64;
-    let mut j = 0u64;
-    // 2⁻²⁷ is below the f32 resolution of [0,1); reversed < base^k stays far below 2⁶⁴.
-    while inv_base_m > 1.0 / 134_217_728.0 {
-        let next = a / b;
-        let digit = (a - next * b) as u32;
-        let p = (hash2(seed, j) >> 32) as u32;
-        reversed = reversed * b + permute(digit, base, p) as u64;
-        inv_base_m *= inv_base;
-        a = next;
-        j += 1;
-    }
-    ((reversed as f64 * inv_base_m) as f32).min(ONE_MINUS_EPSILON)
-}
-
-/// Plain radical inverse Φ_b(a) = Σ digitⱼ b^−(j+1).
-pub fn radical_inverse(base: u32, mut a: u64) -> f32 {
-    let b = base as u64;
-    let inv_base = 1.0 / base as f64;
-    let mut inv_base_m = 1.0f64;
-    let mut reversed = 0u64;
-    while a > 0 {
-        let next = a / b;
-        reversed = reversed * b + (a - next * b);
-        inv_base_m *= inv_base;
-        a = next;
-    }
-    ((reversed as f64 * inv_base_m) as f32).min(ONE_MINUS_EPSILON)
 }
 
 /// Most square factorisation spp = nx·ny with nx ≤ ny (1×p for a prime p).
@@ -637,34 +508,12 @@ mod tests {
     }
 
     #[test]
-    fn permute_is_a_permutation() {
-        for l in [1u32, 2, 3, 7, 16, 17, 100, 1000] {
-            for p in [0u32, 1, 0xdead_beef, 12345] {
-                let mut seen = vec![false; l as usize];
-                for i in 0..l {
-                    let j = permute(i, l, p);
-                    assert!(j < l && !seen[j as usize], "l={l} p={p}");
-                    seen[j as usize] = true;
-                }
-            }
-        }
-    }
-
-    #[test]
     fn strata_are_as_square_as_possible() {
         assert_eq!(strata_2d(16), (4, 4));
         assert_eq!(strata_2d(32), (4, 8));
         assert_eq!(strata_2d(13), (1, 13));
         assert_eq!(strata_2d(0), (1, 1));
         assert_eq!(strata_2d(1000), (25, 40));
-    }
-
-    #[test]
-    fn radical_inverse_values() {
-        assert_eq!(radical_inverse(2, 1), 0.5);
-        assert_eq!(radical_inverse(2, 6), 0.375);
-        // 5 = 12₃: digits 2, 1 → 2/3 + 1/9.
-        assert!((radical_inverse(3, 5) - (2.0 / 3.0 + 1.0 / 9.0)).abs() < 1e-7);
     }
 
     #[test]
