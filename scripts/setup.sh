@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs the system packages embrace needs to build and test, when they are missing:
-# Embree (headers + library), libclang for bindgen, pkg-config, and a TTF font for chart labels.
+# Embree (headers + library), libclang for bindgen, pkg-config, and a TTF font for chart labels;
+# then Intel Open Image Denoise for the cargo feature `denoise` (scripts/oidn.sh, which never fails).
 set -euo pipefail
 packages=(libembree-dev libclang-dev pkg-config fonts-dejavu-core)
 missing=()
@@ -18,3 +19,4 @@ if ! command -v cargo >/dev/null 2>&1; then
   echo "setup: cargo not found; install a current Rust toolchain (https://rustup.rs) and re-run" >&2
   exit 1
 fi
+"$(dirname "$0")/oidn.sh"
