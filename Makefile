@@ -1,6 +1,10 @@
 # Quick start: `make render` (set up, build, render a bundled scene), `make test` (the whole suite).
 CARGO ?= cargo
 OUT   ?= out
+# `,denoise` when scripts/oidn.sh finds Intel Open Image Denoise (setup fetches it when it can),
+# so that a machine without it still builds, renders and tests everything else.
+DENOISE = $(shell ./scripts/oidn.sh --found && echo ,denoise)
+NO_OIDN = ./scripts/oidn.sh --found || echo "make: Open Image Denoise not found: the feature denoise is left out (docs/guide/denoise.md)"
 
 .PHONY: setup build render test test-embree test-rust test-slurm test-embree4 lint scenes
 
@@ -8,7 +12,8 @@ setup:
 	@./scripts/setup.sh
 
 build: setup
-	$(CARGO) build --release --features obvhs
+	@$(NO_OIDN)
+	$(CARGO) build --release --features obvhs$(DENOISE)
 
 render: build
 	@mkdir -p $(OUT)
@@ -16,11 +21,13 @@ render: build
 		--width 640 --height 400 --spp 64
 	@echo "wrote $(OUT)/studio.exr and $(OUT)/studio.png"
 
-# Both backends in one binary (runs the cross-checks), then the pure-Rust build on its own.
+# Every feature in one binary (both backends run the cross-checks; denoise), then the pure-Rust
+# build on its own.
 test: setup test-embree test-rust
 
 test-embree:
-	$(CARGO) test --features obvhs
+	@$(NO_OIDN)
+	$(CARGO) test --features obvhs$(DENOISE)
 
 test-rust:
 	$(CARGO) test --no-default-features --features obvhs
@@ -38,7 +45,8 @@ test-slurm:
 
 lint:
 	$(CARGO) fmt --all -- --check
-	$(CARGO) clippy --all-targets --features obvhs -- -D warnings
+	@$(NO_OIDN)
+	$(CARGO) clippy --all-targets --features obvhs$(DENOISE) -- -D warnings
 	$(CARGO) clippy --all-targets --no-default-features --features obvhs -- -D warnings
 
 scenes:

@@ -2,12 +2,74 @@
 //!
 //! Search order: `EMBREE_DIR` (with `include/` and `lib/`), then the system's `embree4/rtcore.h`,
 //! then `embree3/rtcore.h`. Emits `cfg(embree4)` or `cfg(embree3)` for the API generation found.
+//!
+//! With feature `denoise`, finds Intel Open Image Denoise (the `oidn` crate links it) and records
+//! an rpath to it, so that binaries and tests run without LD_LIBRARY_PATH.
 
 fn main() {
     println!("cargo::rustc-check-cfg=cfg(embree3)");
     println!("cargo::rustc-check-cfg=cfg(embree4)");
     #[cfg(feature = "embree")]
     embree::bind();
+    #[cfg(feature = "denoise")]
+    denoise::locate();
+}
+
+#[cfg(feature = "denoise")]
+mod denoise {
+    use std::env;
+    use std::path::{Path, PathBuf};
+
+    const SYSTEM_LIBS: &[&str] = &["/usr/lib/x86_64-linux-gnu", "/usr/lib64", "/usr/lib", "/usr/local/lib"];
+
+    /// The library's real file in `dir` (links resolved), when there is one.
+    fn library(dir: &Path) -> Option<PathBuf> {
+        dir.join("libOpenImageDenoise.so").canonicalize().ok()
+    }
+
+    /// "2.5.1" from ".../libOpenImageDenoise.so.2.5.1".
+    fn version(lib: &Path) -> Option<String> {
+        let name = lib.file_name()?.to_str()?;
+        Some(name.strip_prefix("libOpenImageDenoise.so.")?.to_string()).filter(|v| v.contains('.'))
+    }
+
+    pub fn locate() {
+        // .cargo/config.toml sets OIDN_DIR to target/oidn (absolute) when the user set none; the
+        // `oidn` crate's build script links with OIDN_DIR/lib, this one adds the rpath.
+        println!("cargo::rerun-if-env-changed=OIDN_DIR");
+        let dir = env::var_os("OIDN_DIR").filter(|d| !d.is_empty()).map(PathBuf::from);
+        if let Some(dir) = &dir {
+            if dir.is_relative() {
+                eprintln!("embrace: OIDN_DIR={} must be an absolute path", dir.display());
+                std::process::exit(1);
+            }
+            let lib_dir = dir.join("lib");
+            println!("cargo::rerun-if-changed={}", lib_dir.display());
+            if let (Some(lib), Ok(lib_dir)) = (library(&lib_dir), lib_dir.canonicalize()) {
+                println!("cargo::rustc-link-arg=-Wl,-rpath,{}", lib_dir.display());
+                if let Some(v) = version(&lib) {
+                    println!("cargo::rustc-env=EMBRACE_OIDN_VERSION={v}");
+                }
+                return;
+            }
+        }
+        // A distribution's package with its development link, in the linker's default path.
+        if let Some(lib) = SYSTEM_LIBS.iter().find_map(|d| library(Path::new(d))) {
+            if let Some(v) = version(&lib) {
+                println!("cargo::rustc-env=EMBRACE_OIDN_VERSION={v}");
+            }
+            return;
+        }
+        eprintln!(
+            "embrace: the cargo feature `denoise` needs Intel Open Image Denoise 2, which was not found\n\
+             (looked for lib/libOpenImageDenoise.so in OIDN_DIR={}, then in {}).\n\
+             Run scripts/setup.sh (it fetches the library into target/oidn), or set OIDN_DIR to an unpacked\n\
+             OIDN 2 release (github.com/OpenImageDenoise/oidn/releases), or build without `--features denoise`.",
+            dir.as_deref().map_or("(unset)".into(), |d| d.display().to_string()),
+            SYSTEM_LIBS.join(", ")
+        );
+        std::process::exit(1);
+    }
 }
 
 #[cfg(feature = "embree")]

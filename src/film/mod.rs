@@ -4,6 +4,7 @@
 //! write never leaves a partial output file behind. The exact per-pixel sums an image is made of
 //! are in [`sums`].
 
+pub mod denoise;
 pub mod sums;
 
 pub use sums::{PixelSum, Sums, SQ_BITS, SUM_BITS};
