@@ -28,6 +28,11 @@ unavailable() {
 }
 
 if [ -n "${OIDN_DIR:-}" ]; then
+  # The oidn crate's build script runs in its own folder, so a relative path would not be this one.
+  if [[ $OIDN_DIR != /* ]]; then
+    [ "${1:-}" = --found ] && exit 1
+    unavailable "OIDN_DIR=$OIDN_DIR is not an absolute path"
+  fi
   if has_lib "$OIDN_DIR/lib"; then
     [ "${1:-}" = --found ] || echo "setup: Open Image Denoise from OIDN_DIR=$OIDN_DIR"
     exit 0
