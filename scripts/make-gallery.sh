@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The README gallery: four sample models of ../shared/assets under its HDR maps, rendered to
+# The gallery (docs/guide/gallery.md): four sample models of ../shared/assets under its HDR maps, rendered to
 # 400×300 PNGs in docs/gallery/. Skips (exit 0, with a message) when the assets are absent.
 # Usage: scripts/make-gallery.sh [SPP]   (ASSETS=… and BIN=… override the folders)
 set -euo pipefail

@@ -154,8 +154,8 @@ const SAMPLERS: [SamplerKind; 4] =
 /// sampler are chosen, under `env` and `mis`).
 const LIGHT_CANDIDATES: [u32; 2] = [2, 4];
 /// A light-sample candidate's pilot cost in pilots of one sample: an extra light sample and
-/// shadow ray at each first hit cost 0.3 of a path of a lone diffuse sphere (`sphere_env` of
-/// ../shared/peers/mitsuba at 256², render seconds 3.6, 4.7 and 7.2 for 1, 2 and 4), which the
+/// shadow ray at each first hit cost 0.3 of a path of a lone diffuse sphere (the Mitsuba 3
+/// peer comparison's `sphere_env` at 256², render seconds 3.6, 4.7 and 7.2 for 1, 2 and 4), which the
 /// pilot sizes assume.
 fn light_stage_weight(k: u32) -> f64 {
     1.0 + 0.3 * f64::from(k - 1)

@@ -104,10 +104,20 @@ pub fn run(args: &CompareArgs) -> Result<()> {
 
     let render = RenderOptions { trace: args.trace.clone(), ..Default::default() };
     let job = RenderJob::load(&args.scene, &args.image, &args.environment, &render, Budget::Spp(1))?;
-    let (reference, reference_label) = match &args.reference {
-        Some(path) => {
-            (read_reference(path, args.image.width, args.image.height)?, format!("reference {}", path.display()))
-        }
+    let given = match &args.reference {
+        Some(path) => Some((
+            read_reference(path, args.image.width, args.image.height)?,
+            format!("reference {}", path.display()),
+        )),
+        None => None,
+    };
+    // Whatever --quiet says, as render does (once nothing can refuse the comparison's inputs):
+    // what the scene lost, or what was done to its map.
+    for line in job.notes() {
+        eprintln!("embrace: {line}");
+    }
+    let (reference, reference_label) = match given {
+        Some(r) => r,
         None => {
             let spp = args.reference_spp.unwrap_or(DEFAULT_REFERENCE_SPP);
             (cached_reference(&job, args, spp)?, format!("reference {REFERENCE}, {spp} spp"))
