@@ -105,10 +105,9 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     let render = RenderOptions { trace: args.trace.clone(), ..Default::default() };
     let job = RenderJob::load(&args.scene, &args.image, &args.environment, &render, Budget::Spp(1))?;
     let given = match &args.reference {
-        Some(path) => Some((
-            read_reference(path, args.image.width, args.image.height)?,
-            format!("reference {}", path.display()),
-        )),
+        Some(path) => {
+            Some((read_reference(path, args.image.width, args.image.height)?, format!("reference {}", path.display())))
+        }
         None => None,
     };
     // Whatever --quiet says, as render does (once nothing can refuse the comparison's inputs):
