@@ -241,6 +241,7 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
         outputs: [output.as_deref(), args.partial.as_deref()],
         checkpoint: checkpoint_file.as_deref(),
         spp_map: args.spp_map.as_deref(),
+        images: [args.png.as_deref(), args.variance.as_deref()],
         seconds_build,
     };
     let stats = run.stats(t0.elapsed().as_secs_f64());
@@ -315,6 +316,8 @@ struct Run<'a> {
     outputs: [Option<&'a Path>; 2],
     checkpoint: Option<&'a Path>,
     spp_map: Option<&'a Path>,
+    /// The PNG and the variance map, where written (for the summary line).
+    images: [Option<&'a Path>; 2],
     /// The settings rendered with (after an automatic choice).
     settings: &'a crate::integrator::Settings,
     /// The pilots' choice, under `auto`.
@@ -436,7 +439,8 @@ impl Run<'_> {
             let _ = write!(notes, " (resumed from {} at {} spp)", res.file.display(), res.samples.count());
         }
         let stopped = o.signal.map(|sig| format!("stopped by {}: ", stop::name(sig))).unwrap_or_default();
-        let mut to: Vec<String> = self.outputs.iter().flatten().map(|p| p.display().to_string()).collect();
+        let written = self.outputs.iter().chain(&self.images).chain(std::iter::once(&self.spp_map));
+        let mut to: Vec<String> = written.flatten().map(|p| p.display().to_string()).collect();
         if let Some(c) = self.checkpoint {
             to.push(format!("checkpoint {}", c.display()));
         }
