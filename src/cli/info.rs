@@ -6,12 +6,18 @@ use std::path::Path;
 use serde_json::json;
 
 use crate::error::{Error, Result};
+use crate::film::metadata::read_header;
+use crate::film::Format;
 use crate::scene::Scene;
 
 use super::emit;
 
-/// `embrace info`: what the scene holds and what it costs in memory.
+/// `embrace info`: what the scene holds and what it costs in memory, or for an OpenEXR file
+/// (by its extension) what its header says embrace made it from.
 pub fn info(path: &Path, as_json: bool) -> Result<()> {
+    if Format::of(path) == Some(Format::Exr) {
+        return image_info(path, as_json);
+    }
     let scene = Scene::load(path)?;
     let (lo, hi) = scene.bounds;
     let camera = scene.cameras.first().map(|(name, c)| {
@@ -152,4 +158,36 @@ fn material_textures(m: &crate::bsdf::Material) -> Vec<(&'static str, crate::bsd
     .into_iter()
     .filter_map(|(kind, t, used)| t.map(|t| (kind, t, used)))
     .collect()
+}
+
+/// `embrace info IMAGE.exr`: size, channels and the `embrace.*` header attributes, from the
+/// header alone (text: one `name  value` line each, sorted).
+fn image_info(path: &Path, as_json: bool) -> Result<()> {
+    let h = read_header(path)?;
+    let attributes = h.metadata.sorted();
+    let mut out = String::new();
+    if as_json {
+        let map: serde_json::Map<String, serde_json::Value> =
+            attributes.iter().map(|(n, v)| (n.clone(), v.json())).collect();
+        let v = json!({
+            "file": path.display().to_string(),
+            "width": h.width,
+            "height": h.height,
+            "channels": h.channels,
+            "attributes": map,
+        });
+        let _ = writeln!(out, "{}", serde_json::to_string_pretty(&v).map_err(Error::internal)?);
+        return emit(&out);
+    }
+    let width = attributes.iter().map(|(n, _)| n.len()).max().unwrap_or(0).max("channels".len());
+    let _ = writeln!(out, "{:<width$}  {}", "file", path.display());
+    let _ = writeln!(out, "{:<width$}  {}×{}", "size", h.width, h.height);
+    let _ = writeln!(out, "{:<width$}  {}", "channels", h.channels.join(", "));
+    if attributes.is_empty() {
+        let _ = writeln!(out, "no embrace.* attributes: embrace render or merge did not write this file");
+    }
+    for (name, value) in &attributes {
+        let _ = writeln!(out, "{name:<width$}  {value}");
+    }
+    emit(&out)
 }

@@ -11,7 +11,7 @@ use crate::film::{self, DisplayOptions, Written};
 use crate::partial::{self};
 
 use super::progress::bytes_bar;
-use super::render::{path_json, ranges_json, warn_saturated};
+use super::render::{image_metadata, path_json, ranges_json, warn_saturated};
 
 /// Arguments of `embrace merge` (SPEC section 6).
 #[derive(Args, Debug, Clone)]
@@ -75,9 +75,12 @@ pub fn merge(args: &MergeArgs) -> Result<serde_json::Value> {
         );
     }
     let film = sums.film();
+    let id = &h.identity;
+    let embree = linked_embree(id.settings.get("backend").and_then(serde_json::Value::as_str));
+    let metadata = image_metadata(id, embree, sums, h.seconds_render);
     let mut written = Written::default();
     if let Some(o) = &args.output {
-        written.add(o, film.write_image(o, &args.display))?;
+        written.add(o, film.write_image_with(o, &args.display, &metadata))?;
     }
     if let Some(p) = &args.png {
         written.add(p, film.write_png(p, &args.display))?;
@@ -88,7 +91,6 @@ pub fn merge(args: &MergeArgs) -> Result<serde_json::Value> {
     if let Some(p) = &args.partial {
         written.add(p, merged.partial.write(p))?;
     }
-    let id = &h.identity;
     let stats = json!({
         "command": "merge",
         "width": h.width,
@@ -137,4 +139,16 @@ pub fn merge(args: &MergeArgs) -> Result<serde_json::Value> {
         );
     }
     Ok(stats)
+}
+
+/// The Embree version this binary links when the parts were traced by Embree ("none" in the
+/// header otherwise): a partial file does not record its renderer's, and a merge takes parts of
+/// one embrace version, which links one Embree.
+fn linked_embree(backend: Option<&str>) -> Option<String> {
+    #[cfg(feature = "embree")]
+    if backend == Some("embree") {
+        return crate::accel::embree::version();
+    }
+    let _ = backend;
+    None
 }

@@ -31,7 +31,8 @@ enum Command {
     Render(Box<RenderArgs>),
     /// Add up partial renders of one scene and settings into one image (and partial file).
     Merge(Box<MergeArgs>),
-    /// Describe a scene: triangles, meshes, materials, bounds, camera, memory.
+    /// Describe a scene (triangles, meshes, materials, bounds, camera, memory) or what an
+    /// OpenEXR image embrace wrote was made from (its header attributes).
     Info(InfoArgs),
     /// Raw ray rates of each compiled backend, BVH build time and memory per triangle.
     Bench(Box<BenchArgs>),
@@ -72,7 +73,7 @@ struct BenchArgs {
 
 #[derive(Args, Debug)]
 struct InfoArgs {
-    /// The scene (.gltf or .glb).
+    /// The scene (.gltf or .glb), or an image (.exr).
     scene: PathBuf,
     /// Print JSON instead of text.
     #[arg(long)]

@@ -11,7 +11,7 @@ use serde_json::json;
 use crate::checkpoint::{self, Outcome, Plan, Target};
 use crate::choice::Pick;
 use crate::error::{Error, Result};
-use crate::film::{self, DisplayOptions, Written};
+use crate::film::{self, DisplayOptions, Metadata, Written};
 use crate::integrator::{AdaptiveSummary, Budget, Rendered, Strategy};
 use crate::job::{EnvironmentOptions, ImageOptions, RenderJob, RenderOptions};
 use crate::partial::{Identity, Ranges};
@@ -197,6 +197,12 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
     let (settings, auto, target) = choose_method(&job, accel.as_ref(), target, args.quiet)?;
     let needs_identity = args.partial.is_some() || checkpoint_file.is_some() || args.resume.is_some();
     let identity = if needs_identity { Some(Identity::of_settings(&job, &settings)?) } else { None };
+    // An EXR's header names the scene's and the map's hashes (SPEC section 8): the same identity.
+    let exr = output.as_deref().is_some_and(|o| film::Format::of(o) == Some(film::Format::Exr));
+    let image_identity = match (&identity, exr) {
+        (None, true) => Some(Identity::of_settings(&job, &settings)?),
+        _ => None,
+    };
     let integrator = job.integrator(accel.as_ref(), settings.clone())?;
     let stop = StopRequest::install()?;
     let bar = progress_bar(args.quiet, target);
@@ -217,7 +223,10 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
 
     let mut written = Written::default();
     if let Some(o) = &output {
-        written.add(o, rendered.film.write_image(o, &args.display))?;
+        let metadata = identity.as_ref().or(image_identity.as_ref()).map_or_else(Default::default, |id| {
+            image_metadata(id, accel.version(), &outcome.done.sums, outcome.seconds_total)
+        });
+        written.add(o, rendered.film.write_image_with(o, &args.display, &metadata))?;
     }
     if let Some(p) = &args.png {
         written.add(p, rendered.film.write_png(p, &args.display))?;
@@ -320,6 +329,43 @@ struct Run<'a> {
     /// The pilots' choice, under `auto`.
     auto: Option<&'a crate::auto::Choice>,
     seconds_build: f64,
+}
+
+/// The `embrace.*` header attributes of an image of `sums` rendered as `id` says (SPEC section 8):
+/// spp is the most samples of a pixel (with the mean under --noise-threshold), seconds those
+/// spent rendering the samples (every session's, every part's).
+pub(super) fn image_metadata(id: &Identity, embree: Option<String>, sums: &film::Sums, seconds: f64) -> Metadata {
+    let setting = |k: &str| match id.settings.get(k) {
+        Some(serde_json::Value::String(s)) => s.clone(),
+        Some(v) => v.to_string(),
+        None => String::new(),
+    };
+    let (environment, environment_hash) = match &id.environment {
+        Some(e) => (e.file.clone(), e.blake3.clone()),
+        None => {
+            let s = id.settings.get("uniform_env_radiance").and_then(serde_json::Value::as_f64).unwrap_or(1.0);
+            (format!("none (uniform sky of radiance {})", s as f32), String::new())
+        }
+    };
+    let metadata = Metadata::default()
+        .text("version", &id.embrace)
+        .text("command", command_line())
+        .text("scene", &id.scene.file)
+        .text("scene_blake3", &id.scene.blake3)
+        .text("environment", environment)
+        .text("environment_blake3", environment_hash)
+        .text("backend", setting("backend"))
+        .text("embree_version", embree.unwrap_or_else(|| "none".into()))
+        .text("sampler", setting("sampler"))
+        .text("strategy", setting("strategy"))
+        .text("seed", setting("seed"))
+        .float("spp", f64::from(sums.max_count()))
+        .float("seconds", seconds);
+    if !id.settings.contains_key("noise_threshold") {
+        return metadata;
+    }
+    let n = sums.pixels.len().max(1) as f64;
+    metadata.float("mean_spp", sums.pixels.iter().map(|p| f64::from(p.count)).sum::<f64>() / n)
 }
 
 pub(super) fn ranges_json(r: &Ranges) -> serde_json::Value {

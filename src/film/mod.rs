@@ -7,10 +7,12 @@
 
 pub mod denoise;
 pub mod display;
+pub mod metadata;
 pub mod output;
 pub mod sums;
 
 pub use display::{srgb8, DisplayOptions, Tonemap};
+pub use metadata::Metadata;
 pub use output::{read_exr, write_exr, Format};
 pub use sums::{PixelSum, Sums, SQ_BITS, SUM_BITS};
 
@@ -43,6 +45,11 @@ impl Film {
     /// Writes the pixel means in the format the name picks (PNG through `display`).
     pub fn write_image(&self, path: &Path, display: &DisplayOptions) -> Result<()> {
         output::write_image(path, self.width, self.height, &self.pixels, display)
+    }
+
+    /// [`Film::write_image`] with `metadata` in the header when the name picks OpenEXR.
+    pub fn write_image_with(&self, path: &Path, display: &DisplayOptions, metadata: &Metadata) -> Result<()> {
+        output::write_image_with(path, self.width, self.height, &self.pixels, display, metadata)
     }
 
     /// Writes an OpenEXR file of the pixel means (RGB, 32-bit float).

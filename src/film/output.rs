@@ -8,6 +8,7 @@ use std::path::Path;
 
 use super::atomically;
 use super::display::DisplayOptions;
+use super::metadata::Metadata;
 use crate::error::{Error, Result};
 use crate::Rgb;
 
@@ -120,6 +121,27 @@ fn write_grey_png(path: &Path, width: u32, height: u32, values: &[Rgb]) -> Resul
 /// Writes an RGB f32 OpenEXR image, its blocks in increasing order so that the same pixels
 /// always give the same bytes (exr's default order is the order its threads finish the blocks in).
 pub fn write_exr(path: &Path, width: u32, height: u32, pixels: &[Rgb]) -> Result<()> {
+    write_exr_with(path, width, height, pixels, &Metadata::default())
+}
+
+/// [`write_image`] with `metadata` in the header when the name picks OpenEXR (the other formats
+/// hold none).
+pub fn write_image_with(
+    path: &Path,
+    width: u32,
+    height: u32,
+    pixels: &[Rgb],
+    display: &DisplayOptions,
+    metadata: &Metadata,
+) -> Result<()> {
+    match Format::named("-o", path)? {
+        Format::Exr => write_exr_with(path, width, height, pixels, metadata),
+        _ => write_image(path, width, height, pixels, display),
+    }
+}
+
+/// [`write_exr`] with `metadata` as header attributes of the image.
+pub fn write_exr_with(path: &Path, width: u32, height: u32, pixels: &[Rgb], metadata: &Metadata) -> Result<()> {
     use exr::prelude::{Encoding, Image, LineOrder, SpecificChannels, Vec2, WritableImage};
     let w = width as usize;
     let encoding = Encoding { line_order: LineOrder::Increasing, ..Encoding::FAST_LOSSLESS };
@@ -127,7 +149,8 @@ pub fn write_exr(path: &Path, width: u32, height: u32, pixels: &[Rgb]) -> Result
         let p: Rgb = pixels[y * w + x];
         (p.x, p.y, p.z)
     });
-    let image = Image::from_encoded_channels((w, height as usize), encoding, channels);
+    let mut image = Image::from_encoded_channels((w, height as usize), encoding, channels);
+    image.attributes.other.extend(metadata.to_exr());
     atomically(path, |tmp| image.write().to_file(tmp).map_err(|e| e.to_string()))
 }
 
