@@ -229,8 +229,7 @@ fn cli_writes_the_spp_map_and_stats_and_resumes_to_the_same_image() {
     let resumed = small(&scene, &["--spp", "256", "--noise-threshold", "0.05", "--resume", "p.part", "-o", "b.exr"]);
     let o = run(&resumed, d);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let px = |f: &str| embrace::film::read_exr(&d.join(f)).expect("exr").2;
-    assert_eq!(px("a.exr"), px("b.exr"), "resumed adaptive render differs");
+    common::assert_same_image(&d.join("a.exr"), &d.join("b.exr"), "resumed adaptive render");
     // Another threshold is another render: refused.
     let other = small(&scene, &["--spp", "256", "--noise-threshold", "0.1", "--resume", "p.part", "-o", "c.exr"]);
     assert_eq!(run(&other, d).status.code(), Some(2));

@@ -251,7 +251,7 @@ fn the_choice_and_the_image_are_the_same_for_any_threads_and_load() {
         for p in pilots.as_array_mut().expect("pilots") {
             p.as_object_mut().expect("pilot").remove("seconds_per_image");
         }
-        (stats["strategy"].clone(), stats["sampler"].clone(), pilots, std::fs::read(d.join(format!("{out}.exr"))))
+        (stats["strategy"].clone(), stats["sampler"].clone(), pilots, common::exr_image(&d.join(format!("{out}.exr"))))
     };
     let spp = ["--spp", "128"];
     let one = run("1", &spp, "one", false);
@@ -260,7 +260,7 @@ fn the_choice_and_the_image_are_the_same_for_any_threads_and_load() {
     assert!(one.2.as_array().is_some_and(|p| p.len() >= 3), "{:?}", one.2);
     for other in [&two, &three] {
         assert_eq!((&one.0, &one.1, &one.2), (&other.0, &other.1, &other.2), "the choice differs");
-        assert!(one.3.as_ref().expect("exr") == other.3.as_ref().expect("exr"), "the image differs");
+        assert!(one.3 == other.3, "the image differs");
     }
     let time = ["--time", "0.3"];
     let (a, b) = (run("1", &time, "t1", true), run("2", &time, "t2", false));

@@ -26,7 +26,7 @@ fn assert_input_error(out: &Output, cwd: &Path, keep: &[&str], what: &str) {
 }
 
 #[test]
-fn threads_one_and_two_give_identical_exr_files() {
+fn threads_one_and_two_give_identical_images() {
     let dir = tempfile::tempdir().expect("tempdir");
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/studio.glb");
     let scene = scene.to_str().expect("utf-8 path");
@@ -53,9 +53,9 @@ fn threads_one_and_two_give_identical_exr_files() {
             dir.path(),
         );
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        files.push(std::fs::read(dir.path().join(out_name)).expect("read exr"));
+        files.push(dir.path().join(out_name));
     }
-    assert!(files[0] == files[1], "EXR files differ between --threads 1 and --threads 2");
+    common::assert_same_image(&files[0], &files[1], "--threads 1 and --threads 2");
 }
 
 #[test]

@@ -27,7 +27,7 @@ fn stats_spp(path: &Path) -> u32 {
 }
 
 /// Renders with `--time budget`, then with `--spp` of the count it reached; returns that count
-/// and whether the two EXR files are byte-identical.
+/// and whether the two EXR files hold the same image (pixels and attributes, SPEC section 8).
 fn time_then_spp(sampler: &str, budget: &str, dir: &Path) -> (u32, bool) {
     let scene = studio();
     let common = ["--width", "24", "--height", "16", "--sampler", sampler, "--threads", "2", "--quiet"];
@@ -42,7 +42,7 @@ fn time_then_spp(sampler: &str, budget: &str, dir: &Path) -> (u32, bool) {
     let mut b = vec!["render", &scene, "-o", &s_exr, "--spp", &n_text];
     b.extend(common);
     ok(&run(&b, dir), "render --spp");
-    let same = std::fs::read(dir.join(&t_exr)).expect("exr") == std::fs::read(dir.join(&s_exr)).expect("exr");
+    let same = common::same_image(&dir.join(&t_exr), &dir.join(&s_exr));
     (n, same)
 }
 

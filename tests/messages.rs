@@ -107,7 +107,7 @@ fn samples_from_zero_of_a_stratified_render_are_the_whole_render() {
     assert!(a.status.success(), "{}", stderr(&a));
     let b = run(&[&base[..], &["--spp", "16", "-o", "b.exr"]].concat(), dir.path());
     assert!(b.status.success(), "{}", stderr(&b));
-    assert_eq!(std::fs::read(dir.path().join("a.exr")).ok(), std::fs::read(dir.path().join("b.exr")).ok());
+    common::assert_same_image(&dir.path().join("a.exr"), &dir.path().join("b.exr"), "--samples 0..16 and --spp 16");
     // Any other range still needs the total.
     let c = run(&[&base[..], &["--samples", "4..16", "-o", "c.exr"]].concat(), dir.path());
     assert_eq!(c.status.code(), Some(2), "{}", stderr(&c));

@@ -151,10 +151,10 @@ fn a_png_output_is_the_display_transform_of_the_exr() {
         for (got, p) in decoded.pixels().zip(&px) {
             assert_eq!(got.0, display.encode(*p), "--exposure {ev} --tonemap {curve} at {p:?}");
         }
-        exrs.push(read(d, &e));
+        exrs.push(common::exr_image(&d.join(&e)));
         pngs.push(read(d, &p));
     }
-    assert!(exrs.windows(2).all(|w| w[0] == w[1]), "--exposure/--tonemap changed the EXR");
+    assert!(exrs.windows(2).all(|w| w[0] == w[1]), "--exposure/--tonemap changed the EXR's pixels or attributes");
     for i in 0..pngs.len() {
         for j in 0..i {
             assert_ne!(pngs[i], pngs[j], "PNGs {i} and {j} should differ");

@@ -1,6 +1,7 @@
 //! Partial renders, merge, checkpoints and resume (issue 16, SPEC section 7): parts merge to the
-//! bytes of a one-process render for any split, refusals are exit 2 with one line and no output,
-//! a resumed render (also under --time) gives the bytes of an uninterrupted one, and SIGINT or
+//! image of a one-process render for any split (every channel's bits and the header attributes
+//! but command and seconds), refusals are exit 2 with one line and no output, a resumed render
+//! (also under --time) gives the image of an uninterrupted one, and SIGINT or
 //! SIGTERM stop a render cleanly with its checkpoint and image written.
 
 mod common;
@@ -39,7 +40,7 @@ fn small<'a>(scene: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
 }
 
 /// Renders `ranges` as parts (threads alternating 1 and 2), merges them, and checks the merged
-/// EXR and variance EXR against the one-process render's bytes; returns the merge's stats.
+/// EXR and variance EXR against the one-process render's images; returns the merge's stats.
 fn merge_matches(dir: &Path, sampler: &[&str], n: u32, ranges: &[(u32, u32)], tag: &str) -> serde_json::Value {
     let scene = studio();
     let n_text = n.to_string();
@@ -65,8 +66,13 @@ fn merge_matches(dir: &Path, sampler: &[&str], n: u32, ranges: &[(u32, u32)], ta
     m.extend(parts.iter().rev().map(String::as_str));
     m.extend(["-o", &merged, "--variance", &merged_var, "--stats", &json, "--quiet"]);
     ok(&run(&m, dir), "merge");
-    assert!(read(dir, &full) == read(dir, &merged), "{tag}: merged EXR differs from --spp {n} ({ranges:?})");
-    assert!(read(dir, &full_var) == read(dir, &merged_var), "{tag}: merged variance differs ({ranges:?})");
+    common::assert_same_image(
+        &dir.join(&full),
+        &dir.join(&merged),
+        &format!("{tag}: merged EXR against --spp {n} ({ranges:?})"),
+    );
+    let what = format!("{tag}: merged variance ({ranges:?})");
+    common::assert_same_image(&dir.join(&full_var), &dir.join(&merged_var), &what);
     stats(dir, &json)
 }
 
@@ -274,8 +280,8 @@ fn resumed_renders_give_the_bytes_of_uninterrupted_ones() {
     ok(&o, "resume");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("resumed from c.part at 17 spp"), "{err}");
-    assert!(read(d, "full.exr") == read(d, "r.exr"), "resumed image differs from the uninterrupted one");
-    assert!(read(d, "full-var.exr") == read(d, "r-var.exr"), "resumed variance differs");
+    common::assert_same_image(&d.join("full.exr"), &d.join("r.exr"), "resumed image against the uninterrupted one");
+    common::assert_same_image(&d.join("full-var.exr"), &d.join("r-var.exr"), "resumed variance");
     let s = stats(d, "r.json");
     assert_eq!(s["spp"], 40);
     assert_eq!(s["resumed_from"]["samples"], serde_json::json!([[0, 17]]));
@@ -283,7 +289,7 @@ fn resumed_renders_give_the_bytes_of_uninterrupted_ones() {
     assert_eq!(Partial::read(&d.join("c.part")).expect("c").header.samples.0, vec![(0, 40)]);
     // Resuming a finished render renders nothing and gives the same image.
     ok(&run(&small(&scene, &["--spp", "40", "--resume", "c.part", "-o", "again.exr"]), d), "again");
-    assert!(read(d, "full.exr") == read(d, "again.exr"));
+    common::assert_same_image(&d.join("full.exr"), &d.join("again.exr"), "full.exr against again.exr");
     // A checkpoint after every block equals the partial of the same samples.
     ok(
         &run(&small(&scene, &["--spp", "40", "--checkpoint", "k.part", "--checkpoint-every", "0", "-o", "k.exr"]), d),
@@ -293,7 +299,7 @@ fn resumed_renders_give_the_bytes_of_uninterrupted_ones() {
     let (k, p) = (Partial::read(&d.join("k.part")).expect("k"), Partial::read(&d.join("p.part")).expect("p"));
     assert_eq!(k.sums, p.sums);
     assert_eq!(k.header.written_by, "checkpoint");
-    assert!(read(d, "full.exr") == read(d, "k.exr"));
+    common::assert_same_image(&d.join("full.exr"), &d.join("k.exr"), "full.exr against k.exr");
     // A partial range resumed within its range.
     ok(&run(&small(&scene, &["--samples", "10..20", "--partial", "q.part"]), d), "10..20");
     ok(&run(&small(&scene, &["--samples", "10..30", "--resume", "q.part", "--partial", "q30.part"]), d), "10..30");
@@ -329,11 +335,11 @@ fn resumed_time_renders_count_the_time_already_spent() {
     assert!(this < 0.5 - spent + 0.25, "the resumed run spent {this} s of a 0.5 s budget with {spent} s spent before");
     let n2_text = n2.to_string();
     ok(&run(&small(&scene, &["--spp", &n2_text, "-o", "t2-spp.exr"]), d), "spp n2");
-    assert!(read(d, "t2.exr") == read(d, "t2-spp.exr"), "resumed --time image differs from --spp {n2}");
+    common::assert_same_image(&d.join("t2.exr"), &d.join("t2-spp.exr"), &format!("resumed --time image against --spp {n2}"));
     // With the budget already spent, nothing is added.
     ok(&run(&small(&scene, &["--time", "0.01", "--resume", "t.part", "--stats", "t3.json", "-o", "t3.exr"]), d), "t3");
     assert_eq!(spp(d, "t3.json"), n2);
-    assert!(read(d, "t2.exr") == read(d, "t3.exr"));
+    common::assert_same_image(&d.join("t2.exr"), &d.join("t3.exr"), "t2.exr against t3.exr");
 }
 
 /// Spawns a long render with a checkpoint every 0.2 s, sends `signal` once the first checkpoint
@@ -405,7 +411,7 @@ fn stop_by(signal: &str, code: i32) {
     let k_text = k.to_string();
     let a = ["render", &scene, "--width", "32", "--height", "24", "--spp", &k_text, "-o", "k.exr", "--quiet"];
     ok(&run(&a, d), "render --spp k");
-    assert!(read(d, "s.exr") == read(d, "k.exr"), "the stopped render's image is not that of its {k} samples");
+    common::assert_same_image(&d.join("s.exr"), &d.join("k.exr"), &format!("the stopped render's image against that of its {k} samples"));
     let left: Vec<PathBuf> = std::fs::read_dir(d)
         .expect("ls")
         .map(|e| e.expect("e").path())

@@ -98,3 +98,62 @@ pub fn set_alpha(json: &mut serde_json::Value, material: usize, mode: &str, cuto
     }
     m["pbrMetallicRoughness"]["baseColorFactor"][3] = serde_json::json!(factor);
 }
+
+/// An OpenEXR file as the contract compares images (SPEC section 8): every channel's samples as
+/// bit patterns (so NaN equals NaN), by layer and channel name, and the `embrace.*` header
+/// attributes less `embrace.command` and `embrace.seconds`, which differ from run to run.
+#[derive(Debug, PartialEq)]
+pub struct ExrImage {
+    /// Size of the first layer.
+    pub size: (usize, usize),
+    /// "LAYER.CHANNEL" (or "CHANNEL") and its samples' bits, in the file's order.
+    pub channels: Vec<(String, Vec<u32>)>,
+    /// `embrace.*` name and value (as `embrace info` prints it), sorted, less command and seconds.
+    pub attributes: Vec<(String, String)>,
+}
+
+/// Reads every channel of every layer of `path` and its comparable header attributes.
+pub fn exr_image(path: &Path) -> ExrImage {
+    use exr::prelude::{read_all_flat_layers_from_file, FlatSamples};
+    let image = read_all_flat_layers_from_file(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let size = image.layer_data.first().map_or((0, 0), |l| (l.size.width(), l.size.height()));
+    let mut channels = Vec::new();
+    for layer in &image.layer_data {
+        let prefix = layer.attributes.layer_name.as_ref().map(|n| format!("{n}.")).unwrap_or_default();
+        for c in &layer.channel_data.list {
+            let bits: Vec<u32> = match &c.sample_data {
+                FlatSamples::F16(v) => v.iter().map(|x| u32::from(x.to_bits())).collect(),
+                FlatSamples::F32(v) => v.iter().map(|x| x.to_bits()).collect(),
+                FlatSamples::U32(v) => v.clone(),
+            };
+            channels.push((format!("{prefix}{}", c.name), bits));
+        }
+    }
+    let header = embrace::film::metadata::read_header(path).unwrap_or_else(|e| panic!("{e}"));
+    let attributes = header
+        .metadata
+        .sorted()
+        .into_iter()
+        .filter(|(n, _)| n != "embrace.command" && n != "embrace.seconds")
+        .map(|(n, v)| (n, v.to_string()))
+        .collect();
+    ExrImage { size, channels, attributes }
+}
+
+/// Whether two EXR files hold the same image: [`exr_image`] equal.
+pub fn same_image(a: &Path, b: &Path) -> bool {
+    exr_image(a) == exr_image(b)
+}
+
+/// Panics, saying where, unless `a` and `b` hold the same image ([`same_image`]); `what` names the
+/// comparison.
+pub fn assert_same_image(a: &Path, b: &Path, what: &str) {
+    let (x, y) = (exr_image(a), exr_image(b));
+    let names = |i: &ExrImage| i.channels.iter().map(|c| c.0.clone()).collect::<Vec<_>>();
+    assert_eq!((x.size, names(&x)), (y.size, names(&y)), "{what}: size or channels differ");
+    for ((name, p), (_, q)) in x.channels.iter().zip(&y.channels) {
+        let differ = p.iter().zip(q).filter(|(s, t)| s != t).count();
+        assert!(differ == 0, "{what}: channel {name} differs in {differ} of {} samples", p.len());
+    }
+    assert_eq!(x.attributes, y.attributes, "{what}: header attributes differ");
+}
