@@ -1,6 +1,12 @@
 #!/usr/bin/env bash
-# Renders one matrix of small images with two embrace binaries and checks that every output file
-# (EXR, variance EXR, PNG) is byte-identical: for refactors that must not change a bit.
+# Renders one matrix of small images with two embrace binaries and checks that every output
+# (EXR, variance EXR, PNG) is the same image: for refactors that must not change a bit.
+#
+# "The same image" is SPEC section 8's: every channel's pixels bit for bit, and the embrace.*
+# header attributes but embrace.command and embrace.seconds (which differ from run to run, so
+# the EXR bytes do too). The digests come from `cargo run --example image_digest` of this
+# checkout (built once, first); PNGs and other files are compared by their bytes. A binary from
+# before the header attributes writes none: against a newer one, every EXR differs in them.
 #
 # Usage: scripts/same-images.sh OLD_BINARY NEW_BINARY [WORK_DIR]
 #
@@ -18,6 +24,12 @@ work=${3:-$(mktemp -d)}
 mkdir -p "$work"
 cd "$(dirname "$0")/.."
 root=$PWD
+cargo build --quiet --features obvhs --example image_digest
+digest="$root/target/debug/examples/image_digest"
+# same A B: whether files A and B hold the same image.
+same() {
+  [ "$("$digest" "$1" | cut -d' ' -f1)" = "$("$digest" "$2" | cut -d' ' -f1)" ]
+}
 hdri=$root/../shared/assets/hdri
 
 # The procedural bench mesh (1M triangles), as `embrace bench` writes it.
@@ -56,11 +68,11 @@ check() {
   mkdir -p "$d/old" "$d/new"
   (cd "$d/old" && "$old" render "$@" -o out.exr --variance var.exr --png out.png --quiet)
   (cd "$d/new" && "$new" render "$@" -o out.exr --variance var.exr --png out.png --quiet)
-  local same=1
+  local alike=1
   for f in out.exr var.exr out.png; do
-    cmp -s "$d/old/$f" "$d/new/$f" || same=0
+    same "$d/old/$f" "$d/new/$f" || alike=0
   done
-  if [ $same = 1 ]; then
+  if [ $alike = 1 ]; then
     pass=$((pass + 1))
     rm -rf "$d"
   else
@@ -128,7 +140,7 @@ for sa in sobol random halton stratified nrooks; do
     (cd "$d" && "$old" render "$root/scenes/studio.glb" --width 32 --height 24 --sampler $sa --spp "$n" \
       -o old.exr --quiet)
   fi
-  if cmp -s "$d/time.exr" "$d/old.exr"; then
+  if same "$d/time.exr" "$d/old.exr"; then
     pass=$((pass + 1))
     rm -rf "$d"
   else

@@ -8,8 +8,8 @@
 # tests/cli.rs, tests/fuzz.rs and tests/partial.rs, whose renders run on Embree by default;
 # tests/alpha.rs, whose cut-outs are Embree's geometry filter functions; or the
 # cargo test arguments in EMBREE4_TESTS); `--stats` reports embree_version 4.x; and a bundled scene
-# renders byte-identical (EXR and PNG) to the render of the same arguments by this machine's own
-# build (Embree 3 on Debian bookworm).
+# renders the same EXR pixels and PNG bytes as the render of the same arguments by this machine's
+# own build (Embree 3 on Debian bookworm; the EXR headers name the two Embree versions).
 #
 # Cached between runs: the chroot in $EMBREE4_CACHE (default /var/cache/embrace-embree4), made once
 # with debootstrap, and its cargo target folder target/embree4 in this checkout, seeded from
@@ -37,7 +37,7 @@ TARGET="$ROOT/target/embree4"
 # ca-certificates: apt over https mirrors.
 PACKAGES=(libembree-dev libclang-dev pkg-config fonts-dejavu-core gcc libc6-dev procps ca-certificates)
 # A bundled scene with the map it names, over several threads and four 64×64 EXR tiles (written
-# in increasing order, so the file's bytes are the pixels'): any difference is Embree's.
+# in increasing order): any difference in the pixels is Embree's.
 SCENE_ARGS=(scenes/studio.glb --width 128 --height 128 --spp 8 --seed 7 --backend embree --quiet)
 
 now() { date +%s; }
@@ -214,8 +214,11 @@ version=$(grep -o '"embree_version": *"[^"]*"' "$out/embree4.json" || true)
 (cd "$ROOT" && ./target/debug/embrace render "${SCENE_ARGS[@]}" -o "$out/host.exr" --png "$out/host.png" \
   --stats "$out/host.json")
 host_version=$(grep -o '"embree_version": *"[^"]*"' "$out/host.json" || true)
-for ext in exr png; do
-  cmp "$out/host.$ext" "$out/embree4.$ext" \
-    || die "the Embree 4 $ext differs from this machine's ($host_version): embrace render ${SCENE_ARGS[*]}"
-done
-say "passed in $(($(now) - START)) s: links $lib; $results; ${version//\"/} renders byte-identical EXR and PNG to ${host_version//\"/} (embrace render ${SCENE_ARGS[*]})"
+# The EXRs' headers name their Embree versions: their pixels must agree (the image_digest example).
+(cd "$ROOT" && cargo build --quiet --example image_digest)
+pixels() { "$ROOT/target/debug/examples/image_digest" --pixels "$1" | cut -d' ' -f1; }
+[ "$(pixels "$out/host.exr")" = "$(pixels "$out/embree4.exr")" ] \
+  || die "the Embree 4 exr differs from this machine's ($host_version): embrace render ${SCENE_ARGS[*]}"
+cmp "$out/host.png" "$out/embree4.png" \
+  || die "the Embree 4 png differs from this machine's ($host_version): embrace render ${SCENE_ARGS[*]}"
+say "passed in $(($(now) - START)) s: links $lib; $results; ${version//\"/} renders the EXR pixels and PNG bytes of ${host_version//\"/} (embrace render ${SCENE_ARGS[*]})"

@@ -2,7 +2,8 @@
 # The Slurm job-array test: a real one-node Slurm cluster (Debian's slurm-wlm — its slurmctld,
 # slurmd and slurm-client, without the optional plugins — and munge, run as root with no systemd
 # and no cgroups) renders a 4-task array of partial files and a merge job that depends on it
-# (scripts/slurm/submit.sh); the merged EXR must be byte-identical to a one-process render.
+# (scripts/slurm/submit.sh); the merged EXR must be the image of a one-process render (every
+# channel's bits and the header attributes but command and seconds: the image_digest example).
 # Installs the packages when missing, starts munged (unless one runs), slurmctld and slurmd on a
 # private configuration and free ports, and always stops what it started. It skips (exit 0,
 # saying why) only when slurmctld cannot start.
@@ -26,6 +27,8 @@ if [ ! -x "$bin" ]; then
   bin=$root/target/debug/embrace
 fi
 bin=$(realpath "$bin")
+cargo build --quiet --no-default-features --features obvhs --example image_digest
+digest=$root/target/debug/examples/image_digest
 
 [ "$(id -u)" = 0 ] || skip "the test runs the daemons as root, and this is uid $(id -u)"
 if ! command -v slurmctld >/dev/null || ! command -v slurmd >/dev/null || ! command -v munged >/dev/null; then
@@ -150,6 +153,7 @@ merge_state=$(scontrol -o show job "$merge" | grep -o 'JobState=[A-Z_]*')
 [ "$states" = " 4 JobState=COMPLETED " ] || { say "FAIL: array tasks: $states"; exit 1; }
 [ "$merge_state" = JobState=COMPLETED ] || { say "FAIL: merge: $merge_state"; exit 1; }
 [ "$(ls merged.parts/part-*.part | wc -l)" = 4 ] || { say "FAIL: not 4 parts"; exit 1; }
-cmp reference.exr merged.exr || { say "FAIL: the merged EXR differs from the one-process render"; exit 1; }
+[ "$("$digest" reference.exr | cut -d' ' -f1)" = "$("$digest" merged.exr | cut -d' ' -f1)" ] \
+  || { say "FAIL: the merged EXR differs from the one-process render"; exit 1; }
 grep -q '"spp": 40' merged.json || { say "FAIL: merge stats: $(tr -d '\n' <merged.json)"; exit 1; }
-say "PASS: 4 array tasks merged to the bytes of the one-process render (total $(since "$t_start") s)"
+say "PASS: 4 array tasks merged to the image of the one-process render (total $(since "$t_start") s)"
