@@ -59,8 +59,28 @@ fn a_render_names_what_it_was_made_from_and_info_prints_it() {
     let d = dir.path();
     let scene = studio();
     let args = [
-        "render", &scene, "--width", "16", "--height", "12", "--spp", "6", "--seed", "5", "--sampler", "halton",
-        "--strategy", "env", "--backend", "obvhs", "-o", "a.exr", "--partial", "a.part", "--stats", "a.json",
+        "render",
+        &scene,
+        "--width",
+        "16",
+        "--height",
+        "12",
+        "--spp",
+        "6",
+        "--seed",
+        "5",
+        "--sampler",
+        "halton",
+        "--strategy",
+        "env",
+        "--backend",
+        "obvhs",
+        "-o",
+        "a.exr",
+        "--partial",
+        "a.part",
+        "--stats",
+        "a.json",
         "--quiet",
     ];
     ok(&run(&args, d), "render");
@@ -168,8 +188,9 @@ fn a_merge_carries_its_parts_identity_and_an_adaptive_render_its_mean() {
     let m = read_header(&d.join("ad.exr")).expect("adaptive").metadata;
     let (mean, spp) = (float(m.get("embrace.mean_spp")), float(m.get("embrace.spp")));
     assert!(mean > 0.0 && mean <= spp && spp <= 64.0, "mean {mean}, spp {spp}");
-    assert_eq!(m.get("embrace.mean_spp").is_some(), true);
     assert!(read_header(&d.join("full.exr")).expect("full").metadata.get("embrace.mean_spp").is_none());
+    // The comparison the other tests rely on tells other pixels apart.
+    assert!(!common::same_image(&d.join("full.exr"), &d.join("ad.exr")));
 }
 
 #[test]

@@ -335,7 +335,11 @@ fn resumed_time_renders_count_the_time_already_spent() {
     assert!(this < 0.5 - spent + 0.25, "the resumed run spent {this} s of a 0.5 s budget with {spent} s spent before");
     let n2_text = n2.to_string();
     ok(&run(&small(&scene, &["--spp", &n2_text, "-o", "t2-spp.exr"]), d), "spp n2");
-    common::assert_same_image(&d.join("t2.exr"), &d.join("t2-spp.exr"), &format!("resumed --time image against --spp {n2}"));
+    common::assert_same_image(
+        &d.join("t2.exr"),
+        &d.join("t2-spp.exr"),
+        &format!("resumed --time image against --spp {n2}"),
+    );
     // With the budget already spent, nothing is added.
     ok(&run(&small(&scene, &["--time", "0.01", "--resume", "t.part", "--stats", "t3.json", "-o", "t3.exr"]), d), "t3");
     assert_eq!(spp(d, "t3.json"), n2);
@@ -411,7 +415,11 @@ fn stop_by(signal: &str, code: i32) {
     let k_text = k.to_string();
     let a = ["render", &scene, "--width", "32", "--height", "24", "--spp", &k_text, "-o", "k.exr", "--quiet"];
     ok(&run(&a, d), "render --spp k");
-    common::assert_same_image(&d.join("s.exr"), &d.join("k.exr"), &format!("the stopped render's image against that of its {k} samples"));
+    common::assert_same_image(
+        &d.join("s.exr"),
+        &d.join("k.exr"),
+        &format!("the stopped render's image against that of its {k} samples"),
+    );
     let left: Vec<PathBuf> = std::fs::read_dir(d)
         .expect("ls")
         .map(|e| e.expect("e").path())

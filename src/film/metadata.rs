@@ -31,7 +31,9 @@ impl Value {
         match self {
             Value::Text(s) | Value::Other(s) => serde_json::json!(s),
             // Through the f32's shortest decimal, so that 0.1 reads 0.1 rather than 0.100000001….
-            Value::Float(f) if f.is_finite() => serde_json::json!(f.to_string().parse::<f64>().unwrap_or(f64::from(*f))),
+            Value::Float(f) if f.is_finite() => {
+                serde_json::json!(f.to_string().parse::<f64>().unwrap_or(f64::from(*f)))
+            }
             Value::Float(f) => serde_json::json!(f.to_string()),
         }
     }
@@ -172,10 +174,7 @@ mod tests {
         assert_eq!(h.channels, ["B", "G", "R"]);
         assert_eq!(h.metadata, Metadata(m.sorted()));
         assert_eq!(h.metadata.get("embrace.spp"), Some(&Value::Float(65.0)), "set twice: the last one");
-        assert_eq!(
-            h.metadata.get("embrace.command"),
-            Some(&Value::Text("embrace render 'späte Szene ☀.glb'".into()))
-        );
+        assert_eq!(h.metadata.get("embrace.command"), Some(&Value::Text("embrace render 'späte Szene ☀.glb'".into())));
     }
 
     #[test]
