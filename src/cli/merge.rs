@@ -142,8 +142,8 @@ pub fn merge(args: &MergeArgs) -> Result<serde_json::Value> {
 }
 
 /// The Embree version this binary links when the parts were traced by Embree ("none" in the
-/// header otherwise): a partial file does not record its renderer's, and a merge takes parts of
-/// one embrace version, which links one Embree.
+/// header otherwise): a partial file does not record its renderer's, so this is the best guess
+/// the merge can make (exact when the parts were rendered with this build).
 fn linked_embree(backend: Option<&str>) -> Option<String> {
     #[cfg(feature = "embree")]
     if backend == Some("embree") {
