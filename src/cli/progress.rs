@@ -29,9 +29,10 @@ pub(super) fn show_progress(bar: Option<&indicatif::ProgressBar>, target: Target
             // indicatif's own ETA follows the rate of recent steps, which the first block
             // (warm-up, one sample) misjudges: the mean rate since the start is steadier.
             let elapsed = b.elapsed().as_secs_f64();
-            let eta = match done {
-                0 => "ETA …".to_string(),
-                _ => format!("ETA {}", seconds(elapsed * (total.saturating_sub(done)) as f64 / done as f64)),
+            // The first tiles also pay for the threads' warm-up: no estimate from them alone.
+            let eta = match elapsed >= 0.3 && done * 50 >= total {
+                false => "ETA …".to_string(),
+                true => format!("ETA {}", seconds(elapsed * (total.saturating_sub(done)) as f64 / done as f64)),
             };
             b.set_message(format!("{spp}/{end} spp, {} elapsed, {eta}", seconds(elapsed)));
         }
