@@ -111,6 +111,7 @@ fn header(identity: &Identity, integrator: &Integrator, samples: Ranges, a: &Acc
         rays: a.rays.into(),
         seconds_render: a.seconds,
         written_by: by.into(),
+        aov_sums: !a.sums.aov.is_empty(),
     }
 }
 

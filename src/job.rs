@@ -243,6 +243,10 @@ pub struct RenderOptions {
     /// samples; --spp is the cap (or --time the budget).
     #[arg(long, value_name = "T", allow_hyphen_values = true)]
     pub noise_threshold: Option<f64>,
+    /// Camera rays that escape add 0 instead of the map's radiance, so that R, G, B are
+    /// premultiplied by the alpha channel A (later bounces still see the map as light).
+    #[arg(long)]
+    pub transparent: bool,
 }
 
 /// A scene ready to render: loaded, lit, with checked settings and a compiled backend.
@@ -331,6 +335,7 @@ impl RenderJob {
             seed: render.seed,
             threads: render.trace.threads.unwrap_or_else(all_cores),
             adaptive,
+            transparent: render.transparent,
             ..Settings::new(camera, image.width, image.height, strata(budget, sampler, adaptive.is_some()))
         };
         settings.validate()?;

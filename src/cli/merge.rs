@@ -6,7 +6,7 @@ use std::time::Instant;
 use clap::Args;
 use serde_json::json;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::film::{self, DisplayOptions, Written};
 use crate::partial::{self};
 
@@ -75,9 +75,10 @@ pub fn merge(args: &MergeArgs) -> Result<serde_json::Value> {
         );
     }
     let film = sums.film();
+    let aovs = h.identity.aovs().map_err(|e| Error::file(&args.parts[0], e))?;
     let mut written = Written::default();
     if let Some(o) = &args.output {
-        written.add(o, film.write_image(o, &args.display))?;
+        written.add(o, super::render::write_output(o, &film, sums, aovs, &args.display))?;
     }
     if let Some(p) = &args.png {
         written.add(p, film.write_png(p, &args.display))?;

@@ -11,6 +11,7 @@ use serde_json::json;
 use crate::checkpoint::{self, Outcome, Plan, Target};
 use crate::choice::Pick;
 use crate::error::{Error, Result};
+use crate::film::aov::Aovs;
 use crate::film::{self, DisplayOptions, Written};
 use crate::integrator::{AdaptiveSummary, Budget, Rendered, Strategy};
 use crate::job::{EnvironmentOptions, ImageOptions, RenderJob, RenderOptions};
@@ -79,6 +80,10 @@ pub struct RenderArgs {
     /// .png greyscale (linear, black 0 and white the most samples; never tone-mapped).
     #[arg(long, value_name = "FILE")]
     pub spp_map: Option<PathBuf>,
+    /// Add AOV layers to the EXR: a comma list of albedo, normal, depth, position, variance, spp
+    /// (never tone-mapped; kept exactly in partial files).
+    #[arg(long, value_name = "LIST")]
+    pub aov: Option<String>,
     /// Write render statistics as JSON.
     #[arg(long)]
     pub stats: Option<PathBuf>,
@@ -153,6 +158,7 @@ impl RenderArgs {
 /// signal), write. Output files appear only on success (checkpoints as they are written).
 pub fn render(args: &RenderArgs) -> Result<RenderReport> {
     let t0 = Instant::now();
+    let aovs = args.aov.as_deref().map_or(Ok(Aovs::NONE), Aovs::parse)?;
     let (target, budget) = args.target()?;
     if !(args.checkpoint_every.is_finite() && args.checkpoint_every >= 0.0) {
         return Err(Error::input(format!(
@@ -177,6 +183,7 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
     let images =
         [("-o", output.as_deref()), ("--variance", args.variance.as_deref()), ("--spp-map", args.spp_map.as_deref())];
     film::output::check_names(args.png.as_deref(), &images)?;
+    check_aov_output(aovs, output.as_deref())?;
     let mut check: Vec<&Path> = outputs.into_iter().flatten().map(PathBuf::as_path).collect();
     check.extend(checkpoint_file.as_deref());
     film::check_outputs(&check)?;
@@ -194,7 +201,8 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
     let tb = Instant::now();
     let accel = job.accel()?;
     let seconds_build = tb.elapsed().as_secs_f64();
-    let (settings, auto, target) = choose_method(&job, accel.as_ref(), target, args.quiet)?;
+    let (mut settings, auto, target) = choose_method(&job, accel.as_ref(), target, args.quiet)?;
+    settings.aov = aovs;
     let needs_identity = args.partial.is_some() || checkpoint_file.is_some() || args.resume.is_some();
     let identity = if needs_identity { Some(Identity::of_settings(&job, &settings)?) } else { None };
     let integrator = job.integrator(accel.as_ref(), settings.clone())?;
@@ -217,7 +225,7 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
 
     let mut written = Written::default();
     if let Some(o) = &output {
-        written.add(o, rendered.film.write_image(o, &args.display))?;
+        written.add(o, write_output(o, &rendered.film, &outcome.done.sums, aovs, &args.display))?;
     }
     if let Some(p) = &args.png {
         written.add(p, rendered.film.write_png(p, &args.display))?;
@@ -285,6 +293,32 @@ fn choose_method(
 }
 
 /// The samples of each pixel as a data map (the count in R, G and B; greyscale when PNG).
+/// `--aov`'s layers live in an EXR: refuses them with an `-o` of another format.
+pub(super) fn check_aov_output(aovs: Aovs, output: Option<&Path>) -> Result<()> {
+    match output {
+        Some(o) if !aovs.is_empty() && film::Format::of(o) != Some(film::Format::Exr) => Err(Error::input(format!(
+            "--aov: the layers go into an OpenEXR image, and -o {} is not one (name it .exr)",
+            o.display()
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// Writes the image: an EXR with the alpha channel and the `aovs` layers, another format as
+/// [`film::Film::write_image`] does.
+pub(super) fn write_output(
+    path: &Path,
+    film: &film::Film,
+    sums: &film::Sums,
+    aovs: Aovs,
+    display: &DisplayOptions,
+) -> Result<()> {
+    match film::Format::of(path) {
+        Some(film::Format::Exr) => film::aov::write_exr(path, sums, film, aovs),
+        _ => film.write_image(path, display),
+    }
+}
+
 pub fn write_spp_map(path: &Path, sums: &crate::film::Sums) -> Result<()> {
     let counts: Vec<crate::Rgb> = sums.pixels.iter().map(|p| crate::Rgb::splat(p.count as f32)).collect();
     film::output::write_data_map(path, sums.width, sums.height, &counts)

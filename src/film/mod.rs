@@ -5,6 +5,7 @@
 //! write never leaves a partial output file behind. The exact per-pixel sums an image is made of
 //! are in [`sums`].
 
+pub mod aov;
 pub mod denoise;
 pub mod display;
 pub mod output;

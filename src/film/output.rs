@@ -131,6 +131,37 @@ pub fn write_exr(path: &Path, width: u32, height: u32, pixels: &[Rgb]) -> Result
     atomically(path, |tmp| image.write().to_file(tmp).map_err(|e| e.to_string()))
 }
 
+/// Writes an f32 OpenEXR image of R, G, B and the named `extra` channels (A, `albedo.R`, …),
+/// blocks in increasing order (the same pixels always give the same bytes).
+pub fn write_exr_channels(
+    path: &Path,
+    width: u32,
+    height: u32,
+    pixels: &[Rgb],
+    extra: &[super::aov::Channel],
+) -> Result<()> {
+    use exr::prelude::{
+        AnyChannel, AnyChannels, Encoding, FlatSamples, Image, Layer, LayerAttributes, LineOrder, SmallVec, Text,
+        WritableImage,
+    };
+    let rgb = |c: usize| FlatSamples::F32(pixels.iter().map(|p| p[c]).collect());
+    let mut list: SmallVec<[AnyChannel<FlatSamples>; 4]> =
+        ["R", "G", "B"].iter().enumerate().map(|(c, n)| AnyChannel::new(*n, rgb(c))).collect();
+    for ch in extra {
+        let name = Text::new_or_none(&ch.name).ok_or_else(|| Error::internal(format!("channel name {}", ch.name)))?;
+        list.push(AnyChannel::new(name, FlatSamples::F32(ch.values.clone())));
+    }
+    let encoding = Encoding { line_order: LineOrder::Increasing, ..Encoding::FAST_LOSSLESS };
+    let layer = Layer::new(
+        (width as usize, height as usize),
+        LayerAttributes::default(),
+        encoding,
+        AnyChannels::sort(list),
+    );
+    let image = Image::from_layer(layer);
+    atomically(path, |tmp| image.write().to_file(tmp).map_err(|e| e.to_string()))
+}
+
 /// Reads the RGB channels of an OpenEXR file as (width, height, row-major pixels).
 pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<Rgb>)> {
     use exr::prelude::read_first_rgba_layer_from_file;

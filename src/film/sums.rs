@@ -16,6 +16,7 @@
 //! below 2^31 (the exact f64 products beyond), about 30 ns a sample on the 2-core test machine
 //! against about 1.3 µs for a path of the studio scene.
 
+use super::aov::AovSum;
 use super::Film;
 use crate::Rgb;
 
@@ -87,6 +88,8 @@ pub struct PixelSum {
     pub lum_sq: i128,
     /// Samples added (per pixel, so that a render may stop pixels at different counts).
     pub count: u32,
+    /// Samples whose camera ray hit a primitive: the alpha channel is hits / count.
+    pub hits: u32,
 }
 
 impl PixelSum {
@@ -141,6 +144,7 @@ impl PixelSum {
         let (lum_sq, c) = self.lum_sq.overflowing_add(o.lum_sq);
         self.lum_sq = if c { i128::MAX } else { lum_sq };
         self.count = self.count.saturating_add(o.count);
+        self.hits = self.hits.saturating_add(o.hits);
         saturated | c
     }
 
@@ -200,6 +204,22 @@ impl PixelSum {
     }
 }
 
+/// trunc(v · 2^64) as an i128 (the sum term of [`PixelSum::add`], for values with no sum of
+/// squares: the AOVs); 0 for a non-finite v, the i128 range's end past it.
+#[inline]
+pub(crate) fn fixed_sum(v: f32) -> i128 {
+    if !v.is_finite() {
+        return 0;
+    }
+    let a = (v as f64).abs();
+    let s = if a < TWO_63 { times_two_64(a) } else { i128::MAX };
+    if v.is_sign_negative() {
+        -s
+    } else {
+        s
+    }
+}
+
 /// An overflowed sum sticks at the end it ran past.
 #[inline]
 fn saturate(before: i128) -> i128 {
@@ -219,6 +239,8 @@ pub struct Sums {
     pub height: u32,
     /// Row-major pixel sums.
     pub pixels: Vec<PixelSum>,
+    /// Row-major first-hit AOV sums, one per pixel when the render keeps them, else empty.
+    pub aov: Vec<AovSum>,
     /// Samples (or merged pixels) some value of which saturated.
     pub saturated: u64,
 }
@@ -226,7 +248,20 @@ pub struct Sums {
 impl Sums {
     /// Empty sums of a `width`×`height` image.
     pub fn new(width: u32, height: u32) -> Self {
-        Sums { width, height, pixels: vec![PixelSum::default(); width as usize * height as usize], saturated: 0 }
+        Sums {
+            width,
+            height,
+            pixels: vec![PixelSum::default(); width as usize * height as usize],
+            aov: Vec::new(),
+            saturated: 0,
+        }
+    }
+
+    /// Empty sums that keep first-hit AOV sums too ([`Sums::aov`]).
+    pub fn with_aov(width: u32, height: u32) -> Self {
+        let mut s = Sums::new(width, height);
+        s.aov = vec![AovSum::default(); s.pixels.len()];
+        s
     }
 
     /// Adds `other` (same size, samples of other indices) pixel by pixel.
@@ -235,6 +270,9 @@ impl Sums {
         self.saturated += other.saturated;
         for (a, b) in self.pixels.iter_mut().zip(&other.pixels) {
             self.saturated += a.merge(b) as u64;
+        }
+        for (a, b) in self.aov.iter_mut().zip(&other.aov) {
+            a.merge(b);
         }
     }
 

@@ -11,7 +11,7 @@
 //! 1. trace: the rays of every live path (camera rays in packets of [`PACKET`] consecutive items,
 //!    the same hits as one by one; later rays through [`Accel::intersect_batch`]);
 //! 2. escapes: a path whose ray left the scene adds the map's radiance, weighted as the strategy
-//!    says, and ends; the others are compacted to the front;
+//!    says (a camera ray under `--transparent` adds 0), and ends; the others are compacted;
 //! 3. samples: each path's next four sample dimensions (light sample, BRDF sample);
 //! 4. shading points: position, normals, frame, BRDF and emission of every hit;
 //! 5. light samples: one environment sample per path (those below the hit's surface, which
@@ -21,6 +21,10 @@
 //!    paths compacted;
 //! 7. shadow rays of the whole batch through [`Accel::occluded_batch`], and the unblocked light
 //!    samples added.
+//!
+//! Besides the radiance, each item's [`FirstHit`]: whether its camera ray hit (the alpha
+//! channel), and, when the settings' AOVs need them, the first hit's albedo, shading normal,
+//! distance and position (or for an escape, the map's radiance clamped as its albedo).
 //!
 //! A stage is a loop over the batch rather than one path's chain of dependent steps, so the
 //! cache misses of many paths (the environment's tables, the hit triangles' normals) are in
@@ -35,6 +39,7 @@ use super::shading::{ShadingPoint, Surfaces};
 use super::strategy::Gathering;
 use crate::accel::{Accel, Hit, Ray, PACKET};
 use crate::env::{Draws, EnvSample, Environment, Lookups};
+use crate::film::aov::FirstHit;
 use crate::sampling::{SampleState, Sequence};
 use crate::scene::Scene;
 use crate::Rgb;
@@ -232,19 +237,21 @@ impl<'a> Paths<'a> {
         self.gather
     }
 
-    /// `out[i]` = the radiance of one path through `items[i]` (`out` as long as `items`); the
-    /// rays traced are added to `rays`. Non-finite values are returned as they are, and so is NaN
-    /// for a path that made a ray no backend may trace ([`Ray::is_valid`]; the path ends there).
-    pub fn radiance(&self, items: &[WorkItem], out: &mut [Rgb], rays: &mut RayCounts) {
+    /// `out[i]` = the radiance of one path through `items[i]` and `first[i]` what its camera ray
+    /// found (both as long as `items`); the rays traced are added to `rays`. Non-finite values
+    /// are returned as they are, and so is NaN for a path that made a ray no backend may trace
+    /// ([`Ray::is_valid`]; the path ends there).
+    pub fn radiance(&self, items: &[WorkItem], out: &mut [Rgb], first: &mut [FirstHit], rays: &mut RayCounts) {
         self.accel.prepare_thread();
         out.fill(Rgb::ZERO);
+        first.fill(FirstHit::default());
         // The batch state lives on with its thread: allocating it per call (hundreds of KiB)
         // cost the page faults of fresh memory on every batch.
         BATCH.with(|b| {
             let mut b = b.borrow_mut();
             let (live, scratch) = &mut *b;
             live.clear();
-            self.radiance_with(items, out, rays, live, scratch);
+            self.radiance_with(items, out, first, rays, live, scratch);
         });
     }
 
@@ -253,6 +260,7 @@ impl<'a> Paths<'a> {
         &self,
         items: &[WorkItem],
         out: &mut [Rgb],
+        first: &mut [FirstHit],
         rays: &mut RayCounts,
         live: &mut Live,
         scratch: &mut Scratch,
@@ -260,14 +268,15 @@ impl<'a> Paths<'a> {
         self.camera_rays(items, live, &mut scratch.u, out);
         rays.camera += live.len() as u64;
         self.trace_camera(live);
+        self.camera_hits(live, first);
         let mut depth = 0;
         loop {
-            self.escapes(live, scratch, depth, out);
+            self.escapes(live, scratch, depth, out, first);
             depth += 1;
             if live.len() == 0 || depth > self.settings.max_depth {
                 break;
             }
-            self.bounce(live, scratch, depth, out, rays);
+            self.bounce(live, scratch, depth, out, rays, first);
             if live.len() == 0 {
                 break;
             }
@@ -317,10 +326,25 @@ impl<'a> Paths<'a> {
         }
     }
 
+    /// Each camera ray's hit flag, and with first-hit AOVs its distance and position.
+    fn camera_hits(&self, live: &Live, first: &mut [FirstHit]) {
+        let aov = self.settings.aov.needs_sums();
+        for ((&slot, hit), ray) in live.slot.iter().zip(&live.hit).zip(&live.ray) {
+            if let Some(h) = hit {
+                let f = &mut first[slot as usize];
+                f.hit = true;
+                if aov {
+                    f.depth = h.t * ray.dir.length();
+                    f.position = ray.org + ray.dir * h.t;
+                }
+            }
+        }
+    }
+
     /// Stage 2: paths whose ray escaped add the map's radiance as the strategy weighs it (after
     /// `depth` surface hits) and end; the paths with a hit are compacted to the front. The
     /// escapes' look-ups of the whole batch go to the map together.
-    fn escapes(&self, live: &mut Live, scratch: &mut Scratch, depth: u32, out: &mut [Rgb]) {
+    fn escapes(&self, live: &mut Live, scratch: &mut Scratch, depth: u32, out: &mut [Rgb], first: &mut [FirstHit]) {
         let Scratch { esc_slot, esc_beta, esc_dir, esc_pdf, lookups, looked, .. } = scratch;
         esc_slot.clear();
         esc_beta.clear();
@@ -339,19 +363,33 @@ impl<'a> Paths<'a> {
             esc_pdf.push(live.pdf[i]);
         }
         live.truncate(kept);
-        if esc_slot.is_empty() {
+        let camera = depth == 0;
+        let albedo = camera && self.settings.aov.needs_sums();
+        let transparent = camera && self.settings.transparent;
+        if esc_slot.is_empty() || (transparent && !albedo) {
             return;
         }
         self.gather.on_escapes(self.env, depth, esc_dir, esc_pdf, lookups, looked);
         for ((&slot, &beta), &(le, w)) in esc_slot.iter().zip(esc_beta.iter()).zip(looked.iter()) {
-            if w != 0.0 {
+            if albedo {
+                first[slot as usize].albedo = le.clamp(Rgb::ZERO, Rgb::ONE);
+            }
+            if w != 0.0 && !transparent {
                 out[slot as usize] += beta * le * w;
             }
         }
     }
 
     /// Stages 3–7 for the live paths (all with a hit, at surface hit number `depth`).
-    fn bounce(&self, live: &mut Live, scratch: &mut Scratch, depth: u32, out: &mut [Rgb], rays: &mut RayCounts) {
+    fn bounce(
+        &self,
+        live: &mut Live,
+        scratch: &mut Scratch,
+        depth: u32,
+        out: &mut [Rgb],
+        rays: &mut RayCounts,
+        first: &mut [FirstHit],
+    ) {
         let n = live.len();
         let Scratch {
             u, light_u, normals, draws, light, shading, shadow, shadow_slot, shadow_radiance, blocked, ..
@@ -364,6 +402,15 @@ impl<'a> Paths<'a> {
         shading.clear();
         shading
             .extend(live.hit.iter().zip(&live.ray).map(|(h, r)| h.as_ref().and_then(|h| self.surfaces.at(h, r.dir))));
+        if depth == 1 && self.settings.aov.needs_sums() {
+            for (&slot, sh) in live.slot.iter().zip(shading.iter()) {
+                if let Some(sh) = sh {
+                    let f = &mut first[slot as usize];
+                    f.albedo = sh.phong.rho_d() + sh.phong.rho_s();
+                    f.normal = sh.frame.n;
+                }
+            }
+        }
         // 5. Light samples, drawn for the whole batch, so that their table look-ups are in
         // flight together. A hit that draws k > 1 takes the others' uniforms from further sets
         // of four dimensions (two samples a set), so its samples are light[k·i..k·(i+1)].

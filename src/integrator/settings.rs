@@ -5,6 +5,7 @@
 use super::adaptive::Adaptive;
 use super::strategy::{Heuristic, Strategy};
 use crate::error::{Error, Result};
+use crate::film::aov::Aovs;
 use crate::sampling::SamplerKind;
 use crate::scene::Camera;
 
@@ -55,12 +56,17 @@ pub struct Settings {
     pub camera: Camera,
     /// `--noise-threshold`: pixels stop sampling once below it (None: every pixel takes every sample).
     pub adaptive: Option<Adaptive>,
+    /// `--transparent`: camera rays that escape add 0, not the map's radiance (R, G, B then
+    /// premultiplied by the alpha channel); later bounces still see the map.
+    pub transparent: bool,
+    /// `--aov`: the AOV layers the image gets (first-hit sums are kept when one needs them).
+    pub aov: Aovs,
 }
 
 impl Settings {
     /// `width`×`height` at `spp` through `camera`, everything else the command line's defaults:
     /// depth 8, `mis` with the power heuristic and the compensated map distribution, scrambled
-    /// `sobol`, seed 0, all cores.
+    /// `sobol`, seed 0, all cores, the map behind the geometry, no AOV.
     pub fn new(camera: Camera, width: u32, height: u32, spp: u32) -> Self {
         Settings {
             width,
@@ -77,6 +83,8 @@ impl Settings {
             threads: all_cores(),
             camera,
             adaptive: None,
+            transparent: false,
+            aov: Aovs::NONE,
         }
     }
 

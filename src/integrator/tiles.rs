@@ -25,6 +25,7 @@ use super::rendered::{Accumulated, Progressive, RayCounts};
 use super::settings::{Budget, Settings};
 use crate::accel::PACKET;
 use crate::error::{Error, Result};
+use crate::film::aov::{AovSum, FirstHit};
 use crate::film::{PixelSum, Sums};
 use crate::sampling::SamplerKind;
 use crate::Rgb;
@@ -125,6 +126,8 @@ struct TileSums {
     ty: u32,
     /// Exact sums per pixel, pixels in row order within the tile.
     px: Vec<PixelSum>,
+    /// First-hit AOV sums per pixel, as `px`, when the settings keep them (else empty).
+    aov: Vec<AovSum>,
     /// The pixels (indices into `px`, ascending) that take the next samples: all of them, or
     /// under a noise threshold those still above it.
     active: Vec<u32>,
@@ -295,8 +298,15 @@ impl<'a> Tiles<'a> {
             .map(|(tx, ty)| {
                 let px: Vec<PixelSum> =
                     self.tile_pixels(tx, ty).map(|i| start.map_or(PixelSum::default(), |st| st.pixels[i])).collect();
+                let aov: Vec<AovSum> = match s.aov.needs_sums() {
+                    true => self
+                        .tile_pixels(tx, ty)
+                        .map(|i| start.and_then(|st| st.aov.get(i).copied()).unwrap_or_default())
+                        .collect(),
+                    false => Vec::new(),
+                };
                 let active = (0..px.len() as u32).collect();
-                TileSums { tx, ty, px, active, rays: RayCounts::default(), invalid: 0, saturated: 0 }
+                TileSums { tx, ty, px, aov, active, rays: RayCounts::default(), invalid: 0, saturated: 0 }
             })
             .collect())
     }
@@ -345,6 +355,8 @@ impl<'a> Tiles<'a> {
         let total = t.active.len() * per_pixel;
         let mut items = Vec::with_capacity(BATCH.min(total));
         let mut out = vec![Rgb::ZERO; BATCH.min(total)];
+        let mut hits = vec![FirstHit::default(); BATCH.min(total)];
+        let keep_aov = !t.aov.is_empty();
         // Item k is sample k % per_pixel of active pixel k / per_pixel: the two are stepped
         // along rather than divided out per item (a division costs more than the rest of it).
         let mut next = (0usize, 0usize);
@@ -364,16 +376,21 @@ impl<'a> Tiles<'a> {
                 }
             }
             next = (a, j);
-            self.paths.radiance(&items, &mut out[..n], &mut t.rays);
+            self.paths.radiance(&items, &mut out[..n], &mut hits[..n], &mut t.rays);
             let (mut a, mut j) = batch_start;
-            for &l in &out[..n] {
+            for (&l, f) in out[..n].iter().zip(&hits[..n]) {
                 let l = if l.is_finite() {
                     l
                 } else {
                     t.invalid += 1;
                     Rgb::ZERO
                 };
-                t.saturated += u64::from(t.px[t.active[a] as usize].add(l));
+                let p = t.active[a] as usize;
+                t.saturated += u64::from(t.px[p].add(l));
+                t.px[p].hits += u32::from(f.hit);
+                if keep_aov {
+                    t.aov[p].add(f);
+                }
                 j += 1;
                 if j == per_pixel {
                     (a, j) = (a + 1, 0);
@@ -385,7 +402,7 @@ impl<'a> Tiles<'a> {
     /// The tiles' sums in image order, with their rays and counts.
     fn gather(&self, tiles: &[TileSums], base_saturated: u64, next: u32, seconds: f64, stopped: bool) -> Accumulated {
         let s = self.settings;
-        let mut sums = Sums::new(s.width, s.height);
+        let mut sums = if s.aov.needs_sums() { Sums::with_aov(s.width, s.height) } else { Sums::new(s.width, s.height) };
         sums.saturated = base_saturated;
         let mut rays = RayCounts::default();
         let mut invalid = 0;
@@ -395,6 +412,9 @@ impl<'a> Tiles<'a> {
             sums.saturated += t.saturated;
             for (i, p) in self.tile_pixels(t.tx, t.ty).zip(&t.px) {
                 sums.pixels[i] = *p;
+            }
+            for (i, a) in self.tile_pixels(t.tx, t.ty).zip(&t.aov) {
+                sums.aov[i] = *a;
             }
         }
         Accumulated { sums, next, rays, invalid_samples: invalid, seconds, stopped }

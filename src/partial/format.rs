@@ -1,18 +1,22 @@
-//! The partial file, version 2: little-endian, fixed-width, checked end to end.
+//! The partial file, version 3: little-endian, fixed-width, checked end to end.
 //!
 //! ```text
 //! bytes 0..8     magic "EMBRPART"
-//! 8..12          format version, u32 (2)
+//! 8..12          format version, u32 (3)
 //! 12..16         header length H, u32
 //! 16..16+H       header, UTF-8 JSON (super::Header)
-//! then           width × height pixel records, row-major, PIXEL_BYTES (116) each:
+//! then           width × height pixel records, row-major, PIXEL_BYTES (120) each:
 //!                sum[3] as i128, sum of squares[3] as i128, sum of luminance squares as
-//!                i128, sample count as u32 (per pixel: adaptive renders stop pixels apart)
+//!                i128, sample count as u32 (per pixel: adaptive renders stop pixels apart),
+//!                camera-ray hits as u32 (the alpha channel); when the header's `aov_sums`
+//!                is true, each followed by AOV_BYTES (160): the first-hit sums of albedo[3],
+//!                normal[3], depth, position[3] as i128 (crate::film::aov::AovSum)
 //! last 32        BLAKE3 of every byte before it
 //! ```
 //!
 //! A file whose length does not match its header is truncated (or has something appended); one
-//! whose checksum does not match is corrupt: either is refused naming the file (exit 2).
+//! whose checksum does not match is corrupt: either is refused naming the file (exit 2). A file of
+//! an earlier version (2: no hits, no AOVs) is refused too, saying to render it again.
 
 use std::fs::File;
 use std::io::{BufReader, Read, Write};
@@ -20,15 +24,18 @@ use std::path::Path;
 
 use super::{Header, Partial};
 use crate::error::{Error, Result};
+use crate::film::aov::{AovSum, AOV_VALUES};
 use crate::film::{self, PixelSum, Sums, SQ_BITS, SUM_BITS};
 use crate::integrator::MAX_PIXELS;
 
 /// The first eight bytes of every partial file.
 pub const MAGIC: &[u8; 8] = b"EMBRPART";
 /// The format version this embrace writes and reads.
-pub const VERSION: u32 = 2;
+pub const VERSION: u32 = 3;
 /// Bytes of one pixel record.
-pub const PIXEL_BYTES: usize = 116;
+pub const PIXEL_BYTES: usize = 120;
+/// Bytes of one pixel's first-hit AOV sums, after its record when the header says so.
+pub const AOV_BYTES: usize = 16 * AOV_VALUES;
 const FIXED: usize = 16;
 const CHECKSUM: usize = 32;
 /// A header longer than this is not one of ours.
@@ -49,11 +56,15 @@ pub fn write(path: &Path, header: &Header, sums: &Sums) -> Result<()> {
         put(f, &VERSION.to_le_bytes())?;
         put(f, &(json.len() as u32).to_le_bytes())?;
         put(f, &json)?;
-        let mut buf = Vec::with_capacity(CHUNK * PIXEL_BYTES);
-        for chunk in sums.pixels.chunks(CHUNK) {
+        let mut buf = Vec::with_capacity(CHUNK * (PIXEL_BYTES + AOV_BYTES));
+        for (k, chunk) in sums.pixels.chunks(CHUNK).enumerate() {
             buf.clear();
-            for p in chunk {
+            for (j, p) in chunk.iter().enumerate() {
                 encode(p, &mut buf);
+                if header.aov_sums {
+                    let a = sums.aov.get(k * CHUNK + j).copied().unwrap_or_default();
+                    a.values().iter().for_each(|v| buf.extend_from_slice(&v.to_le_bytes()));
+                }
             }
             put(f, &buf)?;
         }
@@ -66,6 +77,7 @@ fn encode(p: &PixelSum, out: &mut Vec<u8>) {
         out.extend_from_slice(&v.to_le_bytes());
     }
     out.extend_from_slice(&p.count.to_le_bytes());
+    out.extend_from_slice(&p.hits.to_le_bytes());
 }
 
 fn decode(b: &[u8]) -> PixelSum {
@@ -75,7 +87,14 @@ fn decode(b: &[u8]) -> PixelSum {
         sq: [word(3), word(4), word(5)],
         lum_sq: word(6),
         count: u32::from_le_bytes(b[112..116].try_into().unwrap_or([0; 4])),
+        hits: u32::from_le_bytes(b[116..120].try_into().unwrap_or([0; 4])),
     }
+}
+
+fn decode_aov(b: &[u8]) -> AovSum {
+    AovSum::from_values(std::array::from_fn(|i| {
+        i128::from_le_bytes(b[16 * i..16 * i + 16].try_into().unwrap_or([0; 16]))
+    }))
 }
 
 /// An open partial file whose header has been read and checked against the file's length.
@@ -102,7 +121,10 @@ pub fn open(path: &Path) -> Result<Opened> {
     }
     let version = u32::from_le_bytes([fixed[8], fixed[9], fixed[10], fixed[11]]);
     if version != VERSION {
-        return Err(bad(format!("partial file format version {version}; this embrace reads version {VERSION}")));
+        let again = if version < VERSION { " (render it again: earlier versions hold no alpha)" } else { "" };
+        return Err(bad(format!(
+            "partial file format version {version}; this embrace reads version {VERSION}{again}"
+        )));
     }
     let header_len = u32::from_le_bytes([fixed[12], fixed[13], fixed[14], fixed[15]]) as usize;
     if header_len > MAX_HEADER {
@@ -114,7 +136,7 @@ pub fn open(path: &Path) -> Result<Opened> {
         serde_json::from_slice(&json).map_err(|e| bad(format!("corrupt partial file: its header: {e}")))?;
     check_header(&header).map_err(bad)?;
     let pixels = u64::from(header.width) * u64::from(header.height);
-    let expected = (FIXED + header_len + CHECKSUM) as u64 + pixels * PIXEL_BYTES as u64;
+    let expected = (FIXED + header_len + CHECKSUM) as u64 + pixels * record_bytes(&header) as u64;
     if len < expected {
         return Err(bad(format!(
             "truncated partial file: {len} bytes, a {}×{} partial has {expected}",
@@ -131,6 +153,11 @@ pub fn open(path: &Path) -> Result<Opened> {
     hasher.update(&fixed);
     hasher.update(&json);
     Ok(Opened { header, len, reader, hasher })
+}
+
+/// Bytes a pixel takes in a file of `header`.
+fn record_bytes(header: &Header) -> usize {
+    PIXEL_BYTES + if header.aov_sums { AOV_BYTES } else { 0 }
 }
 
 /// What a header must say for its pixels to be read.
@@ -150,6 +177,9 @@ fn check_header(h: &Header) -> std::result::Result<(), String> {
     if h.identity.hash != h.identity.compute_hash() {
         return Err("corrupt partial file: its identity does not match its hash".into());
     }
+    if h.identity.aovs()?.needs_sums() != h.aov_sums {
+        return Err("corrupt partial file: its AOV sums do not match its aov setting".into());
+    }
     Ok(())
 }
 
@@ -161,32 +191,35 @@ fn read_exact(r: &mut impl Read, buf: &mut [u8], path: &Path, len: u64) -> Resul
 }
 
 impl Opened {
-    /// Reads every pixel, checks the checksum and hands `each(index, pixel)` the pixels in
-    /// row-major order; `progress(bytes)` is told the bytes read so far. A pixel holding more
-    /// samples than the header's ranges is refused.
+    /// Reads every pixel, checks the checksum and hands `each(index, pixel, AOV sums)` the pixels
+    /// in row-major order (the AOV sums where the file holds them); `progress(bytes)` is told
+    /// the bytes read so far. A pixel holding more samples (or hits) than the header's ranges is
+    /// refused.
     pub fn pixels(
         mut self,
         path: &Path,
-        mut each: impl FnMut(usize, &PixelSum),
+        mut each: impl FnMut(usize, &PixelSum, Option<&AovSum>),
         progress: &mut dyn FnMut(u64),
     ) -> Result<Header> {
         let n = self.header.width as usize * self.header.height as usize;
         let most = self.header.samples.count();
-        let mut buf = vec![0u8; CHUNK * PIXEL_BYTES];
-        let mut read = (self.len as usize - n * PIXEL_BYTES - CHECKSUM) as u64;
+        let record = record_bytes(&self.header);
+        let mut buf = vec![0u8; CHUNK * record];
+        let mut read = (self.len as usize - n * record - CHECKSUM) as u64;
         let mut i = 0;
         let mut too_many = None;
         while i < n {
             let k = CHUNK.min(n - i);
-            let chunk = &mut buf[..k * PIXEL_BYTES];
+            let chunk = &mut buf[..k * record];
             read_exact(&mut self.reader, chunk, path, self.len)?;
             self.hasher.update(chunk);
-            for rec in chunk.chunks_exact(PIXEL_BYTES) {
+            for rec in chunk.chunks_exact(record) {
                 let p = decode(rec);
-                if u64::from(p.count) > most && too_many.is_none() {
+                if (u64::from(p.count) > most || p.hits > p.count) && too_many.is_none() {
                     too_many = Some((i, p.count));
                 }
-                each(i, &p);
+                let aov = self.header.aov_sums.then(|| decode_aov(&rec[PIXEL_BYTES..]));
+                each(i, &p, aov.as_ref());
                 i += 1;
             }
             read += chunk.len() as u64;
@@ -198,7 +231,7 @@ impl Opened {
             return Err(Error::file(path, "corrupt partial file: its checksum does not match its contents"));
         }
         if let Some((i, count)) = too_many {
-            return Err(Error::file(path, format!("corrupt partial file: pixel {i} holds {count} samples of {most}")));
+            return Err(Error::file(path, format!("corrupt partial file: pixel {i} holds {count} samples of {most} (or more hits than samples)")));
         }
         Ok(self.header)
     }
@@ -207,9 +240,19 @@ impl Opened {
 /// Reads and checks a whole partial file.
 pub fn read(path: &Path) -> Result<Partial> {
     let opened = open(path)?;
-    let mut sums = Sums::new(opened.header.width, opened.header.height);
+    let (w, h) = (opened.header.width, opened.header.height);
+    let mut sums = if opened.header.aov_sums { Sums::with_aov(w, h) } else { Sums::new(w, h) };
     sums.saturated = opened.header.saturated_samples;
-    let header = opened.pixels(path, |i, p| sums.pixels[i] = *p, &mut |_| {})?;
+    let header = opened.pixels(
+        path,
+        |i, p, a| {
+            sums.pixels[i] = *p;
+            if let Some(a) = a {
+                sums.aov[i] = *a;
+            }
+        },
+        &mut |_| {},
+    )?;
     Ok(Partial { header, sums })
 }
 
@@ -247,12 +290,13 @@ mod tests {
             rays: Rays::default(),
             seconds_render: 0.5,
             written_by: "render".into(),
+            aov_sums: false,
         };
         Partial { header, sums }
     }
 
     #[test]
-    fn round_trips_and_is_116_bytes_a_pixel() {
+    fn round_trips_and_is_120_bytes_a_pixel() {
         let dir = tempfile::tempdir().expect("tempdir");
         let p = dir.path().join("a.part");
         let part = partial(5, 3);
@@ -261,6 +305,35 @@ mod tests {
         let len = std::fs::metadata(&p).expect("meta").len() as usize;
         let json = serde_json::to_vec(&part.header).expect("json").len();
         assert_eq!(len, FIXED + json + 15 * PIXEL_BYTES + CHECKSUM);
+    }
+
+    #[test]
+    fn aov_sums_round_trip_after_each_record() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let p = dir.path().join("a.part");
+        let mut part = partial(3, 2);
+        part.header.aov_sums = true;
+        part.sums.aov = (0..6)
+            .map(|i| AovSum::from_values(std::array::from_fn(|k| (i * 100 + k as i128 - 7) << 60)))
+            .collect();
+        part.sums.pixels.iter_mut().for_each(|p| p.hits = 2);
+        part.write(&p).expect("write");
+        assert_eq!(Partial::read(&p).expect("read"), part);
+        let len = std::fs::metadata(&p).expect("meta").len() as usize;
+        let json = serde_json::to_vec(&part.header).expect("json").len();
+        assert_eq!(len, FIXED + json + 6 * (PIXEL_BYTES + AOV_BYTES) + CHECKSUM);
+    }
+
+    #[test]
+    fn an_earlier_version_is_refused_with_a_clear_message() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let p = dir.path().join("a.part");
+        partial(2, 2).write(&p).expect("write");
+        let mut bytes = std::fs::read(&p).expect("read");
+        bytes[8..12].copy_from_slice(&2u32.to_le_bytes());
+        std::fs::write(&p, &bytes).expect("write");
+        let e = Partial::read(&p).expect_err("version 2").to_string();
+        assert!(e.contains("version 2") && e.contains("render it again"), "{e}");
     }
 
     #[test]

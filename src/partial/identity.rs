@@ -4,7 +4,7 @@
 //! In the settings: size, camera index (and the camera flags, where given), strategy, MIS heuristic, sampler (and the strata of
 //! stratified and nrooks, which depend on the render's total count; the other samplers' values
 //! do not), scrambling, depth, seed, the map's mapping, scale, rotation, sanitising and filter, and the
-//! backend — both backends find the same hits wherever they agree on the primitive, but at ties
+//! transparency and AOV layers (where given), and the backend — both backends find the same hits wherever they agree on the primitive, but at ties
 //! on shared edges they may not (about 0.1 % of pixels of a test scene), so parts of different
 //! backends would not merge to the bits of a one-backend render. Thread count, block sizes and
 //! time budgets do not change a bit and are left out. The embrace version is part of it too:
@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
 use crate::error::{Error, Result};
+use crate::film::aov::Aovs;
 use crate::job::RenderJob;
 use crate::sampling::SamplerKind;
 
@@ -81,6 +82,13 @@ impl Identity {
         if let Some(a) = s.adaptive {
             set("noise_threshold", json!(a.threshold));
         }
+        // Only when set, so that the identities of other renders stay as they were.
+        if s.transparent {
+            set("transparent", json!(true));
+        }
+        if !s.aov.is_empty() {
+            set("aov", json!(s.aov.names()));
+        }
         // Only when not the default, so that earlier partial files keep their identity.
         if job.map.is_none() && job.uniform_radiance != 1.0 {
             set("uniform_env_radiance", json!(job.uniform_radiance));
@@ -100,6 +108,18 @@ impl Identity {
             }
         };
         Ok(Identity::new(env!("CARGO_PKG_VERSION").to_string(), scene, environment, settings))
+    }
+
+    /// The AOV layers the render keeps (its `--aov`; none when unset), for `merge` to write.
+    pub fn aovs(&self) -> std::result::Result<Aovs, String> {
+        match self.settings.get("aov") {
+            None => Ok(Aovs::NONE),
+            Some(Value::Array(names)) => {
+                let names: Vec<&str> = names.iter().filter_map(Value::as_str).collect();
+                Aovs::parse(&names.join(",")).map_err(|e| format!("corrupt partial file: its aov setting: {e}"))
+            }
+            Some(v) => Err(format!("corrupt partial file: an aov setting of {v}")),
+        }
     }
 
     /// An identity of these fields, with its hash.

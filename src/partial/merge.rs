@@ -36,15 +36,23 @@ pub fn merge(paths: &[PathBuf], progress: &mut dyn FnMut(u64, u64)) -> Result<Me
 
     let total: u64 = opened.iter().map(|o| o.len).sum();
     let mut done_before = 0u64;
-    let mut sums = Sums::new(first.width, first.height);
+    let mut sums =
+        if first.aov_sums { Sums::with_aov(first.width, first.height) } else { Sums::new(first.width, first.height) };
     let mut parts = Vec::with_capacity(paths.len());
     let (mut invalid, mut seconds, mut rays) = (0u64, 0.0f64, super::Rays::default());
     for (o, p) in opened.into_iter().zip(paths) {
         let len = o.len;
         sums.saturated += o.header.saturated_samples;
-        let header = o.pixels(p, |i, px| sums.saturated += u64::from(sums.pixels[i].merge(px)), &mut |bytes| {
-            progress(done_before + bytes, total)
-        })?;
+        let header = o.pixels(
+            p,
+            |i, px, aov| {
+                sums.saturated += u64::from(sums.pixels[i].merge(px));
+                if let (Some(a), Some(s)) = (aov, sums.aov.get_mut(i)) {
+                    s.merge(a);
+                }
+            },
+            &mut |bytes| progress(done_before + bytes, total),
+        )?;
         done_before += len;
         invalid += header.invalid_samples;
         seconds += header.seconds_render;

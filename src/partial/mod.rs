@@ -141,6 +141,10 @@ pub struct Header {
     pub seconds_render: f64,
     /// What wrote the file: "render", "checkpoint" or "merge".
     pub written_by: String,
+    /// Whether each pixel record is followed by its first-hit AOV sums (`--aov` asked for
+    /// albedo, normal, depth or position).
+    #[serde(default)]
+    pub aov_sums: bool,
 }
 
 /// A partial render in memory: its header and its exact sums.

@@ -228,7 +228,7 @@ mod tests {
             let mut batched = vec![Rgb::ZERO; items.len()];
             let mut rays = RayCounts::default();
             for (i, o) in items.chunks(1024).zip(batched.chunks_mut(1024)) {
-                paths.radiance(i, o, &mut rays);
+                paths.radiance(i, o, &mut vec![FirstHit::default(); i.len()], &mut rays);
             }
             let b = block_stats(&batched, w, h, spp, 4);
             let run = |defect| {
@@ -270,7 +270,7 @@ mod tests {
             let batched = |k: u32| {
                 let mut out = vec![Rgb::ZERO; items.len()];
                 let mut rays = RayCounts::default();
-                paths(k).radiance(&items, &mut out, &mut rays);
+                paths(k).radiance(&items, &mut out, &mut vec![FirstHit::default(); items.len()], &mut rays);
                 (block_stats(&out, w, h, spp, 4), rays)
             };
             let (three, rays3) = batched(3);
@@ -310,7 +310,7 @@ mod tests {
                 let mut out = vec![Rgb::ZERO; items.len()];
                 let mut rays = RayCounts::default();
                 for (i, o) in items.chunks(chunk).zip(out.chunks_mut(chunk)) {
-                    paths.radiance(i, o, &mut rays);
+                    paths.radiance(i, o, &mut vec![FirstHit::default(); i.len()], &mut rays);
                 }
                 (out, rays)
             };
