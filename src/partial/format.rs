@@ -313,6 +313,10 @@ mod tests {
         let p = dir.path().join("a.part");
         let mut part = partial(3, 2);
         part.header.aov_sums = true;
+        let id = &part.header.identity;
+        let mut settings = id.settings.clone();
+        settings.insert("aov".into(), serde_json::json!(["albedo", "spp"]));
+        part.header.identity = Identity::new(id.embrace.clone(), id.scene.clone(), None, settings);
         part.sums.aov = (0..6)
             .map(|i| AovSum::from_values(std::array::from_fn(|k| (i * 100 + k as i128 - 7) << 60)))
             .collect();
@@ -322,6 +326,11 @@ mod tests {
         let len = std::fs::metadata(&p).expect("meta").len() as usize;
         let json = serde_json::to_vec(&part.header).expect("json").len();
         assert_eq!(len, FIXED + json + 6 * (PIXEL_BYTES + AOV_BYTES) + CHECKSUM);
+        // A header whose AOV sums do not match its aov setting is refused.
+        part.header.aov_sums = false;
+        part.write(&p).expect("write");
+        let e = Partial::read(&p).expect_err("mismatch").to_string();
+        assert!(e.contains("AOV sums"), "{e}");
     }
 
     #[test]
