@@ -213,7 +213,8 @@ fn merged_partials_with_aovs_are_the_same_bits_as_one_render() {
     let d = dir.path();
     let studio = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/studio.glb");
     let studio = studio.to_string_lossy().into_owned();
-    let base = ["render", &studio, "--width", "20", "--height", "12", "--aov", "albedo,depth,normal,position,spp,variance"];
+    let base =
+        ["render", &studio, "--width", "20", "--height", "12", "--aov", "albedo,depth,normal,position,spp,variance"];
     let with = |extra: &[&str]| {
         let mut a = base.to_vec();
         a.extend(extra);
@@ -237,7 +238,23 @@ fn merged_partials_with_aovs_are_the_same_bits_as_one_render() {
         assert!(v.iter().zip(&resumed[name]).all(|(a, b)| a.to_bits() == b.to_bits()), "channel {name} resumed");
     }
     // The AOVs are in the identity: a part without them does not merge with one that has them.
-    ok(&run(&["render", &studio, "--width", "20", "--height", "12", "--spp", "8", "--samples", "3..8", "--partial", "c.part"], d));
+    ok(&run(
+        &[
+            "render",
+            &studio,
+            "--width",
+            "20",
+            "--height",
+            "12",
+            "--spp",
+            "8",
+            "--samples",
+            "3..8",
+            "--partial",
+            "c.part",
+        ],
+        d,
+    ));
     let o = run(&["merge", "a.part", "c.part", "-o", "bad.exr"], d);
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stderr).contains("aov"));

@@ -211,7 +211,10 @@ pub struct Channel {
 
 /// The alpha channel A of `sums`: per pixel, the fraction of its samples whose camera ray hit.
 pub fn alpha(sums: &Sums) -> Vec<f32> {
-    sums.pixels.iter().map(|p| if p.count == 0 { 0.0 } else { (f64::from(p.hits) / f64::from(p.count)) as f32 }).collect()
+    sums.pixels
+        .iter()
+        .map(|p| if p.count == 0 { 0.0 } else { (f64::from(p.hits) / f64::from(p.count)) as f32 })
+        .collect()
 }
 
 /// The channels of the layers `aovs` asks for, from `sums` and its `film`; an error when a

@@ -152,12 +152,8 @@ pub fn write_exr_channels(
         list.push(AnyChannel::new(name, FlatSamples::F32(ch.values.clone())));
     }
     let encoding = Encoding { line_order: LineOrder::Increasing, ..Encoding::FAST_LOSSLESS };
-    let layer = Layer::new(
-        (width as usize, height as usize),
-        LayerAttributes::default(),
-        encoding,
-        AnyChannels::sort(list),
-    );
+    let layer =
+        Layer::new((width as usize, height as usize), LayerAttributes::default(), encoding, AnyChannels::sort(list));
     let image = Image::from_layer(layer);
     atomically(path, |tmp| image.write().to_file(tmp).map_err(|e| e.to_string()))
 }

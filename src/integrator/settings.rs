@@ -10,7 +10,7 @@ use crate::sampling::SamplerKind;
 use crate::scene::Camera;
 
 /// The largest image, in pixels: pixel indices and sample counts then stay well inside u32, and the
-/// film's exact sums (128 bytes a pixel in memory, 116 in a partial file) inside 34 GiB.
+/// film's exact sums (128 bytes a pixel in memory, 120 in a partial file; 160 more each with first-hit AOVs) inside 34 GiB.
 pub const MAX_PIXELS: u64 = 1 << 28;
 
 /// The most light samples a first hit may draw (`--light-samples`).

@@ -402,7 +402,8 @@ impl<'a> Tiles<'a> {
     /// The tiles' sums in image order, with their rays and counts.
     fn gather(&self, tiles: &[TileSums], base_saturated: u64, next: u32, seconds: f64, stopped: bool) -> Accumulated {
         let s = self.settings;
-        let mut sums = if s.aov.needs_sums() { Sums::with_aov(s.width, s.height) } else { Sums::new(s.width, s.height) };
+        let mut sums =
+            if s.aov.needs_sums() { Sums::with_aov(s.width, s.height) } else { Sums::new(s.width, s.height) };
         sums.saturated = base_saturated;
         let mut rays = RayCounts::default();
         let mut invalid = 0;

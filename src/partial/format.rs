@@ -122,9 +122,7 @@ pub fn open(path: &Path) -> Result<Opened> {
     let version = u32::from_le_bytes([fixed[8], fixed[9], fixed[10], fixed[11]]);
     if version != VERSION {
         let again = if version < VERSION { " (render it again: earlier versions hold no alpha)" } else { "" };
-        return Err(bad(format!(
-            "partial file format version {version}; this embrace reads version {VERSION}{again}"
-        )));
+        return Err(bad(format!("partial file format version {version}; this embrace reads version {VERSION}{again}")));
     }
     let header_len = u32::from_le_bytes([fixed[12], fixed[13], fixed[14], fixed[15]]) as usize;
     if header_len > MAX_HEADER {
@@ -231,7 +229,10 @@ impl Opened {
             return Err(Error::file(path, "corrupt partial file: its checksum does not match its contents"));
         }
         if let Some((i, count)) = too_many {
-            return Err(Error::file(path, format!("corrupt partial file: pixel {i} holds {count} samples of {most} (or more hits than samples)")));
+            return Err(Error::file(
+                path,
+                format!("corrupt partial file: pixel {i} holds {count} samples of {most} (or more hits than samples)"),
+            ));
         }
         Ok(self.header)
     }
@@ -317,9 +318,8 @@ mod tests {
         let mut settings = id.settings.clone();
         settings.insert("aov".into(), serde_json::json!(["albedo", "spp"]));
         part.header.identity = Identity::new(id.embrace.clone(), id.scene.clone(), None, settings);
-        part.sums.aov = (0..6)
-            .map(|i| AovSum::from_values(std::array::from_fn(|k| (i * 100 + k as i128 - 7) << 60)))
-            .collect();
+        part.sums.aov =
+            (0..6).map(|i| AovSum::from_values(std::array::from_fn(|k| (i * 100 + k as i128 - 7) << 60))).collect();
         part.sums.pixels.iter_mut().for_each(|p| p.hits = 2);
         part.write(&p).expect("write");
         assert_eq!(Partial::read(&p).expect("read"), part);
