@@ -6,7 +6,7 @@ use std::time::Instant;
 use clap::Args;
 use serde_json::json;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::film::{self, DisplayOptions, Written};
 use crate::partial::{self};
 
@@ -78,9 +78,10 @@ pub fn merge(args: &MergeArgs) -> Result<serde_json::Value> {
     let id = &h.identity;
     let embree = linked_embree(id.settings.get("backend").and_then(serde_json::Value::as_str));
     let metadata = image_metadata(id, embree, sums, h.seconds_render);
+    let aovs = id.aovs().map_err(|e| Error::file(&args.parts[0], e))?;
     let mut written = Written::default();
     if let Some(o) = &args.output {
-        written.add(o, film.write_image_with(o, &args.display, &metadata))?;
+        written.add(o, super::render::write_output(o, &film, sums, aovs, &args.display, &metadata))?;
     }
     if let Some(p) = &args.png {
         written.add(p, film.write_png(p, &args.display))?;
