@@ -118,7 +118,7 @@ fn a_render_names_what_it_was_made_from_and_info_prints_it() {
     let out = String::from_utf8_lossy(&o.stdout);
     let lines: Vec<&str> = out.lines().collect();
     assert!(lines[1].starts_with("size") && lines[1].ends_with("16×12"), "{out}");
-    assert!(lines[2].starts_with("channels") && lines[2].ends_with("B, G, R"), "{out}");
+    assert!(lines[2].starts_with("channels") && lines[2].ends_with("A, B, G, R"), "{out}");
     let shown: Vec<&str> = lines[3..].iter().map(|l| l.split_whitespace().next().unwrap_or("")).collect();
     assert_eq!(shown, ALL, "{out}");
     for (name, value) in &m.0 {
@@ -130,7 +130,7 @@ fn a_render_names_what_it_was_made_from_and_info_prints_it() {
     ok(&o, "info --json");
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
     assert_eq!((v["width"].as_u64(), v["height"].as_u64()), (Some(16), Some(12)));
-    assert_eq!(v["channels"], serde_json::json!(["B", "G", "R"]));
+    assert_eq!(v["channels"], serde_json::json!(["A", "B", "G", "R"]));
     let a = v["attributes"].as_object().expect("attributes");
     assert_eq!(a.keys().map(String::as_str).collect::<Vec<_>>(), ALL);
     assert_eq!(a["embrace.scene_blake3"], id.scene.blake3.as_str());
