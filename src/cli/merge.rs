@@ -11,7 +11,7 @@ use crate::film::{self, DisplayOptions, Written};
 use crate::partial::{self};
 
 use super::progress::bytes_bar;
-use super::render::{image_metadata, path_json, ranges_json, warn_saturated};
+use super::render::{denoise_stats, image_metadata, path_json, ranges_json, warn_saturated, Denoised};
 
 /// Arguments of `embrace merge` (SPEC section 6).
 #[derive(Args, Debug, Clone)]
@@ -36,6 +36,10 @@ pub struct MergeArgs {
     /// Write the merged sums as a partial file (to merge again, or to --resume).
     #[arg(long, value_name = "FILE")]
     pub partial: Option<PathBuf>,
+    /// Denoise the merged image (cargo feature `denoise`), guided by the parts' albedo and normal
+    /// sums (parts of a `render --denoise`); an EXR keeps the noisy image as layer noisy.R/G/B.
+    #[arg(long)]
+    pub denoise: bool,
     /// Write merge statistics as JSON.
     #[arg(long)]
     pub stats: Option<PathBuf>,
@@ -47,6 +51,9 @@ pub struct MergeArgs {
 /// `embrace merge`: the parts' sums added up, written as an image (and a partial file).
 pub fn merge(args: &MergeArgs) -> Result<serde_json::Value> {
     let t0 = Instant::now();
+    if args.denoise {
+        film::denoise::require()?;
+    }
     let outputs =
         [args.output.as_ref(), args.png.as_ref(), args.variance.as_ref(), args.partial.as_ref(), args.stats.as_ref()];
     film::output::check_names(
@@ -75,16 +82,28 @@ pub fn merge(args: &MergeArgs) -> Result<serde_json::Value> {
         );
     }
     let film = sums.film();
+    let denoised = match args.denoise && (args.output.is_some() || args.png.is_some()) {
+        true if !film::denoise::has_guides(sums) => {
+            return Err(Error::file(
+                &args.parts[0],
+                "merge --denoise: the parts hold no albedo and normal sums for the denoiser's guides (render them with --denoise or --aov albedo,normal)",
+            ))
+        }
+        true => Some(Denoised::of(sums, &film)?),
+        false => None,
+    };
+    let image = denoised.as_ref().map_or(&film, |d| &d.film);
+    let noisy = denoised.as_ref().map(|_| film.pixels.as_slice());
     let id = &h.identity;
     let embree = linked_embree(id.settings.get("backend").and_then(serde_json::Value::as_str));
     let metadata = image_metadata(id, embree, sums, h.seconds_render);
     let aovs = id.aovs().map_err(|e| Error::file(&args.parts[0], e))?;
     let mut written = Written::default();
     if let Some(o) = &args.output {
-        written.add(o, super::render::write_output(o, &film, sums, aovs, &args.display, &metadata))?;
+        written.add(o, super::render::write_output(o, image, sums, noisy, aovs, &args.display, &metadata))?;
     }
     if let Some(p) = &args.png {
-        written.add(p, film.write_png(p, &args.display))?;
+        written.add(p, image.write_png(p, &args.display))?;
     }
     if let Some(p) = &args.variance {
         written.add(p, film.write_variance(p))?;
@@ -92,7 +111,7 @@ pub fn merge(args: &MergeArgs) -> Result<serde_json::Value> {
     if let Some(p) = &args.partial {
         written.add(p, merged.partial.write(p))?;
     }
-    let stats = json!({
+    let mut stats = json!({
         "command": "merge",
         "width": h.width,
         "height": h.height,
@@ -121,6 +140,7 @@ pub fn merge(args: &MergeArgs) -> Result<serde_json::Value> {
         "output": path_json(args.output.as_deref()),
         "partial": path_json(args.partial.as_deref()),
     });
+    denoise_stats(&mut stats, denoised.as_ref().map(|d| d.seconds));
     if let Some(p) = &args.stats {
         written.add(p, film::write_json(p, &stats))?;
     }

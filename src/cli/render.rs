@@ -84,6 +84,10 @@ pub struct RenderArgs {
     /// (never tone-mapped; kept exactly in partial files).
     #[arg(long, value_name = "LIST")]
     pub aov: Option<String>,
+    /// Denoise the image with Intel Open Image Denoise (cargo feature `denoise`), guided by the
+    /// first-hit albedo and normal; an EXR keeps the noisy image as layer noisy.R/G/B.
+    #[arg(long)]
+    pub denoise: bool,
     /// Write render statistics as JSON.
     #[arg(long)]
     pub stats: Option<PathBuf>,
@@ -158,6 +162,9 @@ impl RenderArgs {
 /// signal), write. Output files appear only on success (checkpoints as they are written).
 pub fn render(args: &RenderArgs) -> Result<RenderReport> {
     let t0 = Instant::now();
+    if args.denoise {
+        film::denoise::require()?;
+    }
     let aovs = args.aov.as_deref().map_or(Ok(Aovs::NONE), Aovs::parse)?;
     let (target, budget) = args.target()?;
     if !(args.checkpoint_every.is_finite() && args.checkpoint_every >= 0.0) {
@@ -203,6 +210,7 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
     let seconds_build = tb.elapsed().as_secs_f64();
     let (mut settings, auto, target) = choose_method(&job, accel.as_ref(), target, args.quiet)?;
     settings.aov = aovs;
+    settings.denoise_guides = args.denoise;
     let needs_identity = args.partial.is_some() || checkpoint_file.is_some() || args.resume.is_some();
     let identity = if needs_identity { Some(Identity::of_settings(&job, &settings)?) } else { None };
     // An EXR's header names the scene's and the map's hashes (SPEC section 8): the same identity.
@@ -228,16 +236,21 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
         b.finish_and_clear();
     }
     let rendered = outcome.done.rendered(integrator.fell_back());
+    // Only an image is denoised: with --partial alone the sums are the output.
+    let denoising = args.denoise && (output.is_some() || args.png.is_some());
+    let denoised = denoising.then(|| Denoised::of(&outcome.done.sums, &rendered.film)).transpose()?;
+    let image = denoised.as_ref().map_or(&rendered.film, |d| &d.film);
+    let noisy = denoised.as_ref().map(|_| rendered.film.pixels.as_slice());
 
     let mut written = Written::default();
     if let Some(o) = &output {
         let metadata = identity.as_ref().or(image_identity.as_ref()).map_or_else(Default::default, |id| {
             image_metadata(id, accel.version(), &outcome.done.sums, outcome.seconds_total)
         });
-        written.add(o, write_output(o, &rendered.film, &outcome.done.sums, aovs, &args.display, &metadata))?;
+        written.add(o, write_output(o, image, &outcome.done.sums, noisy, aovs, &args.display, &metadata))?;
     }
     if let Some(p) = &args.png {
-        written.add(p, rendered.film.write_png(p, &args.display))?;
+        written.add(p, image.write_png(p, &args.display))?;
     }
     if let Some(p) = &args.variance {
         written.add(p, rendered.film.write_variance(p))?;
@@ -260,6 +273,7 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
         spp_map: args.spp_map.as_deref(),
         images: [args.png.as_deref(), args.variance.as_deref()],
         seconds_build,
+        seconds_denoise: denoised.as_ref().map(|d| d.seconds),
     };
     let stats = run.stats(t0.elapsed().as_secs_f64());
     if let Some(p) = &args.stats {
@@ -314,18 +328,43 @@ pub(super) fn check_aov_output(aovs: Aovs, output: Option<&Path>) -> Result<()> 
     }
 }
 
-/// Writes the image: an EXR with the alpha channel and the `aovs` layers, another format as
-/// [`film::Film::write_image`] does.
+/// A denoised image and the seconds the denoiser took.
+pub(super) struct Denoised {
+    /// The denoised means (the variance stays the noisy mean's).
+    pub film: film::Film,
+    /// Seconds spent denoising (the guides' means included).
+    pub seconds: f64,
+}
+
+impl Denoised {
+    /// `film` denoised with the albedo and normal guides of `sums`.
+    pub fn of(sums: &film::Sums, film: &film::Film) -> Result<Denoised> {
+        let t = Instant::now();
+        let film = film::denoise::denoise_film(sums, film)?;
+        Ok(Denoised { film, seconds: t.elapsed().as_secs_f64() })
+    }
+}
+
+/// The `--stats` keys of denoising: whether it ran, the OIDN version and its seconds.
+pub(super) fn denoise_stats(stats: &mut serde_json::Value, seconds: Option<f64>) {
+    stats["denoised"] = json!(seconds.is_some());
+    stats["oidn_version"] = json!(seconds.and(film::denoise::version()));
+    stats["seconds_denoise"] = json!(seconds);
+}
+
+/// Writes the image: an EXR with the alpha channel, the noisy image (when `film` is denoised)
+/// and the `aovs` layers, another format as [`film::Film::write_image`] does.
 pub(super) fn write_output(
     path: &Path,
     film: &film::Film,
     sums: &film::Sums,
+    noisy: Option<&[crate::Rgb]>,
     aovs: Aovs,
     display: &DisplayOptions,
     metadata: &Metadata,
 ) -> Result<()> {
     match film::Format::of(path) {
-        Some(film::Format::Exr) => film::aov::write_exr(path, sums, film, aovs, metadata),
+        Some(film::Format::Exr) => film::aov::write_exr(path, sums, film, noisy, aovs, metadata),
         _ => film.write_image(path, display),
     }
 }
@@ -367,6 +406,8 @@ struct Run<'a> {
     /// The pilots' choice, under `auto`.
     auto: Option<&'a crate::auto::Choice>,
     seconds_build: f64,
+    /// Seconds spent denoising, when the image was denoised.
+    seconds_denoise: Option<f64>,
 }
 
 /// The `embrace.*` header attributes of an image of `sums` rendered as `id` says (SPEC section 8):
@@ -493,6 +534,7 @@ impl Run<'_> {
         stats["scene"] = json!(job.scene.path.display().to_string());
         stats["command"] = json!(command_line());
         stats["version"] = json!(env!("CARGO_PKG_VERSION"));
+        denoise_stats(&mut stats, self.seconds_denoise);
         stats
     }
 
@@ -515,6 +557,9 @@ impl Run<'_> {
                 " (adaptive to {}: mean {:.1} spp, {} of {} pixels converged)",
                 a.threshold, a.mean_spp, a.pixels_converged, a.pixels
             );
+        }
+        if self.seconds_denoise.is_some() {
+            notes.push_str(" (denoised)");
         }
         if let Some(res) = &o.resumed {
             let _ = write!(notes, " (resumed from {} at {} spp)", res.file.display(), res.samples.count());

@@ -244,15 +244,22 @@ pub fn layers(sums: &Sums, film: &Film, aovs: Aovs) -> Result<Vec<Channel>> {
     Ok(out)
 }
 
-/// Writes the EXR of a render: R, G, B (the film's means), A, and the layers `aovs` asks for.
+/// Writes the EXR of a render: R, G, B (the film's means), A, `noisy.R/G/B` when given (the
+/// image before denoising), and the layers `aovs` asks for.
 pub fn write_exr(
     path: &std::path::Path,
     sums: &Sums,
     film: &Film,
+    noisy: Option<&[Rgb]>,
     aovs: Aovs,
     metadata: &super::Metadata,
 ) -> Result<()> {
     let mut channels = vec![Channel { name: "A".into(), values: alpha(sums) }];
+    if let Some(noisy) = noisy {
+        for (c, ch) in ["R", "G", "B"].iter().enumerate() {
+            channels.push(Channel { name: format!("noisy.{ch}"), values: noisy.iter().map(|p| p[c]).collect() });
+        }
+    }
     channels.extend(layers(sums, film, aovs)?);
     super::output::write_exr_channels(path, film.width, film.height, &film.pixels, &channels, metadata)
 }

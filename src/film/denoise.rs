@@ -6,6 +6,7 @@
 //! instead of denoising them too). Without the feature, [`denoise`] is the input error the CLI
 //! exits 2 on.
 
+use super::aov::Aovs;
 use crate::error::{Error, Result};
 use crate::Rgb;
 
@@ -34,6 +35,27 @@ fn missing() -> Error {
         "--denoise needs embrace built with the cargo feature `denoise` (cargo build --release --features denoise; \
          scripts/setup.sh fetches Intel Open Image Denoise)",
     )
+}
+
+/// The denoised `film`, guided by the mean albedo and normal of `sums`' first-hit sums (its
+/// variance stays the noisy mean's); an internal error when the sums hold none (callers check
+/// [`has_guides`] first, to name the file that lacks them).
+pub fn denoise_film(sums: &super::Sums, film: &super::Film) -> Result<super::Film> {
+    if !has_guides(sums) {
+        return Err(Error::internal("denoise: the sums hold no albedo and normal sums"));
+    }
+    let guides = super::aov::layers(sums, film, Aovs::parse("albedo,normal")?)?;
+    let rgb = |k: usize| -> Vec<Rgb> {
+        let c = &guides[3 * k..3 * k + 3];
+        (0..film.pixels.len()).map(|i| Rgb::new(c[0].values[i], c[1].values[i], c[2].values[i])).collect()
+    };
+    let pixels = denoise(film.width, film.height, &film.pixels, &rgb(0), &rgb(1))?;
+    Ok(super::Film { pixels, ..film.clone() })
+}
+
+/// Whether `sums` hold the first-hit sums the guides are made of.
+pub fn has_guides(sums: &super::Sums) -> bool {
+    !sums.pixels.is_empty() && sums.aov.len() == sums.pixels.len()
 }
 
 /// Checks that the three row-major buffers hold `width × height` finite pixels.

@@ -328,7 +328,7 @@ impl<'a> Paths<'a> {
 
     /// Each camera ray's hit flag, and with first-hit AOVs its distance and position.
     fn camera_hits(&self, live: &Live, first: &mut [FirstHit]) {
-        let aov = self.settings.aov.needs_sums();
+        let aov = self.settings.first_hit_sums();
         for ((&slot, hit), ray) in live.slot.iter().zip(&live.hit).zip(&live.ray) {
             if let Some(h) = hit {
                 let f = &mut first[slot as usize];
@@ -364,7 +364,7 @@ impl<'a> Paths<'a> {
         }
         live.truncate(kept);
         let camera = depth == 0;
-        let albedo = camera && self.settings.aov.needs_sums();
+        let albedo = camera && self.settings.first_hit_sums();
         let transparent = camera && self.settings.transparent;
         if esc_slot.is_empty() || (transparent && !albedo) {
             return;
@@ -402,7 +402,7 @@ impl<'a> Paths<'a> {
         shading.clear();
         shading
             .extend(live.hit.iter().zip(&live.ray).map(|(h, r)| h.as_ref().and_then(|h| self.surfaces.at(h, r.dir))));
-        if depth == 1 && self.settings.aov.needs_sums() {
+        if depth == 1 && self.settings.first_hit_sums() {
             for (&slot, sh) in live.slot.iter().zip(shading.iter()) {
                 if let Some(sh) = sh {
                     let f = &mut first[slot as usize];

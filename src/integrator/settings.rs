@@ -61,6 +61,9 @@ pub struct Settings {
     pub transparent: bool,
     /// `--aov`: the AOV layers the image gets (first-hit sums are kept when one needs them).
     pub aov: Aovs,
+    /// `--denoise`: keep the albedo and normal first-hit sums (the denoiser's guides) even when
+    /// `aov` asks for no first-hit layer.
+    pub denoise_guides: bool,
 }
 
 impl Settings {
@@ -85,7 +88,13 @@ impl Settings {
             adaptive: None,
             transparent: false,
             aov: Aovs::NONE,
+            denoise_guides: false,
         }
+    }
+
+    /// Whether the render keeps first-hit sums: a first-hit AOV layer or the denoiser's guides.
+    pub fn first_hit_sums(&self) -> bool {
+        self.aov.needs_sums() || self.denoise_guides
     }
 
     /// Refuses what no render can do, naming the flag: an empty or oversized image, no samples,

@@ -298,7 +298,7 @@ impl<'a> Tiles<'a> {
             .map(|(tx, ty)| {
                 let px: Vec<PixelSum> =
                     self.tile_pixels(tx, ty).map(|i| start.map_or(PixelSum::default(), |st| st.pixels[i])).collect();
-                let aov: Vec<AovSum> = match s.aov.needs_sums() {
+                let aov: Vec<AovSum> = match s.first_hit_sums() {
                     true => self
                         .tile_pixels(tx, ty)
                         .map(|i| start.and_then(|st| st.aov.get(i).copied()).unwrap_or_default())
@@ -403,7 +403,7 @@ impl<'a> Tiles<'a> {
     fn gather(&self, tiles: &[TileSums], base_saturated: u64, next: u32, seconds: f64, stopped: bool) -> Accumulated {
         let s = self.settings;
         let mut sums =
-            if s.aov.needs_sums() { Sums::with_aov(s.width, s.height) } else { Sums::new(s.width, s.height) };
+            if s.first_hit_sums() { Sums::with_aov(s.width, s.height) } else { Sums::new(s.width, s.height) };
         sums.saturated = base_saturated;
         let mut rays = RayCounts::default();
         let mut invalid = 0;

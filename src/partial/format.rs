@@ -175,7 +175,7 @@ fn check_header(h: &Header) -> std::result::Result<(), String> {
     if h.identity.hash != h.identity.compute_hash() {
         return Err("corrupt partial file: its identity does not match its hash".into());
     }
-    if h.identity.aovs()?.needs_sums() != h.aov_sums {
+    if h.identity.first_hit_sums()? != h.aov_sums {
         return Err("corrupt partial file: its AOV sums do not match its aov setting".into());
     }
     Ok(())

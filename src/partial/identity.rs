@@ -89,6 +89,10 @@ impl Identity {
         if !s.aov.is_empty() {
             set("aov", json!(s.aov.names()));
         }
+        // Only when set: the sums then hold the guides, which other renders' parts lack.
+        if s.denoise_guides {
+            set("denoise_guides", json!(true));
+        }
         // Only when not the default, so that earlier partial files keep their identity.
         if job.map.is_none() && job.uniform_radiance != 1.0 {
             set("uniform_env_radiance", json!(job.uniform_radiance));
@@ -120,6 +124,16 @@ impl Identity {
             }
             Some(v) => Err(format!("corrupt partial file: an aov setting of {v}")),
         }
+    }
+
+    /// Whether the render kept first-hit sums: a first-hit `--aov` layer, or `--denoise`'s guides.
+    pub fn first_hit_sums(&self) -> std::result::Result<bool, String> {
+        Ok(self.aovs()?.needs_sums() || self.denoise_guides())
+    }
+
+    /// Whether the render kept the denoiser's albedo and normal guides (`--denoise`).
+    pub fn denoise_guides(&self) -> bool {
+        self.settings.get("denoise_guides") == Some(&Value::Bool(true))
     }
 
     /// An identity of these fields, with its hash.
