@@ -151,6 +151,28 @@ mod with_oidn {
     }
 
     #[test]
+    fn compare_measures_a_denoised_method_on_the_same_samples() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let d = dir.path();
+        let s = studio();
+        let mut a = vec!["compare", &s, "--methods", "mis/sobol,mis/sobol+denoise", "--spp", "4", "--seeds", "1"];
+        a.extend(SIZE);
+        a.extend(["--reference-spp", "1024", "--out", "out"]);
+        ok(&run(&a, d), "compare");
+        let text = std::fs::read_to_string(d.join("out/results.csv")).expect("csv");
+        let mut lines = text.lines().map(|l| l.split(',').collect::<Vec<_>>());
+        let header = lines.next().expect("header");
+        let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
+        let rel_mse = |method: &str| -> f64 {
+            let rows: Vec<Vec<&str>> = text.lines().skip(1).map(|l| l.split(',').collect()).collect();
+            let row = rows.iter().find(|r| r[col("method")] == method).unwrap_or_else(|| panic!("{method}: no row"));
+            row[col("rel_mse")].parse().expect("f64")
+        };
+        let (noisy, denoised) = (rel_mse("mis/sobol"), rel_mse("mis/sobol+denoise"));
+        assert!(denoised * 5.0 < noisy, "compare's relative MSE: {noisy} noisy, {denoised} denoised");
+    }
+
+    #[test]
     fn merge_denoise_of_parts_without_guides_is_exit_2_naming_the_part() {
         let dir = tempfile::tempdir().expect("tempdir");
         let d = dir.path();

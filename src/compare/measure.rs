@@ -145,7 +145,14 @@ fn render_method(
     let n = p.sums.pixels.len().max(1) as f64;
     let mean_spp = p.sums.pixels.iter().map(|q| f64::from(q.count)).sum::<f64>() / n;
     let spp = p.sums.max_count();
-    Ok((Progressive { rendered: p.rendered(false), spp }, mean_spp, chosen))
+    let mut rendered = p.rendered(false);
+    if m.denoise {
+        // The denoiser's seconds are part of the method's: it is what the image cost.
+        let t = std::time::Instant::now();
+        rendered.film = crate::film::denoise::denoise_film(&p.sums, &rendered.film)?;
+        rendered.seconds += t.elapsed().as_secs_f64();
+    }
+    Ok((Progressive { rendered, spp }, mean_spp, chosen))
 }
 
 /// The CSV rows of every (method, budget, seed) and each (method, budget)'s seed-0 image.

@@ -1,4 +1,4 @@
-//! A method of `--methods`: strategy[:N]/sampler[/backend][+adaptive], parsed and printed back
+//! A method of `--methods`: strategy[:N]/sampler[/backend][+adaptive][+denoise], parsed and printed back
 //! as the label of charts and CSVs.
 
 use crate::accel::Backend;
@@ -9,7 +9,7 @@ use crate::job::RenderJob;
 use crate::sampling::SamplerKind;
 
 /// One method of `--methods`: a strategy, a sampler (either may be `auto`), optionally a
-/// backend, and whether it samples adaptively.
+/// backend, whether it samples adaptively and whether its image is denoised.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Method {
     /// Light-gathering strategy.
@@ -25,10 +25,13 @@ pub struct Method {
     pub backend: Option<Backend>,
     /// `+adaptive`: renders with `--noise-threshold`, the budget being the cap or the time.
     pub adaptive: bool,
+    /// `+denoise`: the same samples, the image denoised (cargo feature `denoise`) before it is
+    /// measured; its seconds include the denoiser's.
+    pub denoise: bool,
 }
 
 impl std::fmt::Display for Method {
-    /// `strategy[:N]/sampler[/backend][+adaptive]`, the label of charts and CSVs.
+    /// `strategy[:N]/sampler[/backend][+adaptive][+denoise]`, the label of charts and CSVs.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         if self.strategy == Pick::Fixed(Strategy::Mis) && !self.compensate {
             write!(f, "{UNCOMPENSATED}")?;
@@ -45,6 +48,9 @@ impl std::fmt::Display for Method {
         if self.adaptive {
             write!(f, "+adaptive")?;
         }
+        if self.denoise {
+            write!(f, "+denoise")?;
+        }
         Ok(())
     }
 }
@@ -52,9 +58,17 @@ impl std::fmt::Display for Method {
 impl std::str::FromStr for Method {
     type Err = Error;
 
-    /// Parses `strategy[:N]/sampler[/backend][+adaptive]`; the error says what is wrong.
+    /// Parses `strategy[:N]/sampler[/backend][+adaptive][+denoise]`; the error says what is
+    /// wrong (`+denoise` in a build without the feature names it).
     fn from_str(text: &str) -> Result<Self> {
         let text = text.trim();
+        let (text, denoise) = match text.strip_suffix("+denoise") {
+            Some(t) => (t, true),
+            None => (text, false),
+        };
+        if denoise {
+            crate::film::denoise::require()?;
+        }
         let (text, adaptive) = match text.strip_suffix("+adaptive") {
             Some(t) => (t, true),
             None => (text, false),
@@ -62,7 +76,7 @@ impl std::str::FromStr for Method {
         let parts: Vec<&str> = text.split('/').map(str::trim).collect();
         if !(2..=3).contains(&parts.len()) || parts.iter().any(|p| p.is_empty()) {
             return Err(Error::input(
-                "expected strategy[:N]/sampler[/backend][+adaptive], e.g. mis/sobol, bsdf/random/obvhs, mis:3/sobol, mis/sobol+adaptive or auto/auto",
+                "expected strategy[:N]/sampler[/backend][+adaptive][+denoise], e.g. mis/sobol, bsdf/random/obvhs, mis:3/sobol, mis/sobol+adaptive, mis/sobol+denoise or auto/auto",
             ));
         }
         let backend: Option<Backend> = parts.get(2).map(|b| b.parse()).transpose()?;
@@ -87,7 +101,7 @@ impl std::str::FromStr for Method {
             (parse_pick("strategy", name)?, true)
         };
         let sampler = parse_pick("sampler", parts[1])?;
-        Ok(Method { strategy, compensate, light_samples, sampler, backend, adaptive })
+        Ok(Method { strategy, compensate, light_samples, sampler, backend, adaptive, denoise })
     }
 }
 
@@ -112,6 +126,7 @@ pub(super) fn settings_for(job: &RenderJob, m: &Method, budget: Budget, seed: u6
         seed,
         spp: crate::job::strata(budget, sampler, adaptive.is_some()),
         adaptive,
+        denoise_guides: m.denoise,
         ..job.settings.clone()
     }
 }
@@ -130,6 +145,23 @@ mod tests {
         assert!(m.strategy.is_auto() && m.sampler.is_auto() && !m.adaptive);
         assert!("mis/sobol+adaptiv".parse::<Method>().is_err());
         assert!("auto".parse::<Method>().is_err());
+    }
+
+    #[test]
+    fn denoise_is_the_last_suffix_and_needs_the_feature() {
+        for text in ["mis/sobol+denoise", "mis/sobol+adaptive+denoise"] {
+            match text.parse::<Method>() {
+                Ok(m) => {
+                    assert!(m.denoise && crate::film::denoise::available());
+                    assert_eq!(m.to_string(), text);
+                }
+                Err(e) => {
+                    assert!(!crate::film::denoise::available() && e.to_string().contains("denoise"), "{e}")
+                }
+            }
+        }
+        assert!("mis/sobol+denoise+adaptive".parse::<Method>().is_err());
+        assert!(!"mis/sobol".parse::<Method>().expect("parse").denoise);
     }
 
     #[test]

@@ -50,9 +50,10 @@ pub struct CompareArgs {
     /// Samples per pixel of the rendered reference (mis/sobol) [default: 4096].
     #[arg(long)]
     pub reference_spp: Option<u32>,
-    /// Comma-separated methods strategy/sampler[/backend][+adaptive], e.g.
-    /// mis/sobol,bsdf/random/obvhs,mis/sobol+adaptive,auto/auto (auto: chosen by pilot renders
-    /// within each budget; +adaptive: --noise-threshold with the budget as cap or time);
+    /// Comma-separated methods strategy/sampler[/backend][+adaptive][+denoise], e.g.
+    /// mis/sobol,bsdf/random/obvhs,mis/sobol+adaptive,mis/sobol+denoise,auto/auto (auto: chosen
+    /// by pilot renders within each budget; +adaptive: --noise-threshold with the budget as cap
+    /// or time; +denoise: the image denoised, cargo feature `denoise`);
     /// strategy `mis-uncompensated` is `mis` drawing light samples by the map's luminance
     /// (`--no-mis-compensation`), to chart what MIS compensation gains.
     #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = parse_method)]

@@ -30,6 +30,7 @@ pub const REFERENCE: Method = Method {
     sampler: Pick::Fixed(SamplerKind::Sobol),
     backend: None,
     adaptive: false,
+    denoise: false,
 };
 
 /// Reads `--reference`: an OpenEXR of exactly the comparison's size with finite pixels.
