@@ -536,6 +536,7 @@ mod tests {
             cameras: Vec::new(),
             bounds: (Vec3::splat(-1.0), Vec3::ONE),
             environment: None,
+            lights: Vec::new(),
             warnings: Vec::new(),
         };
         let accel = EmbreeAccel::new(&scene).expect("build");

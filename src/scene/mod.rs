@@ -5,6 +5,7 @@
 pub mod alpha;
 mod camera;
 mod gltf;
+pub mod lights;
 pub mod procedural;
 pub mod tangents;
 
@@ -14,6 +15,7 @@ use glam::{Vec2, Vec3, Vec4};
 
 pub use self::alpha::Cutout;
 pub use self::camera::Camera;
+pub use self::lights::{Punctual, PunctualLight};
 use crate::bsdf::Material;
 use crate::error::Result;
 
@@ -188,6 +190,8 @@ pub struct Scene {
     pub bounds: (Vec3, Vec3),
     /// The environment named in the file, if any.
     pub environment: Option<EnvironmentRef>,
+    /// `KHR_lights_punctual` lights placed by the default scene's nodes.
+    pub lights: Vec<PunctualLight>,
     /// Warnings met while loading (e.g. energy conservation), for the user.
     pub warnings: Vec<String>,
     /// Unmodelled features and notes (also in `warnings` where they change the image).

@@ -30,6 +30,7 @@ fn soup(n: usize, scale: f32, rnd: &mut impl FnMut() -> f32) -> Scene {
         cameras: Vec::new(),
         bounds: (Vec3::ZERO, Vec3::splat(scale)),
         environment: None,
+        lights: Vec::new(),
         warnings: Vec::new(),
     }
 }

@@ -124,6 +124,7 @@ fn load_checked(path: &Path) -> Result<Scene> {
         cameras: found.cameras,
         bounds,
         environment,
+        lights: Vec::new(),
         warnings,
     })
 }
