@@ -17,6 +17,7 @@ pub mod fastmath;
 pub mod film;
 pub mod integrator;
 pub mod job;
+pub mod light;
 pub mod metrics;
 pub mod partial;
 pub mod plot;

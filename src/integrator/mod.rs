@@ -15,6 +15,7 @@
 //! resume point or split into partial renders.
 
 pub mod adaptive;
+mod direct;
 mod path;
 mod rendered;
 mod settings;

@@ -33,6 +33,7 @@
 
 use glam::{Vec2, Vec3};
 
+use super::direct::{LightSample, SceneLights};
 use super::rendered::RayCounts;
 use super::settings::Settings;
 use super::shading::{ShadingPoint, Surfaces};
@@ -75,6 +76,8 @@ pub(crate) fn survival(beta: Rgb) -> f32 {
 /// Paths through one scene, backend and environment, as the settings ask.
 pub(crate) struct Paths<'a> {
     surfaces: Surfaces<'a>,
+    /// The scene's own lights, where it has any (None: the map is the only light).
+    lights: Option<SceneLights>,
     accel: &'a dyn Accel,
     env: &'a Environment,
     gather: Gathering,
@@ -105,6 +108,10 @@ struct Live {
     pdf: Vec<f32>,
     /// The closest hit of `ray`.
     hit: Vec<Option<Hit>>,
+    /// The shading point `ray` left and its geometric normal (for the MIS weight of emission
+    /// the ray finds: the light choice there depends on both).
+    prev_p: Vec<Vec3>,
+    prev_n: Vec<Vec3>,
 }
 
 thread_local! {
@@ -131,6 +138,8 @@ impl Live {
             self.beta[to] = self.beta[from];
             self.pdf[to] = self.pdf[from];
             self.hit[to] = self.hit[from];
+            self.prev_p[to] = self.prev_p[from];
+            self.prev_n[to] = self.prev_n[from];
         }
     }
 
@@ -142,6 +151,8 @@ impl Live {
         self.beta.truncate(n);
         self.pdf.truncate(n);
         self.hit.truncate(n);
+        self.prev_p.truncate(n);
+        self.prev_n.truncate(n);
     }
 }
 
@@ -163,6 +174,8 @@ struct Scratch {
     normals: Vec<Vec3>,
     draws: Draws,
     light: Vec<Option<EnvSample>>,
+    /// The light samples where the scene has lights of its own (instead of `light`).
+    scene_light: Vec<Option<LightSample>>,
     shading: Vec<Option<ShadingPoint>>,
     /// Shadow rays towards light samples that can contribute, with the path's slot and the
     /// radiance it adds when the ray is not blocked.
@@ -185,6 +198,8 @@ pub const BYTES_PER_PATH: usize = std::mem::size_of::<u32>()
     + std::mem::size_of::<Rgb>()
     + std::mem::size_of::<f32>()
     + std::mem::size_of::<Option<Hit>>()
+    + 2 * std::mem::size_of::<Vec3>()
+    + std::mem::size_of::<Option<LightSample>>()
     + std::mem::size_of::<[f32; 4]>()
     + std::mem::size_of::<Vec2>()
     + std::mem::size_of::<Vec3>()
@@ -214,8 +229,10 @@ impl<'a> Paths<'a> {
         settings: Settings,
     ) -> Self {
         let half_tan = settings.camera.half_tan();
+        let (lights, gather) = SceneLights::new(scene, env, gather);
         Paths {
             surfaces: Surfaces::new(scene),
+            lights,
             accel,
             env,
             gather,
@@ -273,7 +290,11 @@ impl<'a> Paths<'a> {
         loop {
             self.escapes(live, scratch, depth, out, first);
             depth += 1;
-            if live.len() == 0 || depth > self.settings.max_depth {
+            if live.len() == 0 {
+                break;
+            }
+            if depth > self.settings.max_depth {
+                self.last_emission(live, depth, out);
                 break;
             }
             self.bounce(live, scratch, depth, out, rays, first);
@@ -310,6 +331,8 @@ impl<'a> Paths<'a> {
             live.beta.push(Rgb::ONE);
             live.pdf.push(0.0);
             live.hit.push(None);
+            live.prev_p.push(Vec3::ZERO);
+            live.prev_n.push(Vec3::ZERO);
         }
         live.sample.truncate(kept);
     }
@@ -392,7 +415,18 @@ impl<'a> Paths<'a> {
     ) {
         let n = live.len();
         let Scratch {
-            u, light_u, normals, draws, light, shading, shadow, shadow_slot, shadow_radiance, blocked, ..
+            u,
+            light_u,
+            normals,
+            draws,
+            light,
+            scene_light,
+            shading,
+            shadow,
+            shadow_slot,
+            shadow_radiance,
+            blocked,
+            ..
         } = scratch;
         // 3. Every hit draws the same dimensions, used or not, so that a sample's values never
         // depend on the strategy's choices.
@@ -415,28 +449,28 @@ impl<'a> Paths<'a> {
         // flight together. A hit that draws k > 1 takes the others' uniforms from further sets
         // of four dimensions (two samples a set), so its samples are light[k·i..k·(i+1)].
         let k = self.gather.light_count(depth) as usize;
-        if self.gather.samples_light() {
+        let scene_lights = self.lights.as_ref().filter(|l| l.sampled());
+        if scene_lights.is_some() || self.gather.samples_light() {
+            self.light_uniforms(live, u, k, light_u);
+        }
+        if let Some(sl) = scene_lights {
+            let samples = &mut *scene_light;
+            samples.clear();
+            for (i, sh) in shading.iter().enumerate() {
+                match sh {
+                    Some(sh) => samples.extend(
+                        light_u[k * i..k * (i + 1)].iter().map(|&u| sl.sample(self.env, &self.surfaces, sh, u)),
+                    ),
+                    None => samples.extend(std::iter::repeat_n(None, k)),
+                }
+            }
+            rays.extra_light += ((k - 1) * n) as u64;
+        } else if self.gather.samples_light() {
             // A hit without a shading point gets the zero normal: all its samples are culled.
             normals.clear();
             for sh in shading.iter() {
                 let ng = sh.as_ref().map_or(Vec3::ZERO, |sh| sh.ng);
                 normals.extend(std::iter::repeat_n(ng, k));
-            }
-            light_u.clear();
-            if k == 1 {
-                light_u.extend(u.iter().map(|u| Vec2::new(u[0], u[1])));
-            } else {
-                for (s, u) in live.sample.iter_mut().zip(u.iter()) {
-                    light_u.push(Vec2::new(u[0], u[1]));
-                    let mut extra = [0.0; 4];
-                    for j in 1..k {
-                        if j % 2 == 1 {
-                            extra = self.seq.next_4d(s);
-                        }
-                        let o = 2 * ((j - 1) % 2);
-                        light_u.push(Vec2::new(extra[o], extra[o + 1]));
-                    }
-                }
             }
             self.gather.light_samples(self.env, light_u, normals, draws, light);
             rays.extra_light += ((k - 1) * n) as u64;
@@ -454,14 +488,21 @@ impl<'a> Paths<'a> {
             let dir = live.ray[i].dir;
             let wo = sh.frame.to_local(-dir);
             let beta = live.beta[i];
-            // Emission: no emitter is light-sampled, so the radiance a hit emits has full weight
-            // under every strategy (camera rays and BRDF-sampled continuations alike).
+            // Emission: full weight for camera rays and where no emitter is light-sampled;
+            // otherwise as the strategy weighs a BRDF sample that finds an emitter.
             if sh.le != Rgb::ZERO {
-                out[live.slot[i] as usize] += beta * sh.le;
+                let w = self.emission_weight(live, i, depth, sh.p);
+                if w != 0.0 {
+                    out[live.slot[i] as usize] += beta * sh.le * w;
+                }
             }
             let mut broken = false;
-            for es in light[k * i..k * (i + 1)].iter().flatten() {
-                if let Some((ray, l)) = self.direct(sh, wo, es, k as u32) {
+            for j in k * i..k * (i + 1) {
+                let found = match scene_lights {
+                    Some(sl) => scene_light[j].as_ref().and_then(|ls| self.direct_light(sl, sh, wo, ls, k as u32)),
+                    None => light[j].as_ref().and_then(|es| self.direct(sh, wo, es, k as u32)),
+                };
+                if let Some((ray, l)) = found {
                     if traceable(&ray) {
                         shadow.push(ray);
                         shadow_slot.push(live.slot[i]);
@@ -500,6 +541,8 @@ impl<'a> Paths<'a> {
             live.ray[kept] = ray;
             live.beta[kept] = beta;
             live.pdf[kept] = bs.pdf;
+            live.prev_p[kept] = sh.p;
+            live.prev_n[kept] = sh.ng;
             kept += 1;
         }
         live.truncate(kept);
@@ -513,6 +556,98 @@ impl<'a> Paths<'a> {
                 out[slot as usize] += l;
             }
         }
+    }
+
+    /// The uniforms of each live path's k light samples into `light_u` (`light_u[k·i..k·(i+1)]`
+    /// for path i): the bounce's first two dimensions, then, for k > 1, further sets of four
+    /// (two samples a set).
+    fn light_uniforms(&self, live: &mut Live, u: &[[f32; 4]], k: usize, light_u: &mut Vec<Vec2>) {
+        light_u.clear();
+        if k == 1 {
+            light_u.extend(u.iter().map(|u| Vec2::new(u[0], u[1])));
+            return;
+        }
+        for (s, u) in live.sample.iter_mut().zip(u.iter()) {
+            light_u.push(Vec2::new(u[0], u[1]));
+            let mut extra = [0.0; 4];
+            for j in 1..k {
+                if j % 2 == 1 {
+                    extra = self.seq.next_4d(s);
+                }
+                let o = 2 * ((j - 1) % 2);
+                light_u.push(Vec2::new(extra[o], extra[o + 1]));
+            }
+        }
+    }
+
+    /// The weight of the emission live path `i` finds at its hit number `depth` (at `p`): 1
+    /// for a camera ray or without emitters to sample, else the strategy's for the BRDF sample
+    /// that left the previous hit.
+    #[inline]
+    fn emission_weight(&self, live: &Live, i: usize, depth: u32, p: Vec3) -> f32 {
+        match (&self.lights, &live.hit[i]) {
+            (Some(sl), Some(hit)) if depth > 1 => sl.emission_weight(
+                hit,
+                live.ray[i].dir,
+                p,
+                live.prev_p[i],
+                live.prev_n[i],
+                live.pdf[i],
+                self.gather.light_count(depth - 1),
+            ),
+            _ => 1.0,
+        }
+    }
+
+    /// The emission of the hits past the last bounce (hit number `depth` = max depth + 1),
+    /// weighted as [`Paths::emission_weight`]: its light samples, at the last bounce, already
+    /// count part of that light, so the BRDF's share must count too. Only where the scene has
+    /// emitters (without them nothing is emitted, and the stage is skipped).
+    fn last_emission(&self, live: &Live, depth: u32, out: &mut [Rgb]) {
+        if !self.lights.as_ref().is_some_and(|l| l.has_emitters()) {
+            return;
+        }
+        for i in 0..live.len() {
+            let Some(hit) = &live.hit[i] else { continue };
+            if hit.ng.dot(live.ray[i].dir) >= 0.0 {
+                continue;
+            }
+            let le = self.surfaces.emission(hit.geom, hit.prim, hit.u, hit.v);
+            if le == Rgb::ZERO {
+                continue;
+            }
+            let p = live.ray[i].org + live.ray[i].dir * hit.t;
+            let w = self.emission_weight(live, i, depth, p);
+            if w != 0.0 {
+                out[live.slot[i] as usize] += live.beta[i] * le * w;
+            }
+        }
+    }
+
+    /// [`Paths::direct`] of a light sample of the scene's lights (or the map among them).
+    #[inline]
+    fn direct_light(
+        &self,
+        sl: &SceneLights,
+        sh: &ShadingPoint,
+        wo: Vec3,
+        ls: &LightSample,
+        n: u32,
+    ) -> Option<(Ray, Rgb)> {
+        if ls.pdf <= 0.0 || ls.dir.dot(sh.ng) <= 0.0 || ls.radiance == Rgb::ZERO {
+            return None;
+        }
+        let wi = sh.frame.to_local(ls.dir);
+        let (f, bsdf_pdf) = sh.phong.eval_pdf(wo, wi);
+        if f == Rgb::ZERO {
+            return None;
+        }
+        let w = sl.light_weight(ls, n, bsdf_pdf);
+        if w == 0.0 {
+            return None;
+        }
+        let ray = sl.shadow_ray(ls, sh.p + sh.ng * self.eps);
+        Some((ray, f * wi.z * ls.radiance * (w / (n as f32 * ls.pdf))))
     }
 
     /// The shadow ray of one of a hit's `n` light samples (not yet checked: [`traceable`]) and

@@ -22,7 +22,9 @@ pub(crate) struct ShadingPoint {
     pub frame: Frame,
     /// The BRDF there.
     pub phong: Phong,
-    /// Radiance the surface emits there (towards any direction, either side).
+    /// Radiance the surface emits towards the viewer: its emission where the ray meets the
+    /// front face (counter-clockwise, [`Hit::ng`]'s side), zero on the back (glTF emitters are
+    /// one-sided).
     pub le: Rgb,
 }
 
@@ -47,7 +49,8 @@ impl<'a> Surfaces<'a> {
     }
 
     /// The shading point of `hit` on a ray travelling along `dir`; None for a degenerate triangle.
-    /// Surfaces are two-sided: both normals are turned towards the viewer.
+    /// Surfaces reflect on both sides: both normals are turned towards the viewer; they emit on
+    /// their front side only.
     #[inline]
     pub fn at(&self, hit: &Hit, dir: Vec3) -> Option<ShadingPoint> {
         if hit.ng == Vec3::ZERO {
@@ -77,11 +80,25 @@ impl<'a> Surfaces<'a> {
         } else {
             self.phongs[mesh.material as usize]
         };
-        let le = match material.emissive_texture {
+        let le = if hit.ng.dot(dir) < 0.0 { self.emission_on(mesh, prim, u, v) } else { Rgb::ZERO };
+        Some(ShadingPoint { p, ng, frame: Frame::from_z(ns), phong, le })
+    }
+
+    /// The radiance the front face of triangle `prim` of mesh `mesh` emits at barycentrics
+    /// (u, v): the material's emission × its emissive texel (what a hit there sees, so that a
+    /// light sample's radiance is the same look-up).
+    #[inline]
+    pub fn emission(&self, mesh: u32, prim: u32, u: f32, v: f32) -> Rgb {
+        self.emission_on(&self.scene.meshes[mesh as usize], prim as usize, u, v)
+    }
+
+    #[inline]
+    fn emission_on(&self, mesh: &Mesh, prim: usize, u: f32, v: f32) -> Rgb {
+        let material = &self.scene.materials[mesh.material as usize];
+        match material.emissive_texture {
             Some(_) => material.emission_at(self.texel(mesh, material.emissive_texture, prim, u, v)),
             None => material.emission,
-        };
-        Some(ShadingPoint { p, ng, frame: Frame::from_z(ns), phong, le })
+        }
     }
 
     /// The normal map's normal about the (unit) normal `n`: T·x + B·y + N·z normalised, with T

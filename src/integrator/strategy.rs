@@ -67,6 +67,11 @@ pub struct Gathering {
     draws: bool,
     /// Light samples at the first surface hit (1 at every later one).
     first_hit: u32,
+    /// The map's share of the light samples when scene lights are sampled too (1 without
+    /// them), as its f32 bits (so that the gathering stays `Eq`).
+    env_share: u32,
+    /// Whether hits draw light samples of the scene's own lights (see [`Gathering::with_lights`]).
+    scene_lights: bool,
 }
 
 impl Gathering {
@@ -76,7 +81,33 @@ impl Gathering {
         let used = if env.has_distribution() { requested } else { Strategy::Bsdf };
         let light = if used == Strategy::Mis && compensate { Importance::Compensated } else { Importance::Luminance };
         let draws = used != Strategy::Bsdf && env.has(light);
-        Gathering { requested, used, heuristic, light, draws, first_hit: 1 }
+        Gathering {
+            requested,
+            used,
+            heuristic,
+            light,
+            draws,
+            first_hit: 1,
+            env_share: 1f32.to_bits(),
+            scene_lights: false,
+        }
+    }
+
+    /// This gathering where each light sample chooses the map with probability `env_share`
+    /// and the scene's own lights otherwise (`scene_lights`: whether any is sampled): the map's
+    /// light density, in its MIS weights, becomes `env_share` × its pdf.
+    pub fn with_lights(self, env_share: f32, scene_lights: bool) -> Self {
+        Gathering { env_share: env_share.to_bits(), scene_lights, ..self }
+    }
+
+    /// The strategy asked for (before the map's fallback): what governs the area emitters.
+    pub fn requested(&self) -> Strategy {
+        self.requested
+    }
+
+    /// The MIS heuristic.
+    pub fn heuristic(&self) -> Heuristic {
+        self.heuristic
     }
 
     /// This gathering with `n` ≥ 1 light samples at the first surface hit (`--light-samples`).
@@ -89,7 +120,7 @@ impl Gathering {
     /// does the BRDF sample that leaves the hit.
     #[inline]
     pub fn light_count(&self, depth: u32) -> u32 {
-        if depth == 1 && self.draws {
+        if depth == 1 && (self.draws || self.scene_lights) {
             self.first_hit
         } else {
             1
@@ -106,9 +137,10 @@ impl Gathering {
         self.light
     }
 
-    /// True when the requested strategy could not be used (the map has no distribution).
+    /// True when the requested strategy could not be used (the map has no distribution and
+    /// there are no scene lights it could apply to).
     pub fn fell_back(&self) -> bool {
-        self.used != self.requested
+        self.used != self.requested && !self.scene_lights
     }
 
     /// Whether a surface hit draws a light sample from the map (and so may trace a shadow ray).
@@ -157,7 +189,8 @@ impl Gathering {
             Strategy::Env => None,
             Strategy::Mis => {
                 let (le, env_pdf) = env.radiance_pdf_of(self.light, dir);
-                Some((le, self.heuristic.weight(bsdf_pdf, self.light_count(depth) as f32 * env_pdf)))
+                let n = self.light_count(depth) as f32 * f32::from_bits(self.env_share);
+                Some((le, self.heuristic.weight(bsdf_pdf, n * env_pdf)))
             }
         }
     }
@@ -183,7 +216,8 @@ impl Gathering {
             Strategy::Mis if depth > 0 => {
                 env.radiance_pdf_many(Some(self.light), dirs, scratch, out);
                 // The BRDF sample left hit number `depth`, which drew this many light samples.
-                let n = self.light_count(depth) as f32;
+                // (× the map's share of them: exactly 1 without scene lights.)
+                let n = self.light_count(depth) as f32 * f32::from_bits(self.env_share);
                 for (o, &p) in out.iter_mut().zip(bsdf_pdf) {
                     o.1 = self.heuristic.weight(p, n * o.1);
                 }

@@ -1,0 +1,182 @@
+//! Next-event estimation of the scene's own lights together with the map (SPEC section 4,
+//! Lights): what one light sample of a hit brings, and the MIS weight of emission that a
+//! BRDF-sampled ray finds. The path loop calls this only where the scene has lights that are
+//! sampled; without them it runs the map-only stages, whose arithmetic this never touches.
+//!
+//! Per light sample: the map with probability p_env ([`Shares`]), else a scene light; the map's
+//! sample is drawn as without lights from its uniforms with the first rescaled, u₀/p_env, so the
+//! choice takes no sample dimension of its own (every hit keeps drawing the same four, and a
+//! sample's values never depend on what was chosen). Densities are per solid angle and include
+//! the choice: p = P(choice) × pdf(direction). Delta lights have weight 1; area emitters and the
+//! map are weighted by the heuristic against the BRDF's density under `mis`, weight 1 under
+//! `env`, and are not light-sampled under `bsdf` (the map's own fallback aside: a map that
+//! cannot be sampled has share 0, and the scene's lights keep the requested strategy).
+
+use glam::{Vec2, Vec3};
+
+use super::shading::{ShadingPoint, Surfaces};
+use super::strategy::{Gathering, Strategy};
+use crate::accel::{Hit, Ray};
+use crate::env::Environment;
+use crate::light::{punctual, triangle, Chosen, Lights, Shares};
+use crate::scene::Scene;
+use crate::Rgb;
+
+/// A shadow ray stops this fraction short of the light's point, so as not to hit the light.
+const SHADOW_SHORT: f32 = 1e-4;
+
+/// One light sample of a shading point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct LightSample {
+    /// Unit direction towards the light.
+    pub dir: Vec3,
+    /// Where the shadow ray must reach: a point on the light, or None (the map, a directional
+    /// light: to infinity).
+    pub target: Option<Vec3>,
+    /// Radiance arriving (for a delta light: irradiance on a surface facing it).
+    pub radiance: Rgb,
+    /// Density per solid angle including the choice (a delta light: the choice's probability).
+    pub pdf: f32,
+    /// Whether its weight is the MIS heuristic's (else 1).
+    pub mis: bool,
+}
+
+/// The scene's lights as a render samples them, and how the strategy weighs them.
+pub(crate) struct SceneLights {
+    lights: Lights,
+    shares: Shares,
+    /// The strategy the area emitters follow (the requested one).
+    area: Strategy,
+    /// The strategy the map follows (after its own fallback).
+    map: Strategy,
+    gather: Gathering,
+}
+
+impl SceneLights {
+    /// The lights of `scene` under `gather` and `env`, and the gathering that knows the map's
+    /// share; None (and `gather` unchanged) where no scene light is sampled.
+    pub fn new(scene: &Scene, env: &Environment, gather: Gathering) -> (Option<Self>, Gathering) {
+        let lights = Lights::new(scene);
+        if lights.is_empty() {
+            return (None, gather);
+        }
+        let r = scene.bounding_sphere().1 as f64;
+        let env_power = gather.samples_light().then(|| std::f64::consts::PI * r * r * env.luminance_integral());
+        let area = gather.requested();
+        let shares = lights.shares(env_power, area != Strategy::Bsdf);
+        let has_emitters = !lights.emitters.is_empty();
+        if !shares.scene_lights() && !has_emitters {
+            return (None, gather);
+        }
+        // Without a sampled scene light the map's weights stay exactly as without lights.
+        let gather = if shares.scene_lights() { gather.with_lights(shares.env, true) } else { gather };
+        (Some(SceneLights { lights, shares, area, map: gather.strategy(), gather }), gather)
+    }
+
+    /// Whether light samples may choose a scene light (else the map-only stages serve).
+    pub fn sampled(&self) -> bool {
+        self.shares.scene_lights()
+    }
+
+    /// Whether the scene has emissive triangles (whose hits need a weight).
+    pub fn has_emitters(&self) -> bool {
+        !self.lights.emitters.is_empty()
+    }
+
+    /// The light sample of uniforms `u` at shading point `sh`; None where it brings nothing.
+    pub fn sample(&self, env: &Environment, surfaces: &Surfaces, sh: &ShadingPoint, u: Vec2) -> Option<LightSample> {
+        match self.lights.choose(&self.shares, sh.p, sh.ng, u)? {
+            Chosen::Env(u) => {
+                let es = self.gather.light_sample(env, u)?;
+                Some(LightSample {
+                    dir: es.dir,
+                    target: None,
+                    radiance: es.radiance,
+                    pdf: self.shares.env * es.pdf,
+                    mis: self.map == Strategy::Mis,
+                })
+            }
+            Chosen::Punctual { index, pmf } => {
+                let i = punctual::incident(&self.lights.punctual[index], sh.p)?;
+                let target = i.dist.is_finite().then(|| sh.p + i.dir * i.dist);
+                Some(LightSample { dir: i.dir, target, radiance: i.l, pdf: pmf, mis: false })
+            }
+            Chosen::Area { index, pmf, u } => {
+                let e = &self.lights.emitters[index];
+                // One-sided: a point behind the triangle's plane gets nothing from it.
+                let n = (e.v[1] - e.v[0]).cross(e.v[2] - e.v[0]);
+                if n.dot(sh.p - e.v[0]) <= 0.0 {
+                    return None;
+                }
+                let ts = triangle::sample(&e.v, sh.p, u)?;
+                let radiance = surfaces.emission(e.mesh, e.prim, ts.uv.x, ts.uv.y);
+                let pdf = pmf * ts.pdf;
+                (pdf > 0.0 && pdf.is_finite()).then_some(LightSample {
+                    dir: ts.dir,
+                    target: Some(ts.point),
+                    radiance,
+                    pdf,
+                    mis: self.area == Strategy::Mis,
+                })
+            }
+        }
+    }
+
+    /// The weight of one of `n` light samples `ls` whose direction the BRDF draws with density
+    /// `bsdf_pdf`: the heuristic's of n·p_light against it where the sample is MIS-weighted.
+    #[inline]
+    pub fn light_weight(&self, ls: &LightSample, n: u32, bsdf_pdf: f32) -> f32 {
+        if ls.mis {
+            self.gather.heuristic().weight(n as f32 * ls.pdf, bsdf_pdf)
+        } else {
+            1.0
+        }
+    }
+
+    /// The shadow ray of `ls` from `origin` (the shading point lifted off its surface).
+    #[inline]
+    pub fn shadow_ray(&self, ls: &LightSample, origin: Vec3) -> Ray {
+        match ls.target {
+            None => Ray::new(origin, ls.dir),
+            Some(t) => {
+                let d = t - origin;
+                let len = d.length();
+                Ray { org: origin, dir: d / len, tnear: 0.0, tfar: len * (1.0 - SHADOW_SHORT) }
+            }
+        }
+    }
+
+    /// The weight of the emission of `hit` (found along unit `dir` at point `p`) by a ray the
+    /// BRDF sampled with density `bsdf_pdf` from (`prev_p`, `prev_n`), a hit that drew `n`
+    /// light samples: 1 under `bsdf` (or for an emitter no light sample can choose), 0 under
+    /// `env`, else the heuristic's of the BRDF's density against n·P(choose it)·pdf(dir).
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn emission_weight(
+        &self,
+        hit: &Hit,
+        dir: Vec3,
+        p: Vec3,
+        prev_p: Vec3,
+        prev_n: Vec3,
+        bsdf_pdf: f32,
+        n: u32,
+    ) -> f32 {
+        if self.area == Strategy::Bsdf {
+            return 1.0;
+        }
+        let Some(i) = self.lights.emitter_of(hit.geom, hit.prim) else { return 1.0 };
+        let q = self.lights.area_pmf(&self.shares, i, prev_p, prev_n);
+        if q <= 0.0 {
+            return 1.0;
+        }
+        let pd = triangle::pdf(&self.lights.emitters[i].v, prev_p, dir, (p - prev_p).length());
+        if !(pd > 0.0) {
+            return 1.0;
+        }
+        if self.area == Strategy::Env {
+            return 0.0;
+        }
+        self.gather.heuristic().weight(bsdf_pdf, n as f32 * q * pd)
+    }
+}
