@@ -647,6 +647,10 @@ impl<'a> Paths<'a> {
             return None;
         }
         let ray = sl.shadow_ray(ls, sh.p + sh.ng * self.eps);
+        // A light at the ray's origin (no segment to test) brings nothing.
+        if !(ray.tfar > 0.0) {
+            return None;
+        }
         Some((ray, f * wi.z * ls.radiance * (w / (n as f32 * ls.pdf))))
     }
 

@@ -170,12 +170,14 @@ impl Lights {
         let mut lights = Lights { index: vec![Vec::new(); scene.meshes.len()], ..Default::default() };
         let mut bounds = Vec::new();
         let mut power = Vec::new();
+        // Each material's mean emitted luminance, once (a texture's mean reads all its texels).
+        let mut mean: Vec<Option<f32>> = vec![None; scene.materials.len()];
         for (mi, mesh) in scene.meshes.iter().enumerate() {
             let Some(m) = scene.materials.get(mesh.material as usize) else { continue };
             if m.emission == Rgb::ZERO {
                 continue;
             }
-            let y = luminance(mean_emission(scene, m)).max(0.0);
+            let y = *mean[mesh.material as usize].get_or_insert_with(|| luminance(mean_emission(scene, m)).max(0.0));
             let mut index = vec![u32::MAX; mesh.indices.len()];
             for (prim, slot) in index.iter_mut().enumerate() {
                 let v = mesh.triangle(prim);
