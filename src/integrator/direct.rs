@@ -171,7 +171,7 @@ impl SceneLights {
             return 1.0;
         }
         let pd = triangle::pdf(&self.lights.emitters[i].v, prev_p, dir, (p - prev_p).length());
-        if !(pd > 0.0) {
+        if pd.is_nan() || pd <= 0.0 {
             return 1.0;
         }
         if self.area == Strategy::Env {

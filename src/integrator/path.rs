@@ -648,7 +648,7 @@ impl<'a> Paths<'a> {
         }
         let ray = sl.shadow_ray(ls, sh.p + sh.ng * self.eps);
         // A light at the ray's origin (no segment to test) brings nothing.
-        if !(ray.tfar > 0.0) {
+        if ray.tfar.is_nan() || ray.tfar <= 0.0 {
             return None;
         }
         Some((ray, f * wi.z * ls.radiance * (w / (n as f32 * ls.pdf))))
