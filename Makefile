@@ -6,7 +6,7 @@ OUT   ?= out
 DENOISE = $(shell ./scripts/oidn.sh --found && echo ,denoise)
 NO_OIDN = ./scripts/oidn.sh --found || echo "make: Open Image Denoise not found: the feature denoise is left out (docs/guide/denoise.md)"
 
-.PHONY: setup build render test test-embree test-rust test-slurm test-embree4 lint scenes
+.PHONY: setup build render test test-embree test-rust test-rust-all test-slurm test-embree4 lint scenes
 
 setup:
 	@./scripts/setup.sh
@@ -22,14 +22,20 @@ render: build
 	@echo "wrote $(OUT)/studio.exr and $(OUT)/studio.png"
 
 # Every feature in one binary (both backends run the cross-checks; denoise), then the pure-Rust
-# build on its own.
+# build on its own: its library tests and the render-level tests whose images depend on the backend
+# (`make test-rust-all` runs its whole suite; CI's 30 minutes do not hold both suites twice).
 test: setup test-embree test-rust
 
 test-embree:
 	@$(NO_OIDN)
 	$(CARGO) test --features obvhs$(DENOISE)
 
+RUST_ONLY_TESTS = --lib --test cli --test foundation --test reference --test strategies --test partial --test gltf_loader
+
 test-rust:
+	$(CARGO) test --no-default-features --features obvhs $(RUST_ONLY_TESTS)
+
+test-rust-all:
 	$(CARGO) test --no-default-features --features obvhs
 
 # Embree 4 (Debian trixie's libembree-dev) in a cached debootstrap chroot: the test suite, the
@@ -43,11 +49,13 @@ test-embree4:
 test-slurm:
 	./scripts/test-slurm.sh
 
+# The pure-Rust configuration differs from the full one only in cfg(feature) code of the library and
+# binary; its tests are the same files, linted in the full configuration.
 lint:
 	$(CARGO) fmt --all -- --check
 	@$(NO_OIDN)
 	$(CARGO) clippy --all-targets --features obvhs$(DENOISE) -- -D warnings
-	$(CARGO) clippy --all-targets --no-default-features --features obvhs -- -D warnings
+	$(CARGO) clippy --lib --bins --no-default-features --features obvhs -- -D warnings
 
 scenes:
 	$(CARGO) run --example make_scenes
