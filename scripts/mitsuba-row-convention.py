@@ -13,6 +13,8 @@ stretched by H/(H-1) towards the poles; that is the whole of the offset between 
             foreground mean with the map rewritten so that Mitsuba's lookup is SPEC's (the "SPEC
             copy", 2H+1 rows, exact: see spec_copy). Divide a Mitsuba reference by this ratio to
             compare it with embrace. With --embrace BIN, embrace's foreground mean is printed too.
+    interior  The lone sphere under the courtyard, on the pixels wholly inside the sphere: a
+            noise-free quadrature of SPEC's field against Mitsuba (SPEC copy) and embrace (--embrace).
     copy    Writes the SPEC copy of a lat-long map (IN.exr -> OUT.exr): a Mitsuba 3 reference rendered
             with OUT.exr is a reference for embrace rendering IN.exr.
 
@@ -199,7 +201,7 @@ def scenes(args):
             d['env'] = {'type': 'envmap', 'bitmap': mi.Bitmap(image)}
             sc = mi.load_dict(d)
             means[tag] = np.array([
-                (np.array(mi.render(sc, spp=args.spp, seed=100 + p), dtype=np.float64)[..., :3][fg] @ LUM).mean()
+                (np.array(mi.render(sc, spp=args.spp, seed=args.seed + p), dtype=np.float64)[..., :3][fg] @ LUM).mean()
                 for p in range(args.passes)])
         q = means['given'] / means['spec']
         ratio = means['given'].sum() / means['spec'].sum()
@@ -225,14 +227,92 @@ def scenes(args):
               f'{100 * (ratio - 1):+.3f} % ± {100 * se_q:.3f} | {e_txt} | {c_txt} |', flush=True)
 
 
+def interior(args):
+    """SPEC's foreground mean over the pixels wholly inside the unit sphere (scene sphere_env):
+    mean over pixels of 0.8/π·E(n), E(n) = ∫ L(ω) max(0, n·ω) dω, as ∫ L(ω) K(ω) dω with
+    K(ω) = Σ_p max(0, n_p·ω) tabulated on a 512×256 grid (K is smooth: bilinear interpolation of
+    it errs by ~2e-5) and L SPEC's bilinear field at 4×4 points a texel; 2×2 points a pixel on the
+    analytic sphere (the mesh's interpolated normals are radial at its hit points)."""
+    sys.path.insert(0, os.path.abspath(args.peers))
+    import common
+    mi.set_variant('scalar_rgb')
+    env_file = str(common.ROOT / common.SCENE_DEFS['sphere_env'][1])
+    rgb = np.array(mi.Bitmap(env_file), dtype=np.float32)[..., :3]
+    lum = rgb.astype(np.float64) @ LUM
+    h, w = lum.shape
+
+    def bilinear(tab, u, v):
+        th, tw = tab.shape
+        x, y = u * tw - 0.5, np.clip(v * th - 0.5, 0, th - 1)
+        i0 = np.floor(x).astype(int)
+        tx = x - i0
+        i0 %= tw
+        i1 = (i0 + 1) % tw
+        j0 = np.minimum(np.floor(y).astype(int), th - 2)
+        ty = y - j0
+        return ((1 - ty) * ((1 - tx) * tab[j0, i0] + tx * tab[j0, i1])
+                + ty * ((1 - tx) * tab[j0 + 1, i0] + tx * tab[j0 + 1, i1]))
+    res, cam = args.res, common.CAMERAS['sphere']
+    o = np.array(cam['origin'])
+
+    def hits(x, y):
+        d = common.camera_ray_dir(cam, x, y, res, res)
+        b = d @ o
+        return b * b - (o @ o - 1) > 2e-2
+    ys, xs = np.mgrid[0:res, 0:res] + 0.5
+    inside = hits(xs - .5, ys - .5) & hits(xs + .5, ys - .5) & hits(xs - .5, ys + .5) & hits(xs + .5, ys + .5)
+    fy, fx = np.nonzero(inside)
+    sub = np.array([0.25, 0.75])
+    px = (fx[:, None, None] + sub[None, None, :] + 0 * sub[None, :, None]).ravel()
+    py = (fy[:, None, None] + sub[None, :, None] + 0 * sub[None, None, :]).ravel()
+    d = common.camera_ray_dir(cam, px, py, res, res)
+    b = d @ o
+    t = -b - np.sqrt(b * b - (o @ o - 1))
+    n = (o + d * t[:, None]).astype(np.float32)
+    gw, gh = 512, 256
+    gu, gv = np.meshgrid((np.arange(gw) + 0.5) / gw, (np.arange(gh) + 0.5) / gh)
+    g = common.uv_to_dir(np.stack([gu, gv], -1)).reshape(-1, 3).astype(np.float32)
+    k = np.concatenate([np.maximum(g[s:s + 1024] @ n.T, 0).sum(1) for s in range(0, len(g), 1024)])
+    k = k.reshape(gh, gw).astype(np.float64)
+    q, tot = 4, 0.0
+    qu, qv = (np.arange(w * q) + 0.5) / (w * q), (np.arange(h * q) + 0.5) / (h * q)
+    for s in range(0, len(qv), 256):
+        v2, u2 = np.meshgrid(qv[s:s + 256], qu, indexing='ij')
+        tot += (bilinear(lum, u2, v2) * bilinear(k, u2, v2) * 2 * np.pi ** 2 * np.sin(np.pi * v2)).sum()
+    exact = common.SPHERE_ALBEDO / np.pi * tot / (w * q * h * q) / len(n)
+    print(f'{inside.sum()} pixels wholly inside the sphere at {res}x{res}; SPEC quadrature {exact:.6f}')
+    mi.set_variant('llvm_ad_rgb')
+    dr.set_thread_count(args.threads)
+    dct = common.scene_dict('sphere_env', res, args.spp, sampler='multijitter')
+    dct['env'] = {'type': 'envmap', 'bitmap': mi.Bitmap(spec_copy(rgb))}
+    sc = mi.load_dict(dct)
+    m = np.array([(np.array(mi.render(sc, spp=args.spp, seed=args.seed + p), dtype=np.float64)[..., :3][inside]
+                   @ LUM).mean() for p in range(args.passes)])
+    print(f'  Mitsuba, SPEC copy ({args.passes} x {args.spp} spp): {100 * (m.mean() / exact - 1):+.3f} %'
+          f' ± {100 * m.std(ddof=1) / math.sqrt(len(m)) / exact:.3f}')
+    if args.embrace:
+        tmp = tempfile.mkdtemp(prefix='row-convention-')
+        gl, out, e = embrace_gltf(common, 'sphere', tmp), os.path.join(tmp, 'e.exr'), []
+        for seed in range(args.embrace_seeds):
+            subprocess.run([args.embrace, 'render', gl, '-o', out, '--width', str(res), '--height', str(res),
+                            '--spp', str(args.embrace_spp), '--max-depth', '64', '--seed', str(seed),
+                            '--threads', str(args.threads), '--quiet', '--env', env_file,
+                            '--env-mapping', 'latlong'], check=True, capture_output=True)
+            e.append((np.array(mi.Bitmap(out), dtype=np.float64)[..., :3][inside] @ LUM).mean())
+        e = np.array(e)
+        print(f'  embrace ({args.embrace_seeds} x {args.embrace_spp} spp): {100 * (e.mean() / exact - 1):+.3f} %'
+              f' ± {100 * e.std(ddof=1) / math.sqrt(len(e)) / exact:.3f}')
+
+
 ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-ap.add_argument('what', choices=['probe', 'scenes', 'copy'])
+ap.add_argument('what', choices=['probe', 'scenes', 'interior', 'copy'])
 ap.add_argument('files', nargs='*', help='copy: IN.exr OUT.exr')
 ap.add_argument('--peers', default='../shared/peers/mitsuba', help="the Mitsuba peer harness's folder")
 ap.add_argument('--scenes', default='sphere_testmap,sphere_env,sphere_plane_env,sphere_sun,sphere_plane_sun,furnace')
 ap.add_argument('--res', type=int, default=128)
 ap.add_argument('--spp', type=int, default=256, help='Mitsuba samples per pixel per pass (probe: in all)')
 ap.add_argument('--passes', type=int, default=4)
+ap.add_argument('--seed', type=int, default=100, help="Mitsuba's seed of the first pass")
 ap.add_argument('--embrace', default='', help='an embrace binary; its foreground mean is printed too')
 ap.add_argument('--embrace-spp', type=int, default=256)
 ap.add_argument('--embrace-seeds', type=int, default=3)
@@ -242,6 +322,8 @@ if a.what == 'probe':
     probe(a)
 elif a.what == 'scenes':
     scenes(a)
+elif a.what == 'interior':
+    interior(a)
 else:
     if len(a.files) != 2:
         ap.error('copy takes IN.exr OUT.exr')
