@@ -127,6 +127,149 @@ pub struct SceneSpec {
     pub environment: Option<Value>,
 }
 
+/// What kind of `KHR_lights_punctual` light to write.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LightKind {
+    /// A point light.
+    Point,
+    /// A spot light; a cone angle left `None` is omitted, so the glTF default applies (inner 0,
+    /// outer π/4).
+    Spot {
+        /// `innerConeAngle`, radians.
+        inner: Option<f32>,
+        /// `outerConeAngle`, radians.
+        outer: Option<f32>,
+    },
+    /// A directional light.
+    Directional,
+}
+
+/// A `KHR_lights_punctual` light on its own node (translation, then rotation: the light shines
+/// along the rotated −Z). Values are written as given, so that tests can write bad ones.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LightData {
+    /// The light's `name`.
+    pub name: String,
+    /// Point, spot or directional.
+    pub kind: LightKind,
+    /// `color` (linear RGB).
+    pub color: [f32; 3],
+    /// `intensity` (embrace: W/sr for point and spot, W/m² for directional).
+    pub intensity: f32,
+    /// `range`, written when set (embrace ignores it).
+    pub range: Option<f32>,
+    /// The node's translation.
+    pub translation: Vec3,
+    /// The node's rotation.
+    pub rotation: Quat,
+}
+
+impl LightData {
+    /// A point light at `position`.
+    pub fn point(name: &str, position: Vec3, color: [f32; 3], intensity: f32) -> Self {
+        LightData {
+            name: name.into(),
+            kind: LightKind::Point,
+            color,
+            intensity,
+            range: None,
+            translation: position,
+            rotation: Quat::IDENTITY,
+        }
+    }
+
+    /// A spot light at `position` shining along `direction`, with cone angles in radians.
+    pub fn spot(
+        name: &str,
+        position: Vec3,
+        direction: Vec3,
+        inner: f32,
+        outer: f32,
+        color: [f32; 3],
+        intensity: f32,
+    ) -> Self {
+        LightData {
+            kind: LightKind::Spot { inner: Some(inner), outer: Some(outer) },
+            ..LightData::point(name, position, color, intensity).aimed(direction)
+        }
+    }
+
+    /// A directional light whose light travels along `direction`.
+    pub fn directional(name: &str, direction: Vec3, color: [f32; 3], intensity: f32) -> Self {
+        LightData {
+            kind: LightKind::Directional,
+            ..LightData::point(name, Vec3::ZERO, color, intensity).aimed(direction)
+        }
+    }
+
+    /// This light with its node rotated so that its −Z points along `direction`.
+    pub fn aimed(self, direction: Vec3) -> Self {
+        LightData { rotation: look_at_rotation(Vec3::ZERO, direction), ..self }
+    }
+
+    /// The light's JSON object (for the root's `KHR_lights_punctual.lights`).
+    pub fn json(&self) -> Value {
+        let mut v = json!({"name": self.name, "color": self.color, "intensity": self.intensity});
+        match self.kind {
+            LightKind::Point => v["type"] = json!("point"),
+            LightKind::Directional => v["type"] = json!("directional"),
+            LightKind::Spot { inner, outer } => {
+                v["type"] = json!("spot");
+                let mut spot = json!({});
+                if let Some(a) = inner {
+                    spot["innerConeAngle"] = json!(a);
+                }
+                if let Some(a) = outer {
+                    spot["outerConeAngle"] = json!(a);
+                }
+                v["spot"] = spot;
+            }
+        }
+        if let Some(r) = self.range {
+            v["range"] = json!(r);
+        }
+        v
+    }
+}
+
+/// Adds `lights` to glTF JSON made by [`to_gltf`]: the root's `KHR_lights_punctual.lights`, one
+/// node per light in the default scene, and the extension in `extensionsUsed`.
+pub fn add_lights(root: &mut Value, lights: &[LightData]) {
+    if lights.is_empty() {
+        return;
+    }
+    root["extensions"]["KHR_lights_punctual"] =
+        json!({"lights": lights.iter().map(LightData::json).collect::<Vec<_>>()});
+    for (i, l) in lights.iter().enumerate() {
+        let node = json!({"name": format!("light node {i}"), "translation": l.translation.to_array(),
+            "rotation": l.rotation.to_array(), "extensions": {"KHR_lights_punctual": {"light": i}}});
+        if let Some(nodes) = root["nodes"].as_array_mut() {
+            nodes.push(node);
+            let index = nodes.len() - 1;
+            if let Some(scene) = root["scenes"][0]["nodes"].as_array_mut() {
+                scene.push(json!(index));
+            }
+        }
+    }
+    let mut used: Vec<Value> = root["extensionsUsed"].as_array().cloned().unwrap_or_default();
+    used.push(json!("KHR_lights_punctual"));
+    root["extensionsUsed"] = Value::Array(used);
+}
+
+/// Writes `spec` with `lights` as a `.glb` file.
+pub fn write_lit_glb(spec: &SceneSpec, lights: &[LightData], path: &Path) -> Result<()> {
+    let (mut json, bin) = to_gltf(spec);
+    add_lights(&mut json, lights);
+    std::fs::write(path, glb_bytes(&json, &bin)).map_err(|e| Error::file(path, format!("cannot write: {e}")))
+}
+
+/// A quad of side `2·half` centred at `center` in the plane y = center.y, facing −Y (down): an
+/// emitter for a ceiling when its material emits.
+pub fn ceiling(center: Vec3, half: f32, material: usize) -> MeshData {
+    let g = ground(center, half, material);
+    MeshData { normals: Some(vec![[0.0, -1.0, 0.0]; 4]), indices: vec![0, 2, 1, 0, 3, 2], ..g }
+}
+
 /// A UV sphere with `rings` latitude bands and `segments` longitude sectors (outward normals).
 pub fn uv_sphere(
     center: Vec3,
