@@ -112,7 +112,8 @@ impl ImageOptions {
 /// framing, in degrees.
 pub const DEFAULT_FOV_DEG: f32 = 40.0;
 
-/// The `--env*` flags: which map lights the scene, and how it is placed.
+/// The `--env*` flags and `--light-scale`: which map lights the scene, how it is placed, and how
+/// strong the scene's punctual lights are.
 #[derive(Args, Clone, Debug, Default, PartialEq)]
 pub struct EnvironmentOptions {
     /// Environment map (.hdr or .exr); overrides the scene's extras.environment.
@@ -139,6 +140,10 @@ pub struct EnvironmentOptions {
     /// the scene names.
     #[arg(long = "uniform-env", conflicts_with = "env")]
     pub uniform: bool,
+    /// Multiplies the intensity of the scene's KHR_lights_punctual point, spot and directional
+    /// lights (not emissive surfaces, not the map) [default: 1].
+    #[arg(long = "light-scale", value_name = "S", allow_hyphen_values = true)]
+    pub light_scale: Option<f32>,
 }
 
 /// How light is gathered and sampled.
@@ -268,8 +273,14 @@ pub struct RenderJob {
     pub texels_zeroed: usize,
     /// `--uniform-env`: the uniform sky was asked for (no warning that no map was named).
     pub uniform_requested: bool,
-    /// The radiance of the uniform sky, where it lights the scene: `--env-scale`, else 1.
+    /// The radiance of the uniform sky, where it lights the scene: `--env-scale`, else 1; 0 for
+    /// the black default of a scene with lights ([`RenderJob::black_default`]).
     pub uniform_radiance: f32,
+    /// No map was named and the scene has lights (emissive surfaces or punctual lights), so its
+    /// environment is black (SPEC section 3): no warning about the sky, no fallback note.
+    pub black_default: bool,
+    /// `--light-scale`: the factor the punctual lights' intensities were multiplied by at load.
+    pub light_scale: f32,
     /// Everything that decides the image besides scene and environment, the camera included.
     pub settings: Settings,
     /// The backend that traces the rays.
@@ -313,7 +324,9 @@ impl RenderJob {
         let backend = render.backend.unwrap_or_default();
         backend.check_compiled()?;
         environment.check()?;
-        let scene = Scene::load(scene)?;
+        let mut scene = Scene::load(scene)?;
+        let light_scale = environment.light_scale.unwrap_or(1.0);
+        scene.scale_punctual_lights(light_scale);
         let camera = image.camera_of(&scene)?;
         let method = &render.method;
         let auto = AutoRequest {
@@ -340,7 +353,9 @@ impl RenderJob {
         };
         settings.validate()?;
         let map = environment.choose(&scene);
-        let (uniform_requested, uniform_radiance) = (environment.uniform, environment.scale.unwrap_or(1.0));
+        let uniform_requested = environment.uniform;
+        let black_default = map.is_none() && !uniform_requested && scene.has_lights();
+        let uniform_radiance = if black_default { 0.0 } else { environment.scale.unwrap_or(1.0) };
         let (environment_file, environment, texels_zeroed) = match &map {
             None => (None, Environment::uniform(Rgb::splat(uniform_radiance)), 0),
             Some(map) => {
@@ -365,6 +380,8 @@ impl RenderJob {
             texels_zeroed,
             uniform_requested,
             uniform_radiance,
+            black_default,
+            light_scale,
             settings,
             backend,
             budget,
@@ -386,7 +403,7 @@ impl RenderJob {
             )),
             _ => {}
         }
-        if self.map.is_none() && !self.uniform_requested {
+        if self.map.is_none() && !self.uniform_requested && !self.black_default {
             out.push(format!(
                 "warning: {}: no environment map (no --env, no extras.environment): lit by the default uniform sky of radiance {}",
                 self.scene.path.display(),
@@ -394,7 +411,10 @@ impl RenderJob {
             ));
         }
         let s = &self.settings;
-        if crate::integrator::Gathering::new(s.strategy, s.heuristic, s.compensate, &self.environment).fell_back() {
+        // A lit scene's black default sky has nothing to sample by design; saying so is noise.
+        if !self.black_default
+            && crate::integrator::Gathering::new(s.strategy, s.heuristic, s.compensate, &self.environment).fell_back()
+        {
             out.push(format!(
                 "note: the environment has zero total luminance, so --strategy {} falls back to BRDF sampling",
                 s.strategy
@@ -467,12 +487,16 @@ impl EnvironmentOptions {
         if self.rotate.is_some_and(|r| !r.is_finite()) {
             return Err(Error::input("--env-rotate must be finite"));
         }
+        if let Some(scale) = self.light_scale.filter(|s| !s.is_finite() || *s < 0.0) {
+            return Err(Error::input(format!("--light-scale {scale}: must be a finite number ≥ 0")));
+        }
         Ok(())
     }
 
     /// The map that lights the scene: `--env` and its flags, else the scene's
     /// `extras.environment` (each of its values overridden by a flag), else none (the uniform
-    /// furnace of radiance 1, also with `--uniform-env`).
+    /// furnace of radiance 1, also with `--uniform-env`, or the black default of a scene with
+    /// lights).
     fn choose(&self, scene: &Scene) -> Option<MapChoice> {
         if self.uniform {
             return None;

@@ -368,11 +368,10 @@ fn info_lists_textures_by_kind_and_unmodelled_features() {
     assert_eq!(v["materials"][0]["textures"][1]["transformed"], json!(true));
     assert_eq!(v["materials"][0]["textures"][2]["used"], json!(false));
     let unmodelled = v["unmodelled"].to_string();
-    assert!(
-        unmodelled.contains("KHR_lights_punctual") && unmodelled.contains("KHR_materials_clearcoat"),
-        "{unmodelled}"
-    );
+    assert!(unmodelled.contains("KHR_materials_clearcoat"), "{unmodelled}");
+    // Modelled extensions are not named.
     assert!(!unmodelled.contains("KHR_texture_transform"), "{unmodelled}");
+    assert!(!unmodelled.contains("KHR_lights_punctual"), "{unmodelled}");
     assert!(v["notes"].to_string().contains("occlusionTexture"));
     // An unknown required extension is still refused, naming it.
     json["extensionsRequired"] = json!(["KHR_texture_transform", "EXT_meshopt_compression"]);

@@ -26,6 +26,8 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
     let tris = scene.triangle_count();
     let bytes = scene.memory_bytes();
     let emissive = scene.emissive_triangles();
+    // What lights the scene where no map is given (SPEC section 3).
+    let default_environment = if scene.has_lights() { "black" } else { "uniform radiance 1" };
     let v = json!({
         "file": path.display().to_string(),
         "triangles": tris,
@@ -49,8 +51,13 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
         "lights": {
             "emissive_triangles": emissive.0,
             "emissive_materials": emissive.1,
+            "emissive_material_names": emissive_materials(&scene),
+            "emissive_zero_area_skipped": scene.emissive_zero_area(),
+            "emissive_power": emissive_power(&scene).to_array(),
             "punctual": scene.features.punctual_lights,
-            "punctual_modelled": false,
+            "punctual_modelled": true,
+            "punctual_lights": scene.lights.iter().map(punctual_json).collect::<Vec<_>>(),
+            "default_environment": default_environment,
         },
         "scene_bytes": bytes,
         "bytes_per_triangle": bytes as f64 / tris.max(1) as f64,
@@ -122,16 +129,31 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
             e.scale.unwrap_or(1.0),
             e.rotate_deg.unwrap_or(0.0)
         ),
+        None if scene.has_lights() => {
+            writeln!(out, "environment none: black, the scene's own lights light it (or --env FILE, --uniform-env)")
+        }
         None => writeln!(out, "environment none: the default uniform sky of radiance 1 (or --env FILE)"),
     };
     let mut lights = vec!["the environment".to_string()];
     if emissive.0 > 0 {
-        lights.push(format!("{} emissive triangle(s) in {} material(s)", emissive.0, emissive.1));
+        lights.push(format!(
+            "{} emissive triangle(s) in {} material(s) ({}), power {:.4?} W",
+            emissive.0,
+            emissive.1,
+            emissive_materials(&scene).join(", "),
+            emissive_power(&scene).to_array()
+        ));
     }
-    if scene.features.punctual_lights > 0 {
-        lights.push(format!("{} KHR_lights_punctual light(s), not rendered", scene.features.punctual_lights));
+    if scene.emissive_zero_area() > 0 {
+        lights.push(format!("{} zero-area emissive triangle(s) skipped", scene.emissive_zero_area()));
+    }
+    if !scene.lights.is_empty() {
+        lights.push(format!("{} KHR_lights_punctual light(s)", scene.lights.len()));
     }
     let _ = writeln!(out, "lights      {}", lights.join("; "));
+    for l in &scene.lights {
+        let _ = writeln!(out, "  {}", punctual_text(l));
+    }
     let _ = writeln!(out, "memory      {bytes} bytes ({:.1} bytes/triangle)", bytes as f64 / tris.max(1) as f64);
     if !scene.features.unmodelled.is_empty() {
         let _ = writeln!(out, "unmodelled  {}", scene.features.unmodelled.join(", "));
@@ -143,6 +165,102 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
         let _ = writeln!(out, "note        {n}");
     }
     emit(&out)
+}
+
+/// The names of the materials that emit and are used by some triangle.
+fn emissive_materials(scene: &Scene) -> Vec<String> {
+    scene
+        .materials
+        .iter()
+        .enumerate()
+        .filter(|(i, m)| m.emission != crate::Rgb::ZERO && scene.meshes.iter().any(|mesh| mesh.material as usize == *i))
+        .map(|(_, m)| m.name.clone())
+        .collect()
+}
+
+/// The emitted power of the emissive triangles, Φ = π Σ A·L (one-sided Lambertian emitters) with L
+/// the material's emission factor: an upper bound where an emissive texture darkens it.
+fn emissive_power(scene: &Scene) -> crate::Rgb {
+    let mut total = glam::DVec3::ZERO;
+    for mesh in &scene.meshes {
+        let Some(m) = scene.materials.get(mesh.material as usize).filter(|m| m.emission != crate::Rgb::ZERO) else {
+            continue;
+        };
+        let area: f64 = (0..mesh.indices.len())
+            .map(|i| {
+                let [a, b, c] = mesh.triangle(i).map(|p| p.as_dvec3());
+                0.5 * (b - a).cross(c - a).length()
+            })
+            .sum();
+        total += m.emission.as_dvec3() * area;
+    }
+    (total * std::f64::consts::PI).as_vec3()
+}
+
+/// A punctual light's emitted power (W): 4πI for a point, 2πI·((1 − cos inner) + (cos inner −
+/// cos outer)/3) for a spot with glTF's t² falloff; None for a directional light (infinite).
+fn punctual_power(l: &crate::scene::Punctual) -> Option<crate::Rgb> {
+    use crate::scene::Punctual;
+    use std::f32::consts::PI;
+    match *l {
+        Punctual::Point { intensity, .. } => Some(intensity * 4.0 * PI),
+        Punctual::Spot { intensity, cos_inner, cos_outer, .. } => {
+            Some(intensity * 2.0 * PI * ((1.0 - cos_inner) + (cos_inner - cos_outer) / 3.0))
+        }
+        Punctual::Directional { .. } => None,
+    }
+}
+
+/// One punctual light for `info --json`.
+fn punctual_json(l: &crate::scene::PunctualLight) -> serde_json::Value {
+    let mut v = json!({
+        "name": l.name,
+        "type": l.light.kind(),
+        "position": l.light.position().map(|p| p.to_array()),
+        "direction": l.light.direction().map(|d| d.to_array()),
+        "power": punctual_power(&l.light).map(|p| p.to_array()),
+    });
+    match l.light {
+        crate::scene::Punctual::Directional { irradiance, .. } => v["irradiance"] = json!(irradiance.to_array()),
+        crate::scene::Punctual::Spot { intensity, cos_inner, cos_outer, .. } => {
+            v["intensity"] = json!(intensity.to_array());
+            v["inner_cone_deg"] = json!(cos_inner.clamp(-1.0, 1.0).acos().to_degrees());
+            v["outer_cone_deg"] = json!(cos_outer.clamp(-1.0, 1.0).acos().to_degrees());
+        }
+        crate::scene::Punctual::Point { intensity, .. } => v["intensity"] = json!(intensity.to_array()),
+    }
+    v
+}
+
+/// One punctual light for `info`'s text.
+fn punctual_text(l: &crate::scene::PunctualLight) -> String {
+    use crate::scene::Punctual;
+    let power = |p: Option<crate::Rgb>| p.map_or(String::new(), |p| format!(", power {:.4?} W", p.to_array()));
+    match l.light {
+        Punctual::Point { position, intensity } => format!(
+            "{:<20} point at {:.3?}, intensity {:.4?} W/sr{}",
+            l.name,
+            position.to_array(),
+            intensity.to_array(),
+            power(punctual_power(&l.light))
+        ),
+        Punctual::Spot { position, direction, intensity, cos_inner, cos_outer } => format!(
+            "{:<20} spot at {:.3?} shining {:.3?}, intensity {:.4?} W/sr, cone {:.1}°..{:.1}°{}",
+            l.name,
+            position.to_array(),
+            direction.to_array(),
+            intensity.to_array(),
+            cos_inner.clamp(-1.0, 1.0).acos().to_degrees(),
+            cos_outer.clamp(-1.0, 1.0).acos().to_degrees(),
+            power(punctual_power(&l.light))
+        ),
+        Punctual::Directional { direction, irradiance } => format!(
+            "{:<20} directional travelling {:.3?}, irradiance {:.4?} W/m²",
+            l.name,
+            direction.to_array(),
+            irradiance.to_array()
+        ),
+    }
 }
 
 /// A material's textures by kind (baseColor, metallicRoughness, normal, emissive, occlusion) and

@@ -423,7 +423,13 @@ pub(super) fn image_metadata(id: &Identity, embree: Option<String>, sums: &film:
         Some(e) => (e.file.clone(), e.blake3.clone()),
         None => {
             let s = id.settings.get("uniform_env_radiance").and_then(serde_json::Value::as_f64).unwrap_or(1.0);
-            (format!("none (uniform sky of radiance {})", s as f32), String::new())
+            // 0: the black default of a scene with lights, or --uniform-env --env-scale 0.
+            let what = if s == 0.0 {
+                "none (black)".to_string()
+            } else {
+                format!("none (uniform sky of radiance {})", s as f32)
+            };
+            (what, String::new())
         }
     };
     let metadata = Metadata::default()

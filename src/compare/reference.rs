@@ -53,7 +53,7 @@ fn fnv1a(state: u64, bytes: &[u8]) -> u64 {
 
 /// The rendered reference ([`REFERENCE`], `spp`, [`REFERENCE_SEED`]), read from the cache in the
 /// output folder when an earlier run made it for the same scene file contents, size, camera,
-/// depth, environment flags and map contents, and spp; rendered and cached otherwise.
+/// depth, environment flags and map contents, `--light-scale` and a black default sky, and spp; rendered and cached otherwise.
 pub(super) fn cached_reference(job: &RenderJob, args: &CompareArgs, spp: u32) -> Result<Film> {
     let flags = &args.environment;
     let read = |p: &Path| std::fs::read(p).map_err(|e| Error::file(p, format!("cannot read: {e}")));
@@ -75,6 +75,13 @@ pub(super) fn cached_reference(job: &RenderJob, args: &CompareArgs, spp: u32) ->
         flags.sanitize,
         flags.filter
     );
+    // Only where they apply, so that the keys of other references stay as they were.
+    if job.light_scale != 1.0 && !job.scene.lights.is_empty() {
+        let _ = writeln!(description, "light_scale {}", job.light_scale);
+    }
+    if job.black_default {
+        let _ = writeln!(description, "environment black (a scene with lights and no map)");
+    }
     let _ = writeln!(description, "method {REFERENCE} seed {REFERENCE_SEED} spp {spp}");
     let mut key = fnv1a(0xcbf2_9ce4_8422_2325, description.as_bytes());
     key = fnv1a(key, &read(&args.scene)?);

@@ -97,6 +97,10 @@ impl Identity {
         if job.map.is_none() && job.uniform_radiance != 1.0 {
             set("uniform_env_radiance", json!(job.uniform_radiance));
         }
+        // Only where it changes the image, so that other renders keep their identity.
+        if job.light_scale != 1.0 && !job.scene.lights.is_empty() {
+            set("light_scale", json!(job.light_scale));
+        }
         if let Some(m) = &job.map {
             set("env_mapping", json!(m.mapping.name()));
             set("env_scale", json!(m.scale));

@@ -46,3 +46,52 @@ pub struct PunctualLight {
     /// Its kind, position, direction and strength.
     pub light: Punctual,
 }
+
+impl Punctual {
+    /// This light with its intensity (or irradiance) multiplied by `s` (`--light-scale`).
+    pub fn scaled(self, s: f32) -> Self {
+        match self {
+            Punctual::Point { position, intensity } => Punctual::Point { position, intensity: intensity * s },
+            Punctual::Spot { position, direction, intensity, cos_inner, cos_outer } => {
+                Punctual::Spot { position, direction, intensity: intensity * s, cos_inner, cos_outer }
+            }
+            Punctual::Directional { direction, irradiance } => {
+                Punctual::Directional { direction, irradiance: irradiance * s }
+            }
+        }
+    }
+
+    /// "point", "spot" or "directional".
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Punctual::Point { .. } => "point",
+            Punctual::Spot { .. } => "spot",
+            Punctual::Directional { .. } => "directional",
+        }
+    }
+
+    /// Its strength: the radiant intensity (W/sr) of a point or spot (on the axis), the
+    /// irradiance (W/m²) of a directional light.
+    pub fn strength(&self) -> Rgb {
+        match *self {
+            Punctual::Point { intensity, .. } | Punctual::Spot { intensity, .. } => intensity,
+            Punctual::Directional { irradiance, .. } => irradiance,
+        }
+    }
+
+    /// Where it is (None for a directional light, which is infinitely far away).
+    pub fn position(&self) -> Option<Vec3> {
+        match *self {
+            Punctual::Point { position, .. } | Punctual::Spot { position, .. } => Some(position),
+            Punctual::Directional { .. } => None,
+        }
+    }
+
+    /// The unit direction it shines or travels along (None for a point light).
+    pub fn direction(&self) -> Option<Vec3> {
+        match *self {
+            Punctual::Spot { direction, .. } | Punctual::Directional { direction, .. } => Some(direction),
+            Punctual::Point { .. } => None,
+        }
+    }
+}

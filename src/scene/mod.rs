@@ -167,8 +167,11 @@ pub struct Features {
     pub unmodelled: Vec<String>,
     /// Things ignored by design, said once (e.g. occlusion textures).
     pub notes: Vec<String>,
-    /// `KHR_lights_punctual` lights the file defines (not rendered: named in `unmodelled`).
+    /// `KHR_lights_punctual` lights the file defines (those its default scene's nodes place are
+    /// [`Scene::lights`]).
     pub punctual_lights: usize,
+    /// Zero-area triangles dropped whose material emits (counted for `info`).
+    pub emissive_zero_area: usize,
 }
 
 /// A loaded scene.
@@ -214,6 +217,26 @@ impl Scene {
             .map(|m| m.indices.len())
             .sum();
         (triangles, self.materials.iter().filter(|m| emits(m)).count())
+    }
+
+    /// Emissive triangles of zero area, which were dropped at load (they emit no power).
+    pub fn emissive_zero_area(&self) -> usize {
+        self.features.emissive_zero_area
+    }
+
+    /// Whether the scene brings its own light: an emissive triangle or a punctual light (then,
+    /// with no map named, its environment is black: SPEC section 3).
+    pub fn has_lights(&self) -> bool {
+        !self.lights.is_empty() || self.emissive_triangles().0 > 0
+    }
+
+    /// Multiplies every punctual light's intensity by `s` (`--light-scale`).
+    pub fn scale_punctual_lights(&mut self, s: f32) {
+        if s != 1.0 {
+            for l in &mut self.lights {
+                l.light = l.light.scaled(s);
+            }
+        }
     }
 
     /// Total triangle count.

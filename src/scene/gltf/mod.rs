@@ -23,6 +23,7 @@ use std::path::Path;
 use glam::Vec3;
 use serde::Deserialize;
 
+mod lights;
 mod materials;
 mod nodes;
 
@@ -34,7 +35,8 @@ use crate::error::{catch_input, Error, Result};
 
 /// The extensions embrace models: a file may require these; any other it requires is refused
 /// rather than rendered wrongly, and any other it uses is named in a warning.
-const MODELLED_EXTENSIONS: &[&str] = &["KHR_texture_transform", "KHR_materials_emissive_strength"];
+const MODELLED_EXTENSIONS: &[&str] =
+    &["KHR_texture_transform", "KHR_materials_emissive_strength", "KHR_lights_punctual"];
 
 /// The most elements one accessor may have: what the obvhs backend can index (2^27 triangles),
 /// and a bound on what a corrupt count can make us allocate.
@@ -69,8 +71,12 @@ fn load_checked(path: &Path) -> Result<Scene> {
     }
     let mut warnings = Vec::new();
     let mut materials = materials(path, &doc, &mut warnings)?;
-    let mut features =
-        super::Features { unmodelled: unmodelled(&doc), notes: Vec::new(), punctual_lights: punctual_lights(&doc) };
+    let mut features = super::Features {
+        unmodelled: unmodelled(&doc),
+        notes: Vec::new(),
+        punctual_lights: punctual_lights(&doc),
+        emissive_zero_area: 0,
+    };
     let high_uv_sets: usize = materials.iter_mut().map(Material::drop_textures_above_texcoord_1).sum();
     if high_uv_sets > 0 {
         features
@@ -79,13 +85,17 @@ fn load_checked(path: &Path) -> Result<Scene> {
     }
     let gscene =
         doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| Error::file(path, "has no scene"))?;
-    let loader = Loader { path, buffers: &buffers, materials: &materials };
+    let light_of = lights::of_nodes(doc.as_json());
+    let loader = Loader { path, buffers: &buffers, materials: &materials, light_of: &light_of };
     let found = loader.walk(&gscene, doc.nodes().len())?;
+    let (placed_lights, range_warning) = lights::place(path, doc.as_json(), &found.lights)?;
+    warnings.extend(range_warning);
     if found.uses_default {
         // glTF 2.0 §3.9.6: the default material is baseColor 1, metallic 1, roughness 1.
         let (m, _) = Material::from_metallic_roughness("default", [1.0; 4], 1.0, 1.0)?;
         materials.push(m);
     }
+    features.emissive_zero_area = found.emissive_dropped;
     if found.dropped > 0 {
         warnings.push(format!("dropped {} zero-area triangle(s), which can never be hit", found.dropped));
     }
@@ -124,7 +134,7 @@ fn load_checked(path: &Path) -> Result<Scene> {
         cameras: found.cameras,
         bounds,
         environment,
-        lights: Vec::new(),
+        lights: placed_lights,
         warnings,
     })
 }
@@ -138,6 +148,7 @@ fn import(path: &Path) -> Result<Import> {
         gltf::Gltf::from_reader_without_validation(BufReader::new(file)).map_err(gltf_err)?;
     let json = document.into_json();
     check_attribute_indices(path, &json)?;
+    lights::check(path, &json)?;
     let document = gltf::Document::from_json(json).map_err(gltf_err)?;
     let base = path.parent().unwrap_or(Path::new("."));
     let buffers = gltf::import_buffers(&document, Some(base), blob).map_err(gltf_err)?;
@@ -187,14 +198,8 @@ fn describe(e: &gltf::Error) -> String {
 
 /// The glTF features the file uses that embrace does not model, each named once.
 fn unmodelled(doc: &gltf::Document) -> Vec<String> {
-    let mut out: Vec<String> = doc
-        .extensions_used()
-        .filter(|e| !MODELLED_EXTENSIONS.contains(e))
-        .map(|e| match e {
-            "KHR_lights_punctual" => format!("extension {e} ({} light(s), not rendered)", punctual_lights(doc)),
-            _ => format!("extension {e}"),
-        })
-        .collect();
+    let mut out: Vec<String> =
+        doc.extensions_used().filter(|e| !MODELLED_EXTENSIONS.contains(e)).map(|e| format!("extension {e}")).collect();
     let morphs = doc.meshes().flat_map(|m| m.primitives()).filter(|p| p.morph_targets().next().is_some()).count();
     if morphs > 0 {
         out.push(format!("morph targets ({morphs} primitive(s); the base mesh is rendered)"));

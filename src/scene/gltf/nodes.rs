@@ -21,8 +21,12 @@ pub(super) struct Gathered {
     pub(super) uses_default: bool,
     /// Zero-area triangles dropped.
     pub(super) dropped: usize,
+    /// Those of them whose material emits (they would be emitters of no power).
+    pub(super) emissive_dropped: usize,
     /// Normal-mapped primitives without TANGENT for which MikkTSpace failed.
     pub(super) tangents_failed: usize,
+    /// Nodes that carry a `KHR_lights_punctual` light, in walk order.
+    pub(super) lights: Vec<super::lights::LightNode>,
 }
 
 /// The file being read, and what every primitive needs of it.
@@ -31,6 +35,8 @@ pub(super) struct Loader<'a> {
     pub(super) buffers: &'a [gltf::buffer::Data],
     /// The file's own materials; index `len()` is the default material.
     pub(super) materials: &'a [Material],
+    /// The light index each node carries, by node index ([`super::lights::of_nodes`]).
+    pub(super) light_of: &'a [Option<usize>],
 }
 
 /// A node and its world matrix.
@@ -100,6 +106,9 @@ impl Loader<'_> {
         }
         if let Some(cam) = at.node.camera() {
             out.cameras.extend(self.camera(at, &cam)?);
+        }
+        if let Some(light) = self.light_of.get(at.node.index()).copied().flatten() {
+            out.lights.push(super::lights::LightNode { light, world: at.world, node: at.name() });
         }
         if let Some(mesh) = at.node.mesh() {
             for prim in mesh.primitives() {
@@ -242,6 +251,9 @@ impl Loader<'_> {
         out.dropped += dropped;
         let normals = self.normals(&name, at, positions.len())?;
         let mat = self.materials.get(material as usize);
+        if mat.is_some_and(|m| m.emission != crate::Rgb::ZERO) {
+            out.emissive_dropped += dropped;
+        }
         let normal_map = mat.and_then(|m| m.normal_map);
         let mut tangents = None;
         if let Some(label) = self.attribute(&name, gltf::Semantic::Tangents, (Dimensions::Vec4, &[DataType::F32]))? {
