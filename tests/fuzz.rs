@@ -3,7 +3,8 @@
 //! never a panic, an abort or a hang.
 //!
 //! Seeds: the bundled `scenes/*.glb` and `scenes/sky.hdr`, small generated `.glb` (one with
-//! alpha cut-outs: a MASK texture and a BLEND material), `.gltf` (embedded and external
+//! alpha cut-outs: a MASK texture and a BLEND material, one lit by KHR_lights_punctual lights and
+//! an emissive quad), `.gltf` (embedded and external
 //! buffers), `.hdr` and `.exr` files, and a few files of `../shared/assets` when present. Mutations: bit flips, truncation, runs of one byte,
 //! duplicated chunks, extreme numbers written into a glTF's JSON (0, −1, 2³¹−1, 10⁹, 2³², huge
 //! floats, "NaN" strings), extreme floats written into a GLB's binary chunk, damaged `.hdr`/`.exr`
@@ -31,7 +32,8 @@ use embrace::env::{Environment, Mapping};
 use embrace::error::Error;
 use embrace::integrator::{Integrator, Settings};
 use embrace::scene::procedural::{
-    glb_bytes, ground, textured_ground, to_gltf, uv_sphere, Maps, MaterialData, SceneSpec, TextureData,
+    add_lights, ceiling, glb_bytes, ground, textured_ground, to_gltf, uv_sphere, LightData, Maps, MaterialData,
+    SceneSpec, TextureData,
 };
 use embrace::scene::Scene;
 use embrace::Rgb;
@@ -111,6 +113,29 @@ fn textured_spec() -> SceneSpec {
     spec
 }
 
+/// [`small_spec`] without a map, lit by an emissive ceiling quad and a point, a spot (with a range)
+/// and a directional light: mutations reach the light loader (and, through the CLI, the black
+/// default sky of a lit scene).
+fn lit_gltf() -> (Value, Vec<u8>) {
+    let mut spec = SceneSpec { environment: None, ..small_spec() };
+    spec.meshes.push(ceiling(Vec3::new(0.0, 2.0, 0.0), 0.3, 2));
+    let mut glow = MaterialData::phong("glow", [0.0; 3], [0.0; 3], 0.0);
+    glow.maps.emissive_factor = [1.0, 0.8, 0.6];
+    glow.maps.emissive_strength = Some(5.0);
+    spec.materials.push(glow);
+    let lights = [
+        LightData::point("bulb", Vec3::new(0.5, 1.5, 0.5), [1.0, 0.9, 0.8], 20.0),
+        LightData {
+            range: Some(4.0),
+            ..LightData::spot("spot", Vec3::new(-1.0, 2.0, 0.0), Vec3::new(0.5, -1.0, 0.0), 0.2, 0.6, [1.0; 3], 30.0)
+        },
+        LightData::directional("sun", Vec3::new(-0.3, -1.0, -0.2), [1.0; 3], 2.0),
+    ];
+    let (mut json, bin) = to_gltf(&spec);
+    add_lights(&mut json, &lights);
+    (json, bin)
+}
+
 /// A lat-long `.hdr` map of `w`×`h` texels (flat RGBE).
 fn hdr_bytes(w: u32, h: u32) -> Vec<u8> {
     let mut out = format!("#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y {h} +X {w}\n").into_bytes();
@@ -146,6 +171,8 @@ fn seeds() -> Vec<Seed> {
     let mut textured = Seed::new("textured.glb", "glb", glb_bytes(&json, &bin));
     textured.companions.push(("sky.hdr".into(), sky_small.clone()));
     out.push(textured);
+    let (json, bin) = lit_gltf();
+    out.push(Seed::new("lit.glb", "glb", glb_bytes(&json, &bin)));
     let (json, bin) = to_gltf(&small_spec());
     let mut glb = Seed::new("small.glb", "glb", glb_bytes(&json, &bin));
     glb.companions.push(("sky.hdr".into(), sky_small.clone()));
