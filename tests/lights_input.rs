@@ -72,6 +72,8 @@ fn lights_are_placed_by_their_nodes_in_the_specs_units() {
     );
     let parent = nodes.len() - 1;
     json["scenes"][0]["nodes"].as_array_mut().expect("scene").push(json!(parent));
+    // Modelled now: a file may require it.
+    json["extensionsRequired"] = json!(["KHR_lights_punctual"]);
     let path = dir.path().join("lit.glb");
     std::fs::write(&path, glb_bytes(&json, &bin)).expect("write");
 
