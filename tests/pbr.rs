@@ -225,7 +225,8 @@ fn an_emissive_sphere_in_the_furnace_is_albedo_plus_emission() {
     }
 }
 
-/// Inside a closed, flat-shaded diffuse sphere of albedo ρ that emits Le, every path bounces
+/// Inside a closed, flat-shaded diffuse sphere of albedo ρ that emits Le inwards (its triangles
+/// wound to face the centre: emission is one-sided, front faces only), every path bounces
 /// until it ends and gathers Le·(1 + ρ + ρ² + …) = Le/(1 − ρ) (cosine samples weigh ρ each, no
 /// light gets in): the paths go far past the start of Russian roulette, so an estimate that
 /// weighs survivors wrongly, or ends paths it should not, lands away from it.
@@ -233,8 +234,12 @@ fn an_emissive_sphere_in_the_furnace_is_albedo_plus_emission() {
 fn inside_an_emissive_enclosure_the_radiance_is_emission_over_one_minus_albedo() {
     let dir = tempfile::tempdir().expect("tempdir");
     let albedo = 0.6;
+    let mut walls = uv_sphere(Vec3::ZERO, 1.0, 16, 32, false, 0);
+    for t in walls.indices.chunks_mut(3) {
+        t.swap(1, 2);
+    }
     let spec = SceneSpec {
-        meshes: vec![uv_sphere(Vec3::ZERO, 1.0, 16, 32, false, 0)],
+        meshes: vec![walls],
         materials: vec![MaterialData {
             maps: Maps { emissive_factor: [1.0; 3], emissive_strength: Some(1.0), ..Maps::default() },
             ..MaterialData::phong("walls", [albedo; 3], [0.0; 3], 0.0)
