@@ -4,6 +4,7 @@
 //! whether Intel Embree or the pure-Rust `obvhs` BVH answers the query.
 
 pub mod accel;
+pub mod api;
 pub mod auto;
 pub mod bench;
 pub mod bsdf;

@@ -18,12 +18,14 @@ pub const SIGNALS: [i32; 2] = [SIGINT, SIGTERM];
 pub struct StopRequest {
     asked: Arc<AtomicBool>,
     signal: Arc<AtomicUsize>,
+    /// Asked between blocks whether to stop (a host's own interrupt check), with no handler installed.
+    poll: Option<Arc<dyn Fn() -> bool + Send + Sync>>,
 }
 
 impl StopRequest {
     /// Handles SIGINT and SIGTERM from now on (for the rest of the process).
     pub fn install() -> Result<Self> {
-        let stop = StopRequest { asked: Arc::new(AtomicBool::new(false)), signal: Arc::new(AtomicUsize::new(0)) };
+        let stop = StopRequest::never();
         for sig in SIGNALS {
             let fail = |e: std::io::Error| Error::internal(format!("cannot handle signal {sig}: {e}"));
             // Registered first, so that it sees the flag as the previous signal left it.
@@ -36,13 +38,23 @@ impl StopRequest {
 
     /// A request that no signal sets (for callers without signal handling).
     pub fn never() -> Self {
-        StopRequest { asked: Arc::new(AtomicBool::new(false)), signal: Arc::new(AtomicUsize::new(0)) }
+        StopRequest { asked: Arc::new(AtomicBool::new(false)), signal: Arc::new(AtomicUsize::new(0)), poll: None }
+    }
+
+    /// A request that `poll` makes when it returns true (as a SIGINT would), asked as the render
+    /// checks between blocks: for a host such as Python that handles its signals itself.
+    pub fn polling(poll: impl Fn() -> bool + Send + Sync + 'static) -> Self {
+        StopRequest { poll: Some(Arc::new(poll)), ..StopRequest::never() }
     }
 
     /// The signal that asked to stop, if one has.
     pub fn signal(&self) -> Option<i32> {
         if !self.asked.load(Ordering::SeqCst) {
-            return None;
+            if !self.poll.as_ref().is_some_and(|p| p()) {
+                return None;
+            }
+            self.signal.store(SIGINT as usize, Ordering::SeqCst);
+            self.asked.store(true, Ordering::SeqCst);
         }
         Some(self.signal.load(Ordering::SeqCst) as i32).filter(|&s| s != 0)
     }

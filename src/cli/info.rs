@@ -15,6 +15,21 @@ use super::emit;
 /// `embrace info`: what the scene holds and what it costs in memory, or for an OpenEXR file
 /// (by its extension) what its header says embrace made it from.
 pub fn info(path: &Path, as_json: bool) -> Result<()> {
+    describe(path, as_json, None)
+}
+
+/// What `info --json` prints for a scene, as a value.
+pub fn scene_info(path: &Path) -> Result<serde_json::Value> {
+    if Format::of(path) == Some(Format::Exr) {
+        return Err(Error::file(path, "not a scene (.gltf or .glb): an image"));
+    }
+    let mut kept = None;
+    describe(path, true, Some(&mut kept))?;
+    kept.ok_or_else(|| Error::internal("info kept no JSON"))
+}
+
+/// [`info`], or with `keep` the scene's JSON stored there instead of printed.
+fn describe(path: &Path, as_json: bool, keep: Option<&mut Option<serde_json::Value>>) -> Result<()> {
     if Format::of(path) == Some(Format::Exr) {
         return image_info(path, as_json);
     }
@@ -56,6 +71,10 @@ pub fn info(path: &Path, as_json: bool) -> Result<()> {
         "bytes_per_triangle": bytes as f64 / tris.max(1) as f64,
         "warnings": scene.warnings,
     });
+    if let Some(slot) = keep {
+        *slot = Some(v);
+        return Ok(());
+    }
     let mut out = String::new();
     if as_json {
         let _ = writeln!(out, "{}", serde_json::to_string_pretty(&v).map_err(Error::internal)?);

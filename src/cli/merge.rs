@@ -48,8 +48,23 @@ pub struct MergeArgs {
     pub quiet: bool,
 }
 
-/// `embrace merge`: the parts' sums added up, written as an image (and a partial file).
-pub fn merge(args: &MergeArgs) -> Result<serde_json::Value> {
+/// A merge in memory: what its files hold (those its flags name are written too).
+pub struct MergeResult {
+    /// The `--stats` JSON.
+    pub stats: serde_json::Value,
+    /// The merged partial (header and exact sums), as `--partial` writes it.
+    pub partial: partial::Partial,
+    /// The means and their variance (before denoising).
+    pub film: film::Film,
+    /// The image: the means, or the denoised means under `--denoise`.
+    pub image: Vec<crate::Rgb>,
+    /// The AOV layers the parts hold.
+    pub aovs: crate::film::aov::Aovs,
+}
+
+/// `embrace merge`: the parts' sums added up, written as an image (and a partial file); with
+/// neither `-o` nor `--partial` (a library caller's), only the result in memory.
+pub fn merge(args: &MergeArgs) -> Result<MergeResult> {
     let t0 = Instant::now();
     if args.denoise {
         film::denoise::require()?;
@@ -82,7 +97,8 @@ pub fn merge(args: &MergeArgs) -> Result<serde_json::Value> {
         );
     }
     let film = sums.film();
-    let denoised = match args.denoise && (args.output.is_some() || args.png.is_some()) {
+    let in_memory = args.output.is_none() && args.partial.is_none();
+    let denoised = match args.denoise && (args.output.is_some() || args.png.is_some() || in_memory) {
         true if !film::denoise::has_guides(sums) => {
             return Err(Error::file(
                 &args.parts[0],
@@ -159,7 +175,8 @@ pub fn merge(args: &MergeArgs) -> Result<serde_json::Value> {
             to.join(", ")
         );
     }
-    Ok(stats)
+    let image = image.pixels.clone();
+    Ok(MergeResult { stats, partial: merged.partial, film, image, aovs })
 }
 
 /// The Embree version this binary links when the parts were traced by Embree ("none" in the

@@ -14,9 +14,9 @@ use clap::{Args, Parser, Subcommand};
 use crate::error::{Error, Result};
 use crate::job::{EnvironmentOptions, MethodOptions};
 
-pub use self::info::info;
-pub use self::merge::{merge, MergeArgs};
-pub use self::render::{render, write_spp_map, RenderArgs, RenderReport};
+pub use self::info::{info, scene_info};
+pub use self::merge::{merge, MergeArgs, MergeResult};
+pub use self::render::{render, render_hosted, write_spp_map, Host, RenderArgs, RenderReport, RenderResult};
 
 #[derive(Parser, Debug)]
 #[command(name = "embrace", version, about = "Monte Carlo path tracer for image-based lighting")]
@@ -121,9 +121,14 @@ fn usage_error(e: clap::Error) -> i32 {
         eprint!("{e}");
         return 2;
     }
-    // One line, as SPEC section 6 asks: clap's first paragraph (what is wrong, then the
-    // missing argument or the possible values on lines of their own), joined.
-    // A "tip:" paragraph (a similar flag that exists, for a misspelt one) joins the line.
+    eprintln!("embrace: {} (see embrace --help)", usage_line(&e));
+    2
+}
+
+/// clap's error as one line, as SPEC section 6 asks: its first paragraph (what is wrong, then
+/// the missing argument or the possible values on lines of their own), joined; a "tip:"
+/// paragraph (a similar flag that exists, for a misspelt one) joins the line.
+pub fn usage_line(e: &clap::Error) -> String {
     let text = e.to_string();
     let mut paragraphs = text.split("\n\n");
     let first = paragraphs.next().unwrap_or("bad arguments").trim_start_matches("error: ");
@@ -132,8 +137,7 @@ fn usage_error(e: clap::Error) -> i32 {
         line.push_str("; ");
         line.push_str(&tip.split_whitespace().collect::<Vec<_>>().join(" "));
     }
-    eprintln!("embrace: {line} (see embrace --help)");
-    2
+    line
 }
 
 fn bench(a: BenchArgs) -> Result<()> {

@@ -161,6 +161,48 @@ impl RenderArgs {
 /// `embrace render`: load, build, render (from a checkpoint, with checkpoints, until done or a
 /// signal), write. Output files appear only on success (checkpoints as they are written).
 pub fn render(args: &RenderArgs) -> Result<RenderReport> {
+    render_hosted(args, Host::cli()).map(|r| r.report)
+}
+
+/// Who runs a render: the command line, or a library caller that keeps the results in memory.
+pub struct Host {
+    /// How a stop is asked for: `None` installs the SIGINT/SIGTERM handlers (the command line's).
+    pub stop: Option<StopRequest>,
+    /// Whether the image goes to a file when `-o` names none (SCENE-stem.exr, the command
+    /// line's), or stays in memory only (with the partial of `--samples` and the denoised image).
+    pub default_output: bool,
+}
+
+impl Host {
+    /// The command line's: signal handlers, and an image file by default.
+    pub fn cli() -> Host {
+        Host { stop: None, default_output: true }
+    }
+
+    /// A caller's that keeps the results in memory and asks for a stop through `stop`.
+    pub fn in_memory(stop: StopRequest) -> Host {
+        Host { stop: Some(stop), default_output: false }
+    }
+}
+
+/// A finished render in memory: what its files hold (the files named by its flags are written too).
+pub struct RenderResult {
+    /// The statistics, and the signal that stopped it.
+    pub report: RenderReport,
+    /// The exact sums of its samples.
+    pub sums: film::Sums,
+    /// The means and their variance (before denoising).
+    pub film: film::Film,
+    /// The image: the means, or the denoised means under `--denoise`.
+    pub image: Vec<crate::Rgb>,
+    /// The `--aov` layers asked for.
+    pub aovs: Aovs,
+    /// The partial file's content, for a `--samples` render kept in memory or a `--partial` one.
+    pub partial: Option<crate::partial::Partial>,
+}
+
+/// [`render`] as `host` runs it, its results kept.
+pub fn render_hosted(args: &RenderArgs, host: Host) -> Result<RenderResult> {
     let t0 = Instant::now();
     if args.denoise {
         film::denoise::require()?;
@@ -176,8 +218,10 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
     // With --partial alone, the sums are the output; otherwise the EXR (by default SCENE-stem.exr).
     let output = match (&args.output, &args.partial) {
         (None, Some(_)) => None,
+        (None, None) if !host.default_output => None,
         (o, _) => Some(o.clone().unwrap_or_else(|| default_output(&args.scene))),
     };
+    let in_memory = !host.default_output;
     let checkpoint_file = args.checkpoint_file();
     let outputs = [
         output.as_ref(),
@@ -211,7 +255,8 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
     let (mut settings, auto, target) = choose_method(&job, accel.as_ref(), target, args.quiet)?;
     settings.aov = aovs;
     settings.denoise_guides = args.denoise;
-    let needs_identity = args.partial.is_some() || checkpoint_file.is_some() || args.resume.is_some();
+    let keep_partial = args.partial.is_some() || (in_memory && args.samples.is_some());
+    let needs_identity = keep_partial || checkpoint_file.is_some() || args.resume.is_some();
     let identity = if needs_identity { Some(Identity::of_settings(&job, &settings)?) } else { None };
     // An EXR's header names the scene's and the map's hashes (SPEC section 8): the same identity.
     let exr = output.as_deref().is_some_and(|o| film::Format::of(o) == Some(film::Format::Exr));
@@ -220,7 +265,10 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
         _ => None,
     };
     let integrator = job.integrator(accel.as_ref(), settings.clone())?;
-    let stop = StopRequest::install()?;
+    let stop = match host.stop {
+        Some(s) => s,
+        None => StopRequest::install()?,
+    };
     let bar = progress_bar(args.quiet, target);
     let plan = Plan {
         target,
@@ -237,7 +285,7 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
     }
     let rendered = outcome.done.rendered(integrator.fell_back());
     // Only an image is denoised: with --partial alone the sums are the output.
-    let denoising = args.denoise && (output.is_some() || args.png.is_some());
+    let denoising = args.denoise && (output.is_some() || args.png.is_some() || in_memory);
     let denoised = denoising.then(|| Denoised::of(&outcome.done.sums, &rendered.film)).transpose()?;
     let image = denoised.as_ref().map_or(&rendered.film, |d| &d.film);
     let noisy = denoised.as_ref().map(|_| rendered.film.pixels.as_slice());
@@ -258,8 +306,9 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
     if let Some(p) = &args.spp_map {
         written.add(p, write_spp_map(p, &outcome.done.sums))?;
     }
-    if let (Some(p), Some(id)) = (&args.partial, &identity) {
-        written.add(p, outcome.partial(id, &integrator, "render").write(p))?;
+    let partial = identity.as_ref().filter(|_| keep_partial).map(|id| outcome.partial(id, &integrator, "render"));
+    if let (Some(p), Some(part)) = (&args.partial, &partial) {
+        written.add(p, part.write(p))?;
     }
     let run = Run {
         job: &job,
@@ -284,7 +333,9 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport> {
     if !args.quiet {
         eprintln!("{}", run.summary());
     }
-    Ok(RenderReport { stats, signal: outcome.signal })
+    let image = image.pixels.clone();
+    let report = RenderReport { stats, signal: outcome.signal };
+    Ok(RenderResult { report, sums: outcome.done.sums, film: rendered.film, image, aovs, partial })
 }
 
 /// The job's settings, or under `--strategy/--sampler auto` those of the pilots' choice (and

@@ -33,7 +33,7 @@ use measure::{build_accels, measure};
 use method::parse_method;
 use plan::{parse_seconds, parse_spp, Plan};
 use reference::{cached_reference, read_reference};
-use report::write_outcome;
+pub use report::write_outcome;
 
 /// `--noise-threshold`'s default: the T of the `+adaptive` methods.
 pub const DEFAULT_NOISE_THRESHOLD: f64 = 0.02;
@@ -98,6 +98,11 @@ pub struct CompareArgs {
 
 /// `embrace compare`: parse, render the reference (or read/reuse it), measure, write.
 pub fn run(args: &CompareArgs) -> Result<()> {
+    write_outcome(&outcome(args)?, args)
+}
+
+/// The comparison measured (the reference cached in `--out`), its files not yet written.
+pub fn outcome(args: &CompareArgs) -> Result<Outcome> {
     let plan = Plan::new(args)?;
     crate::plot::load_font()?;
     std::fs::create_dir_all(&args.out).map_err(|e| Error::file(&args.out, format!("cannot create folder: {e}")))?;
@@ -127,7 +132,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     let (rows, images) = measure(&job, &accels, &plan, &reference, args)?;
 
     let stem = args.scene.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    let outcome = Outcome {
+    Ok(Outcome {
         methods: plan.methods,
         budgets: plan.budgets,
         rows,
@@ -136,6 +141,5 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         images,
         crop: plan.crop,
         title: format!("{stem}, {}×{}", args.image.width, args.image.height),
-    };
-    write_outcome(&outcome, args)
+    })
 }

@@ -29,7 +29,7 @@ pub const CSV_COLUMNS: [&str; 14] = [
 ];
 
 /// Writes the CSVs, charts and grid into `--out`, and the summary table on stderr.
-pub(super) fn write_outcome(outcome: &Outcome, args: &CompareArgs) -> Result<()> {
+pub fn write_outcome(outcome: &Outcome, args: &CompareArgs) -> Result<()> {
     let out = &args.out;
     film::write_bytes(&out.join("results.csv"), results_csv(outcome).as_bytes())?;
     let summary = summary_csv(outcome, args.target_error);
