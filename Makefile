@@ -6,7 +6,7 @@ OUT   ?= out
 DENOISE = $(shell ./scripts/oidn.sh --found && echo ,denoise)
 NO_OIDN = ./scripts/oidn.sh --found || echo "make: Open Image Denoise not found: the feature denoise is left out (docs/guide/denoise.md)"
 
-.PHONY: setup build render test test-embree test-rust test-slurm test-embree4 lint scenes
+.PHONY: setup build render test test-embree test-rust test-python python test-slurm test-embree4 lint scenes
 
 setup:
 	@./scripts/setup.sh
@@ -23,7 +23,7 @@ render: build
 
 # Every feature in one binary (both backends run the cross-checks; denoise), then the pure-Rust
 # build on its own.
-test: setup test-embree test-rust
+test: setup test-embree test-rust test-python
 
 test-embree:
 	@$(NO_OIDN)
@@ -31,6 +31,19 @@ test-embree:
 
 test-rust:
 	$(CARGO) test --no-default-features --features obvhs
+
+# The Python module (python/, docs/guide/python.md) into the virtual environment that setup makes:
+# a debug build with test-embree's features, so that the library it links is the one make test
+# has already compiled. `maturin build --release` (in python/) makes the abi3 wheel.
+VENV ?= target/python-venv
+python:
+	@test -x $(VENV)/bin/python || ./scripts/setup.sh
+	cd python && VIRTUAL_ENV=$(abspath $(VENV)) PATH="$(abspath $(VENV))/bin:$$PATH" maturin develop --features obvhs$(DENOISE)
+	@$(VENV)/bin/python -c "import embrace" || { echo "make python: the module does not import"; exit 1; }
+
+# The module's tests (seconds; they compare against target/debug/embrace, which test-embree builds).
+test-python: python
+	$(VENV)/bin/python -m pytest -q python/tests
 
 # Embree 4 (Debian trixie's libembree-dev) in a cached debootstrap chroot: the test suite, the
 # linked library and a render byte-identical to this machine's Embree 3 one. Needs root (as a user:
