@@ -29,6 +29,7 @@ import math
 import os
 import shlex
 import struct
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -37,7 +38,7 @@ import time
 import numpy as np
 
 LUM = np.array([0.2126, 0.7152, 0.0722])
-CACHE_TAG = 'equal_error-v1'
+CACHE_TAG = 'equal_error-v2'
 
 
 # ------------------------------------------------------------------------------------ glb reading
@@ -251,8 +252,20 @@ def mitsuba_dict(mi, groups, js, lights, cam, args, plydir, res, sampler):
         d[f'light_{i}'] = {'type': 'point', 'position': light['position'],
                            'intensity': {'type': 'rgb', 'value': light['intensity']}}
     if args.env:
-        d['env'] = {'type': 'envmap', 'filename': os.path.abspath(args.env), 'scale': args.env_scale}
+        d['env'] = {'type': 'envmap', 'filename': args.mitsuba_env, 'scale': args.env_scale}
     return d
+
+
+def spec_copy(img):
+    """A lat-long image (H x W) as (2H+1) x W rows whose Mitsuba look-up is SPEC's bilinear look-up
+    of the original. Mitsuba puts row k at v = k/(rows - 1), SPEC puts row j at (j + 0.5)/H; SPEC's
+    field is linear in v between its row centres and constant over the polar caps, and every kink
+    lies on one of the new rows k/(2H): r0, r0, (r0+r1)/2, r1, ..., r_{H-1}, r_{H-1}."""
+    out = np.empty((2 * img.shape[0] + 1,) + img.shape[1:], dtype=np.float32)
+    out[1::2] = img
+    out[0], out[-1] = img[0], img[-1]
+    out[2:-1:2] = 0.5 * (img[:-1] + img[1:])
+    return out
 
 
 def camera_rays(cam, res):
@@ -295,6 +308,11 @@ def main():
     ap.add_argument('--fov', type=float, default=None, help='vertical field of view, degrees')
     ap.add_argument('--independent', action='store_true',
                     help="also time Mitsuba's independent sampler")
+    ap.add_argument('--raw-map', action='store_true',
+                    help='give Mitsuba the map file as it is (its rows sit at j/(H-1), not SPEC\'s '
+                         '(j+0.5)/H) instead of the SPEC copy')
+    ap.add_argument('--reference-only', action='store_true',
+                    help='render and cache the reference, time nothing')
     ap.add_argument('--keep', help='folder to keep the last embrace and Mitsuba images in')
     args = ap.parse_args()
     if bool(args.eye) != bool(args.target):
@@ -310,6 +328,12 @@ def main():
     js, binary, groups, lights, camera = read_scene(args.scene)
     cam = camera_of(args, camera)
     tmp = tempfile.mkdtemp(prefix='embrace-equal-error-')
+    if args.env:
+        args.mitsuba_env = os.path.abspath(args.env)
+        if not args.raw_map:
+            img = np.array(mi.Bitmap(args.env), dtype=np.float32)[..., :3]
+            args.mitsuba_env = os.path.join(tmp, 'map-spec-copy.exr')
+            mi.Bitmap(spec_copy(img)).write(args.mitsuba_env)
     glb = os.path.join(tmp, 'scene.glb')
     lambertian_copy(js, binary, glb)
     res, spps = args.res, [int(s) for s in args.spp.split(',')]
@@ -324,7 +348,7 @@ def main():
     key.update(open(args.scene, 'rb').read())
     if args.env:
         key.update(open(args.env, 'rb').read())
-    key.update(repr((CACHE_TAG, args.env_scale, res, args.ref_spp, cam['origin'].tolist(),
+    key.update(repr((CACHE_TAG, args.raw_map, args.env_scale, res, args.ref_spp, cam['origin'].tolist(),
                      cam['forward'].tolist(), cam['up'].tolist(), cam['fov'])).encode())
     cache = os.path.join(os.environ.get('HOME', '.'), '.cache', 'embrace-peers', 'refs')
     os.makedirs(cache, exist_ok=True)
@@ -343,6 +367,9 @@ def main():
     rl = ref[fg] @ LUM
     print(f'scene {os.path.basename(args.scene)}: {res}x{res}, foreground {fg.sum()} px, '
           f'reference {args.ref_spp} spp, foreground mean luminance {rl.mean():.6g}', flush=True)
+    if args.reference_only:
+        shutil.rmtree(tmp)
+        return
 
     def err(img):
         x = img[fg] @ LUM
@@ -413,6 +440,7 @@ def main():
         rr = [r for r in rows if r[0] == tag]
         return float(np.exp(np.mean([math.log(r[3]) + 0.5 * math.log(r[2]) for r in rr])))
 
+    shutil.rmtree(tmp)
     ce = c_of('embrace')
     print(f'\nembrace command (last budget): {" ".join(shlex.quote(c) for c in last_cmd)}')
     print('| renderer | c = err * sqrt(t) | equal-error time, embrace / it | s per spp at '
