@@ -29,17 +29,17 @@
 //! strategy is chosen. (The sampler stage keeps the chosen strategy: a sampler does not miss
 //! light, and its candidates are not paired, so it has no guard.)
 //!
-//! Cost: with both choices left open, the strategy is chosen first (bsdf, env, mis with sobol),
+//! Cost: with both choices left open, the strategy is chosen first (bsdf, env, mis, product with sobol),
 //! then the sampler for it (sobol, random, stratified, nrooks; another than sobol must score
-//! [`SAMPLER_MARGIN`] times better; halton is not a candidate, see [`SAMPLERS`]): 6 candidates,
-//! 12 pilot images. Budgets and pilots are
+//! [`SAMPLER_MARGIN`] times better; halton is not a candidate, see [`SAMPLERS`]): 7 candidates,
+//! 14 pilot images. Budgets and pilots are
 //! counted in the same ray cost: a first 1-spp probe of the robust candidate gives the cost of a
 //! pixel-sample, hence that of an `--spp N` render; a `--time T` budget is T × [`NOMINAL_RATE`]
 //! (a fixed rate, not this machine's: the choice must not depend on timing). The pilots are
 //! sized to take about [`PILOT_SHARE`] of the budget's cost; every pilot image takes
 //! [`PILOT_SPP`] samples per pixel over at least [`MIN_PILOT_PIXELS`] pixels (fewer make the
-//! variance and the guard's mean too rough). A budget too small for all 6 candidates at that
-//! size keeps to the strategy stage (sobol stays the sampler); a budget in which even the 3
+//! variance and the guard's mean too rough). A budget too small for all 7 candidates at that
+//! size keeps to the strategy stage (sobol stays the sampler); a budget in which even the 4
 //! strategy candidates at that size would cost more than [`MAX_PILOT_SHARE`] of it skips the
 //! pilots and renders mis/sobol (the robust default): such a render is over before a choice
 //! could pay for itself (the stats' `auto.skipped` says so).
@@ -93,6 +93,10 @@ pub const COST_SHADOW: f64 = 0.8;
 /// Cost of an environment sample drawn at a shading point (one per continuation ray, under env
 /// and mis), in camera rays.
 pub const COST_LIGHT_SAMPLE: f64 = 1.6;
+/// Cost of a resampled light sample of `product` (its eight candidates: map draws, BRDF draws,
+/// BRDF evaluations and map look-ups), in camera rays, in place of [`COST_LIGHT_SAMPLE`]:
+/// measured as that one was, against `env` at the same rays.
+pub const COST_PRODUCT_SAMPLE: f64 = 4.0;
 /// Cost units per second that turn a `--time` budget into a cost: a fixed figure, not this
 /// machine's, so that the choice does not depend on timing (a faster machine gives the pilots a
 /// smaller share of its seconds, a slower one a larger). Measured with 2 threads on the shared
@@ -142,7 +146,7 @@ const PROBE_PIXELS: u64 = 4096;
 const PILOT_SEEDS: [u64; 2] = [0x7069_6c6f_7400_0001, 0x7069_6c6f_7400_0002];
 
 /// The strategies a pilot compares.
-const STRATEGIES: [Strategy; 3] = [Strategy::Mis, Strategy::Bsdf, Strategy::Env];
+const STRATEGIES: [Strategy; 4] = [Strategy::Mis, Strategy::Bsdf, Strategy::Env, Strategy::Product];
 /// The samplers a pilot compares. Not halton: at 3.5× sobol's cost a sample it would need a
 /// pilot error 10× below sobol's ([`SAMPLER_MARGIN`] × its cost) to be chosen, and it is worse
 /// than sobol at equal samples in every scene of scripts/compare-auto.sh; its pilots took 36 %
@@ -297,15 +301,19 @@ fn method_name(strategy: Strategy, light_samples: u32, sampler: SamplerKind) -> 
 }
 
 /// The cost of a render that traced `rays` with `strategy` and `sampler`, in camera rays:
-/// (Σ rays of each kind × its cost + environment samples × [`COST_LIGHT_SAMPLE`], one per
-/// continuation ray and those beyond a hit's first) × the sampler's factor. A count, so the
+/// (Σ rays of each kind × its cost + environment samples × [`COST_LIGHT_SAMPLE`] (under
+/// `product` [`COST_PRODUCT_SAMPLE`]), one per continuation ray and those beyond a hit's first) × the sampler's factor. A count, so the
 /// same on every run and for any `--threads`.
 pub fn cost(rays: &RayCounts, strategy: Strategy, sampler: SamplerKind) -> f64 {
-    let light = if strategy == Strategy::Bsdf { 0.0 } else { COST_LIGHT_SAMPLE };
+    let light = match strategy {
+        Strategy::Bsdf => 0.0,
+        Strategy::Product => COST_PRODUCT_SAMPLE,
+        _ => COST_LIGHT_SAMPLE,
+    };
     let per_kind = rays.camera as f64 * COST_CAMERA
         + rays.bounce as f64 * (COST_BOUNCE + light)
         + rays.shadow as f64 * COST_SHADOW
-        + rays.extra_light as f64 * COST_LIGHT_SAMPLE;
+        + rays.extra_light as f64 * light;
     per_kind * sampler_factor(sampler)
 }
 

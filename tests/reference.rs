@@ -241,7 +241,7 @@ fn check_case(c: &Case, mappings: &[Mapping], strategies: &[Strategy], spp: u32)
 }
 
 const ALL_MAPPINGS: [Mapping; 3] = [Mapping::LatLong, Mapping::Angular, Mapping::Cube];
-const ALL_STRATEGIES: [Strategy; 3] = [Strategy::Bsdf, Strategy::Env, Strategy::Mis];
+const ALL_STRATEGIES: [Strategy; 4] = [Strategy::Bsdf, Strategy::Env, Strategy::Mis, Strategy::Product];
 
 #[test]
 fn diffuse_sphere_matches_quadrature_in_every_mapping_and_strategy() {

@@ -33,7 +33,9 @@ fn asset(rel: &str) -> Option<std::path::PathBuf> {
     }
 }
 
-const STRATEGIES: [Strategy; 3] = [Strategy::Bsdf, Strategy::Env, Strategy::Mis];
+/// The strategies every case runs: `product` (resampled map and BRDF candidates) is held to what
+/// `mis` is held to, within 2× of the better of bsdf and env where one of them fails.
+const EVERY_STRATEGY: [Strategy; 4] = [Strategy::Bsdf, Strategy::Env, Strategy::Mis, Strategy::Product];
 
 // ---------------------------------------------------------------------------------------------
 // Helpers
@@ -246,8 +248,8 @@ fn mean_rel_mse(what: &str, strategy: Strategy, outs: &[Rendered], reference: &[
 
 /// The strategies' relative MSE at 16 spp (mean of 4 seeds, 32×32 pixels) for a diffuse plane seen
 /// from above under a lat-long map, against the analytic irradiance; asserts that env and mis are
-/// unbiased on the way (pooled mean within 4σ). Returns [bsdf, env, mis].
-fn plane_strategy_errors(what: &str, w: usize, h: usize, texels: Vec<Rgb>) -> [f64; 3] {
+/// unbiased on the way (pooled mean within 4σ). Returns [bsdf, env, mis, product].
+fn plane_strategy_errors(what: &str, w: usize, h: usize, texels: Vec<Rgb>) -> [f64; 4] {
     let rho = 0.8;
     let reference = rho as f64 / PI * plane_irradiance(w, h, &texels);
     let env = Environment::from_texels(w, h, texels, Mapping::LatLong, 1.0, 0.0).expect("map");
@@ -255,8 +257,8 @@ fn plane_strategy_errors(what: &str, w: usize, h: usize, texels: Vec<Rgb>) -> [f
     let acc = accel::build(&scene, Backend::default()).expect("accel");
     let (size, spp) = (32, 16);
     let reference = vec![reference; (size * size) as usize];
-    let mut err = [0.0; 3];
-    for (i, strategy) in STRATEGIES.into_iter().enumerate() {
+    let mut err = [0.0; 4];
+    for (i, strategy) in EVERY_STRATEGY.into_iter().enumerate() {
         let outs = seed_renders(&scene, acc.as_ref(), &env, size, spp, strategy);
         if strategy != Strategy::Bsdf {
             // 16 spp with 1 % of samples below the horizon (worth 0): the per-pixel variance
@@ -266,8 +268,13 @@ fn plane_strategy_errors(what: &str, w: usize, h: usize, texels: Vec<Rgb>) -> [f
         }
         err[i] = mean_rel_mse(what, strategy, &outs, &reference);
     }
-    let [bsdf, env_, mis] = err;
-    eprintln!("{what} ratios: bsdf/env {:.1}, mis/min(bsdf, env) {:.3}", bsdf / env_, mis / bsdf.min(env_));
+    let [bsdf, env_, mis, product] = err;
+    eprintln!(
+        "{what} ratios: bsdf/env {:.1}, mis/min(bsdf, env) {:.3}, product/min(bsdf, env) {:.3}",
+        bsdf / env_,
+        mis / bsdf.min(env_),
+        product / bsdf.min(env_)
+    );
     err
 }
 
@@ -311,10 +318,11 @@ fn case1_small_intense_light_defeats_bsdf_sampling() {
         let power = power_within_area(w, h, &texels, 1e-3);
         eprintln!("{what}: {:.2} % of the power in the brightest 0.1 % of the sphere", 100.0 * power);
         assert!(power > 0.95, "{what}: the light is not small ({:.1} % of the power in 0.1 %)", 100.0 * power);
-        let [bsdf, env, mis] = plane_strategy_errors(what, w, h, texels);
+        let [bsdf, env, mis, product] = plane_strategy_errors(what, w, h, texels);
         assert!(bsdf >= 10.0 * env, "{what}: bsdf relMSE {bsdf:.3e} is not 10× env's {env:.3e}");
         let best = bsdf.min(env);
         assert!(mis <= 2.0 * best, "{what}: mis relMSE {mis:.3e} is not within 2× of the better {best:.3e}");
+        assert!(product <= 2.0 * best, "{what}: product relMSE {product:.3e} is not within 2× of {best:.3e}");
     }
 }
 
@@ -335,14 +343,16 @@ fn case2_near_mirror_defeats_env_sampling() {
         render(&scene, acc.as_ref(), &env, settings(&scene, size, 1024, Strategy::Bsdf, SamplerKind::Random, 1000));
     let reference: Vec<f64> = reference.film.pixels.iter().map(|&p| luminance(p) as f64).collect();
     let mut err = Vec::new();
-    for strategy in STRATEGIES {
+    for strategy in EVERY_STRATEGY {
         let outs = seed_renders(&scene, acc.as_ref(), &env, size, spp, strategy);
         err.push(mean_rel_mse("case 2", strategy, &outs, &reference));
     }
-    let (bsdf, env_, mis) = (err[0], err[1], err[2]);
-    eprintln!("case 2 ratios: env/bsdf {:.1}, mis/min {:.3}", env_ / bsdf, mis / bsdf.min(env_));
+    let (bsdf, env_, mis, product) = (err[0], err[1], err[2], err[3]);
+    let best = bsdf.min(env_);
+    eprintln!("case 2 ratios: env/bsdf {:.1}, mis/min {:.3}, product/min {:.3}", env_ / bsdf, mis / best, product / best);
     assert!(env_ >= 10.0 * bsdf, "env relMSE {env_:.3e} is not 10× bsdf's {bsdf:.3e}");
-    assert!(mis <= 2.0 * bsdf.min(env_), "mis relMSE {mis:.3e} is not within 2× of the better {:.3e}", bsdf.min(env_));
+    assert!(mis <= 2.0 * best, "mis relMSE {mis:.3e} is not within 2× of the better {best:.3e}");
+    assert!(product <= 2.0 * best, "product relMSE {product:.3e} is not within 2× of the better {best:.3e}");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -566,7 +576,7 @@ fn case5_degenerate_triangles() {
     let env = Environment::uniform(Rgb::ONE);
     for &backend in accel::COMPILED {
         let acc = accel::build(&scene, backend).expect("accel");
-        for strategy in STRATEGIES {
+        for strategy in EVERY_STRATEGY {
             let out = extreme(&scene, acc.as_ref(), &env, strategy, 1);
             check_exact(
                 &format!("degenerate {backend} {}", strategy.name()),
@@ -596,7 +606,7 @@ fn case5_grazing_rays() {
     let half = EXTREME_SIZE / 2;
     for &backend in accel::COMPILED {
         let acc = accel::build(&scene, backend).expect("accel");
-        for strategy in STRATEGIES {
+        for strategy in EVERY_STRATEGY {
             let out = extreme(&scene, acc.as_ref(), &env, strategy, 2);
             let what = format!("grazing {backend} {}", strategy.name());
             // Rows above the horizon see the furnace (exactly 1); rows wholly below see the plane.
@@ -659,7 +669,7 @@ fn case5_shading_normals_facing_away() {
     // up to 4ρ for the rest, so at 64 spp the per-pixel variance estimate is too skewed for a 6σ
     // test (a pixel beyond it by chance: 3·10⁻⁴, simulated; about one render in six fails with
     // ~600 pixels); at 256 spp it is 2.5·10⁻⁶ a pixel.
-    for strategy in STRATEGIES {
+    for strategy in EVERY_STRATEGY {
         let s = settings(&scene, EXTREME_SIZE, 4 * EXTREME_SPP, strategy, SamplerKind::Random, 3);
         let out = render_checked(&scene, acc.as_ref(), &env, s);
         check_exact(&format!("normals away {}", strategy.name()), &out, expected, true, 1e-5);
@@ -682,7 +692,7 @@ fn case5_all_black_map() {
         environment: None,
     });
     let acc = accel::build(&scene, Backend::default()).expect("accel");
-    for strategy in STRATEGIES {
+    for strategy in EVERY_STRATEGY {
         let out = extreme(&scene, acc.as_ref(), &env, strategy, 4);
         assert_eq!(out.fell_back, strategy != Strategy::Bsdf);
         assert!(
@@ -710,7 +720,7 @@ fn case5_one_texel_map_is_a_furnace() {
     let hits = |x, y| {
         corners(&cam, EXTREME_SIZE, x, y).map(|d| acc.intersect(&embrace::accel::Ray::new(cam.position, d)).is_some())
     };
-    for strategy in STRATEGIES {
+    for strategy in EVERY_STRATEGY {
         let out = extreme(&scene, acc.as_ref(), &env, strategy, 5);
         let what = format!("one texel {}", strategy.name());
         check_exact(
@@ -753,7 +763,7 @@ fn case5_dynamic_range_1e8() {
         let env = Environment::from_texels(w, h, texels.clone(), Mapping::LatLong, 1.0, 0.0).expect("map");
         assert!(env.pdf(Vec3::new(0.3, 0.9, 0.2).normalize()) > 0.0, "a dim texel lost its pdf");
         let e = (rho as f64 / PI * plane_irradiance(w, h, &texels)) as f32;
-        for strategy in STRATEGIES {
+        for strategy in EVERY_STRATEGY {
             let out = extreme(&scene, acc.as_ref(), &env, strategy, 6);
             let what = format!("range 1e8 {name} {}", strategy.name());
             // bsdf cannot resolve the single bright texel (a = above), env cannot find the sky (b).
@@ -789,7 +799,7 @@ fn check_phong_furnace(name: &str, rd: f32, rs: f32, n: f32, strategies: &[(Stra
             (rd as f64 + rs as f64 * cos_o) as f32
         })
         .collect();
-    for strategy in STRATEGIES {
+    for strategy in EVERY_STRATEGY {
         let out = extreme(&scene, acc.as_ref(), &env, strategy, 7);
         let what = format!("{name} {}", strategy.name());
         match strategies.iter().find(|s| s.0 == strategy) {
@@ -805,7 +815,7 @@ fn check_phong_furnace(name: &str, rd: f32, rs: f32, n: f32, strategies: &[(Stra
 #[test]
 fn case5_phong_exponent_1e6() {
     // Env sampling cannot find a lobe of width ~n^(-1/2) = 10⁻³ rad; it only has to stay finite.
-    check_phong_furnace("n=1e6", 0.0, 1.0, 1e6, &[(Strategy::Bsdf, true), (Strategy::Mis, true)]);
+    check_phong_furnace("n=1e6", 0.0, 1.0, 1e6, &[(Strategy::Bsdf, true), (Strategy::Mis, true), (Strategy::Product, true)]);
 }
 
 #[test]
@@ -819,6 +829,6 @@ fn case5_exactly_conserving_material() {
         0.25,
         0.75,
         50.0,
-        &[(Strategy::Bsdf, true), (Strategy::Env, false), (Strategy::Mis, true)],
+        &[(Strategy::Bsdf, true), (Strategy::Env, false), (Strategy::Mis, true), (Strategy::Product, true)],
     );
 }

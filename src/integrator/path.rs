@@ -15,7 +15,8 @@
 //! 3. samples: each path's next four sample dimensions (light sample, BRDF sample);
 //! 4. shading points: position, normals, frame, BRDF and emission of every hit;
 //! 5. light samples: one environment sample per path (those below the hit's surface, which
-//!    cannot contribute, without the map's radiance look-up);
+//!    cannot contribute, without the map's radiance look-up); under `product` one resampled
+//!    from candidates of the map and the BRDF (`path/product.rs`);
 //! 6. light and continuation: the hit's emission, each path's light sample through its BRDF (a
 //!    shadow ray when it can contribute), its BRDF sample, Russian roulette, and the continuing
 //!    paths compacted;
@@ -170,6 +171,8 @@ struct Scratch {
     shadow_slot: Vec<u32>,
     shadow_radiance: Vec<Rgb>,
     blocked: Vec<bool>,
+    /// The candidates of `product`'s resampled light samples.
+    product: product::Candidates,
 }
 
 /// Bytes of batch state per path in flight: the live paths' arrays and the per-bounce scratch.
@@ -392,7 +395,7 @@ impl<'a> Paths<'a> {
     ) {
         let n = live.len();
         let Scratch {
-            u, light_u, normals, draws, light, shading, shadow, shadow_slot, shadow_radiance, blocked, ..
+            u, light_u, normals, draws, light, shading, shadow, shadow_slot, shadow_radiance, blocked, product, ..
         } = scratch;
         // 3. Every hit draws the same dimensions, used or not, so that a sample's values never
         // depend on the strategy's choices.
@@ -415,7 +418,11 @@ impl<'a> Paths<'a> {
         // flight together. A hit that draws k > 1 takes the others' uniforms from further sets
         // of four dimensions (two samples a set), so its samples are light[k·i..k·(i+1)].
         let k = self.gather.light_count(depth) as usize;
-        if self.gather.samples_light() {
+        if self.gather.resamples() {
+            // `product`: each light sample resampled from candidates (see `product.rs`).
+            self.product_samples(&live.sample, u, &live.ray, shading, k, product, light);
+            rays.extra_light += ((k - 1) * n) as u64;
+        } else if self.gather.samples_light() {
             // A hit without a shading point gets the zero normal: all its samples are culled.
             normals.clear();
             for sh in shading.iter() {
@@ -537,3 +544,4 @@ impl<'a> Paths<'a> {
 
 #[cfg(test)]
 mod oracle;
+mod product;

@@ -15,6 +15,9 @@ pub enum Strategy {
     /// Both, weighted by the MIS heuristic.
     #[default]
     Mis,
+    /// The map's light sample resampled from map and BRDF candidates by f·cos·L (RIS, see
+    /// `integrator::path::product`); escaping BRDF rays add nothing (the candidates cover them).
+    Product,
 }
 
 crate::choice::named_choice!(Strategy, "strategy");
@@ -106,6 +109,12 @@ impl Gathering {
         self.light
     }
 
+    /// Whether the map's light samples are resampled by the product f·cos·L (`product`).
+    #[inline]
+    pub fn resamples(&self) -> bool {
+        self.used == Strategy::Product && self.draws
+    }
+
     /// True when the requested strategy could not be used (the map has no distribution).
     pub fn fell_back(&self) -> bool {
         self.used != self.requested
@@ -148,13 +157,13 @@ impl Gathering {
     /// What a path adds where it escapes in direction `dir` after `depth` surface hits, the last
     /// one sampled with BRDF density `bsdf_pdf`: the map's radiance and its weight (added as
     /// β·L·w), or None when the escape adds nothing (`env` past the camera ray, whose light
-    /// samples already count that light).
+    /// samples already count that light; `product` likewise, whose BRDF candidates cover it).
     #[inline]
     pub fn on_escape(&self, env: &Environment, dir: glam::Vec3, depth: u32, bsdf_pdf: f32) -> Option<(Rgb, f32)> {
         match self.used {
             _ if depth == 0 => Some((env.radiance(dir), 1.0)),
             Strategy::Bsdf => Some((env.radiance(dir), 1.0)),
-            Strategy::Env => None,
+            Strategy::Env | Strategy::Product => None,
             Strategy::Mis => {
                 let (le, env_pdf) = env.radiance_pdf_of(self.light, dir);
                 Some((le, self.heuristic.weight(bsdf_pdf, self.light_count(depth) as f32 * env_pdf)))
@@ -176,7 +185,7 @@ impl Gathering {
         out: &mut Vec<(Rgb, f32)>,
     ) {
         match self.used {
-            Strategy::Env if depth > 0 => {
+            Strategy::Env | Strategy::Product if depth > 0 => {
                 out.clear();
                 out.resize(dirs.len(), (Rgb::ZERO, 0.0));
             }

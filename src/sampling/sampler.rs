@@ -93,6 +93,9 @@ const UNSCRAMBLED: u64 = 1 << 40;
 /// Salt of [`Sequence::decision`]'s hash, apart from every dimension's.
 const DECISION_SALT: u64 = 0x5275_7373_6961_6e52;
 
+/// Salt of [`Sequence::extra_2d`]'s hash, apart from every dimension's and the decisions'.
+const EXTRA_SALT: u64 = 0x4361_6e64_6964_6174;
+
 impl Sequence {
     /// The sequence of `kind` for `spp` samples per pixel (0 is taken as 1); `scramble = false`
     /// gives every pixel the same sample set (still a function of `seed`).
@@ -341,6 +344,18 @@ impl Sequence {
     #[inline]
     pub fn decision(&self, s: &SampleState, tag: u32) -> f32 {
         self.hashed(s, tag, DECISION_SALT)
+    }
+}
+
+impl Sequence {
+    /// Two uniforms in [0,1) outside the sequence's dimensions (resampling candidates), the top
+    /// and the middle 24 bits of one hash of (pixel key, sample index, the state's next
+    /// dimension, `tag`): independent of every dimension's value and of [`Sequence::decision`],
+    /// and drawing them consumes no dimension.
+    #[inline]
+    pub fn extra_2d(&self, s: &SampleState, tag: u32) -> Vec2 {
+        let h = hash3(s.key ^ EXTRA_SALT, s.index as u64, ((s.dim as u64) << 32) | tag as u64);
+        Vec2::new(hash_to_unit(h), hash_to_unit(h << 24))
     }
 }
 
