@@ -349,7 +349,12 @@ fn case2_near_mirror_defeats_env_sampling() {
     }
     let (bsdf, env_, mis, product) = (err[0], err[1], err[2], err[3]);
     let best = bsdf.min(env_);
-    eprintln!("case 2 ratios: env/bsdf {:.1}, mis/min {:.3}, product/min {:.3}", env_ / bsdf, mis / best, product / best);
+    eprintln!(
+        "case 2 ratios: env/bsdf {:.1}, mis/min {:.3}, product/min {:.3}",
+        env_ / bsdf,
+        mis / best,
+        product / best
+    );
     assert!(env_ >= 10.0 * bsdf, "env relMSE {env_:.3e} is not 10× bsdf's {bsdf:.3e}");
     assert!(mis <= 2.0 * best, "mis relMSE {mis:.3e} is not within 2× of the better {best:.3e}");
     assert!(product <= 2.0 * best, "product relMSE {product:.3e} is not within 2× of the better {best:.3e}");
@@ -815,7 +820,13 @@ fn check_phong_furnace(name: &str, rd: f32, rs: f32, n: f32, strategies: &[(Stra
 #[test]
 fn case5_phong_exponent_1e6() {
     // Env sampling cannot find a lobe of width ~n^(-1/2) = 10⁻³ rad; it only has to stay finite.
-    check_phong_furnace("n=1e6", 0.0, 1.0, 1e6, &[(Strategy::Bsdf, true), (Strategy::Mis, true), (Strategy::Product, true)]);
+    check_phong_furnace(
+        "n=1e6",
+        0.0,
+        1.0,
+        1e6,
+        &[(Strategy::Bsdf, true), (Strategy::Mis, true), (Strategy::Product, true)],
+    );
 }
 
 #[test]

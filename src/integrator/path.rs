@@ -395,7 +395,18 @@ impl<'a> Paths<'a> {
     ) {
         let n = live.len();
         let Scratch {
-            u, light_u, normals, draws, light, shading, shadow, shadow_slot, shadow_radiance, blocked, product, ..
+            u,
+            light_u,
+            normals,
+            draws,
+            light,
+            shading,
+            shadow,
+            shadow_slot,
+            shadow_radiance,
+            blocked,
+            product,
+            ..
         } = scratch;
         // 3. Every hit draws the same dimensions, used or not, so that a sample's values never
         // depend on the strategy's choices.
@@ -420,7 +431,7 @@ impl<'a> Paths<'a> {
         let k = self.gather.light_count(depth) as usize;
         if self.gather.resamples() {
             // `product`: each light sample resampled from candidates (see `product.rs`).
-            self.product_samples(&live.sample, u, &live.ray, shading, k, product, light);
+            self.product_samples(live, u, shading, k, product, light);
             rays.extra_light += ((k - 1) * n) as u64;
         } else if self.gather.samples_light() {
             // A hit without a shading point gets the zero normal: all its samples are culled.

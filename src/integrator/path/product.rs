@@ -30,11 +30,9 @@
 
 use glam::{Vec2, Vec3};
 
-use super::Paths;
-use crate::accel::Ray;
+use super::{Live, Paths};
 use crate::env::{Draws, EnvSample, Lookups};
 use crate::integrator::shading::ShadingPoint;
-use crate::sampling::SampleState;
 use crate::{luminance, Rgb};
 
 /// Candidates drawn from the map's luminance distribution per resampled light sample.
@@ -75,20 +73,20 @@ pub(super) struct Candidates {
 }
 
 impl Paths<'_> {
-    /// `out[k·i + r]` = resampled light sample r of hit i (None where every candidate has
-    /// weight zero), its `pdf` the effective density p̂(y)/W (see the module comment); `states`,
-    /// `u` (the bounce's dimensions), `rays` and `shading` are the live paths'.
+    /// `out[k·i + r]` = resampled light sample r of live path i (None where every candidate has
+    /// weight zero), its `pdf` the effective density p̂(y)/W (see the module comment); `u` (the
+    /// bounce's dimensions) and `shading` are the live paths'.
     pub(super) fn product_samples(
         &self,
-        states: &[SampleState],
+        live: &Live,
         u: &[[f32; 4]],
-        rays: &[Ray],
         shading: &[Option<ShadingPoint>],
         k: usize,
         c: &mut Candidates,
         out: &mut Vec<Option<EnvSample>>,
     ) {
         let Candidates { map_u, normals, draws, map, brdf, dirs, lookups, looked } = c;
+        let (states, rays) = (&live.sample, &live.ray);
         let importance = self.gather.light_distribution();
         // The candidates' uniforms and draws, for the whole batch.
         map_u.clear();
