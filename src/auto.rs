@@ -94,8 +94,9 @@ pub const COST_SHADOW: f64 = 0.8;
 /// and mis), in camera rays.
 pub const COST_LIGHT_SAMPLE: f64 = 1.6;
 /// Cost of a resampled light sample of `product` (its eight candidates: map draws, BRDF draws,
-/// BRDF evaluations and map look-ups), in camera rays, in place of [`COST_LIGHT_SAMPLE`]:
-/// measured as that one was, against `env` at the same rays.
+/// BRDF evaluations and map look-ups), in camera rays, in place of [`COST_LIGHT_SAMPLE`]: an
+/// estimate (product took 1.9–2.5× mis's seconds a sample on glossy spheres, unoptimised build),
+/// not yet calibrated by the fit above.
 pub const COST_PRODUCT_SAMPLE: f64 = 4.0;
 /// Cost units per second that turn a `--time` budget into a cost: a fixed figure, not this
 /// machine's, so that the choice does not depend on timing (a faster machine gives the pilots a
