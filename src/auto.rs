@@ -29,17 +29,17 @@
 //! strategy is chosen. (The sampler stage keeps the chosen strategy: a sampler does not miss
 //! light, and its candidates are not paired, so it has no guard.)
 //!
-//! Cost: with both choices left open, the strategy is chosen first (bsdf, env, mis, product with sobol),
+//! Cost: with both choices left open, the strategy is chosen first (bsdf, env, mis with sobol),
 //! then the sampler for it (sobol, random, stratified, nrooks; another than sobol must score
-//! [`SAMPLER_MARGIN`] times better; halton is not a candidate, see [`SAMPLERS`]): 7 candidates,
-//! 14 pilot images. Budgets and pilots are
+//! [`SAMPLER_MARGIN`] times better; halton is not a candidate, see [`SAMPLERS`]): 6 candidates,
+//! 12 pilot images. Budgets and pilots are
 //! counted in the same ray cost: a first 1-spp probe of the robust candidate gives the cost of a
 //! pixel-sample, hence that of an `--spp N` render; a `--time T` budget is T × [`NOMINAL_RATE`]
 //! (a fixed rate, not this machine's: the choice must not depend on timing). The pilots are
 //! sized to take about [`PILOT_SHARE`] of the budget's cost; every pilot image takes
 //! [`PILOT_SPP`] samples per pixel over at least [`MIN_PILOT_PIXELS`] pixels (fewer make the
-//! variance and the guard's mean too rough). A budget too small for all 7 candidates at that
-//! size keeps to the strategy stage (sobol stays the sampler); a budget in which even the 4
+//! variance and the guard's mean too rough). A budget too small for all 6 candidates at that
+//! size keeps to the strategy stage (sobol stays the sampler); a budget in which even the 3
 //! strategy candidates at that size would cost more than [`MAX_PILOT_SHARE`] of it skips the
 //! pilots and renders mis/sobol (the robust default): such a render is over before a choice
 //! could pay for itself (the stats' `auto.skipped` says so).
@@ -146,8 +146,11 @@ const PROBE_PIXELS: u64 = 4096;
 /// Seeds of the two pilot images: far from the seeds of ordinary renders.
 const PILOT_SEEDS: [u64; 2] = [0x7069_6c6f_7400_0001, 0x7069_6c6f_7400_0002];
 
-/// The strategies a pilot compares.
-const STRATEGIES: [Strategy; 4] = [Strategy::Mis, Strategy::Bsdf, Strategy::Env, Strategy::Product];
+/// The strategies a pilot compares. Not `product`: on the glossy spheres of docs/performance.md
+/// it is behind mis at equal time, and its pilot (eight candidates a hit) would raise the pilots'
+/// cost so far that the small budgets of tests/auto.rs (32 and 64 spp) skip the pilots; a
+/// method named `product` is still priced by [`cost`].
+const STRATEGIES: [Strategy; 3] = [Strategy::Mis, Strategy::Bsdf, Strategy::Env];
 /// The samplers a pilot compares. Not halton: at 3.5× sobol's cost a sample it would need a
 /// pilot error 10× below sobol's ([`SAMPLER_MARGIN`] × its cost) to be chosen, and it is worse
 /// than sobol at equal samples in every scene of scripts/compare-auto.sh; its pilots took 36 %
@@ -303,8 +306,8 @@ fn method_name(strategy: Strategy, light_samples: u32, sampler: SamplerKind) -> 
 
 /// The cost of a render that traced `rays` with `strategy` and `sampler`, in camera rays:
 /// (Σ rays of each kind × its cost + environment samples × [`COST_LIGHT_SAMPLE`] (under
-/// `product` [`COST_PRODUCT_SAMPLE`]), one per continuation ray and those beyond a hit's first) × the sampler's factor. A count, so the
-/// same on every run and for any `--threads`.
+/// `product` [`COST_PRODUCT_SAMPLE`]), one per continuation ray and those beyond a hit's first)
+/// × the sampler's factor. A count, so the same on every run and for any `--threads`.
 pub fn cost(rays: &RayCounts, strategy: Strategy, sampler: SamplerKind) -> f64 {
     let light = match strategy {
         Strategy::Bsdf => 0.0,

@@ -167,8 +167,8 @@ fn auto_never_picks_a_failing_method_on_the_stability_cases() {
             env.score > mirror.pilots[0].score || env.disqualified.is_some(),
             "near mirror: env looked best: {env:?}"
         );
-        let stages = if budget == Budget::Spp(256) { [7, 7] } else { [4, 7] };
-        assert!(stages.contains(&sun.pilots.len()), "4 strategies, then (budget permitting) 3 more samplers");
+        let stages = if budget == Budget::Spp(256) { [6, 6] } else { [3, 6] };
+        assert!(stages.contains(&sun.pilots.len()), "3 strategies, then (budget permitting) 3 more samplers");
         assert!(sun.skipped.is_none() && sun.pilot_cost <= auto::MAX_PILOT_SHARE * sun.budget_cost, "{sun:?}");
     }
     assert!(guarded >= 2, "the dot sun needed the guard at only {guarded} of {} budgets", budgets.len());
@@ -192,7 +192,7 @@ fn the_sampler_stage_keeps_sobol_where_the_pilots_overstate_stratification() {
     for budget in [Budget::Seconds(2.0), Budget::Seconds(4.0), Budget::Spp(64)] {
         eprintln!("{budget:?}:");
         let c = choose_sized(&files, budget, Filter::default(), (160, 120));
-        assert_eq!(c.pilots.len(), 7, "{budget:?}: both stages ran");
+        assert_eq!(c.pilots.len(), 6, "{budget:?}: both stages ran");
         assert_eq!((c.strategy, c.sampler), (Strategy::Mis, SamplerKind::Sobol), "{budget:?}");
     }
 }
@@ -201,7 +201,7 @@ fn the_sampler_stage_keeps_sobol_where_the_pilots_overstate_stratification() {
 fn a_budget_too_small_for_the_pilots_renders_mis_sobol_without_them() {
     let dir = tempfile::tempdir().expect("tempdir");
     let files = small_sun(dir.path(), 1);
-    // 64×64 at 16 spp: the 4 smallest pilots (2 × 256 pixels × 16 spp each) would cost over half of it.
+    // 64×64 at 16 spp: the 3 smallest pilots (2 × 256 pixels × 16 spp each) would cost 38 % of it.
     for budget in [Budget::Spp(16), Budget::Seconds(0.01)] {
         let c = choose(&files, budget);
         assert!(c.skipped.is_some() && c.pilots.is_empty(), "{budget:?}: {c:?}");
@@ -284,7 +284,7 @@ fn cli_names_the_choice_and_refuses_splits_and_resumes() {
     assert_eq!(stats["auto"]["sampler"], stats["sampler"]);
     assert_ne!(stats["strategy"], "bsdf");
     let pilots = stats["auto"]["pilots"].as_array().map_or(0, Vec::len);
-    assert!(pilots == 4 || pilots == 7, "{pilots} pilots");
+    assert!(pilots == 3 || pilots == 6, "{pilots} pilots");
     for (extra, says) in [
         (&["--samples", "0..32", "--partial", "p.part", "--strategy", "auto"][..], "share one method"),
         (&["--spp", "64", "--sampler", "auto", "--resume", "a.json"][..], "cannot resume"),
