@@ -243,7 +243,8 @@ mod tests {
             let defects: &[Defect] = match strategy {
                 Strategy::Mis => &[Defect::NoEscapeWeight, Defect::NoShadowRays, Defect::NoLightWeight],
                 Strategy::Env => &[Defect::NoShadowRays],
-                Strategy::Bsdf => &[],
+                // The one-path oracle has no resampling: product is tested against quadrature.
+                Strategy::Bsdf | Strategy::Product => &[],
             };
             for &d in defects {
                 let z = worst_z(&b, &run(d));
