@@ -93,6 +93,11 @@ pub const COST_SHADOW: f64 = 0.8;
 /// Cost of an environment sample drawn at a shading point (one per continuation ray, under env
 /// and mis), in camera rays.
 pub const COST_LIGHT_SAMPLE: f64 = 1.6;
+/// Cost of a resampled light sample of `product` (its eight candidates: map draws, BRDF draws,
+/// BRDF evaluations and map look-ups), in camera rays, in place of [`COST_LIGHT_SAMPLE`]: an
+/// estimate (product took 1.9–2.5× mis's seconds a sample on glossy spheres, unoptimised build),
+/// not yet calibrated by the fit above.
+pub const COST_PRODUCT_SAMPLE: f64 = 4.0;
 /// Cost units per second that turn a `--time` budget into a cost: a fixed figure, not this
 /// machine's, so that the choice does not depend on timing (a faster machine gives the pilots a
 /// smaller share of its seconds, a slower one a larger). Measured with 2 threads on the shared
@@ -141,7 +146,10 @@ const PROBE_PIXELS: u64 = 4096;
 /// Seeds of the two pilot images: far from the seeds of ordinary renders.
 const PILOT_SEEDS: [u64; 2] = [0x7069_6c6f_7400_0001, 0x7069_6c6f_7400_0002];
 
-/// The strategies a pilot compares.
+/// The strategies a pilot compares. Not `product`: on the glossy spheres of docs/performance.md
+/// it is behind mis at equal time, and its pilot (eight candidates a hit) would raise the pilots'
+/// cost so far that the small budgets of tests/auto.rs (32 and 64 spp) skip the pilots; a
+/// method named `product` is still priced by [`cost`].
 const STRATEGIES: [Strategy; 3] = [Strategy::Mis, Strategy::Bsdf, Strategy::Env];
 /// The samplers a pilot compares. Not halton: at 3.5× sobol's cost a sample it would need a
 /// pilot error 10× below sobol's ([`SAMPLER_MARGIN`] × its cost) to be chosen, and it is worse
@@ -297,15 +305,19 @@ fn method_name(strategy: Strategy, light_samples: u32, sampler: SamplerKind) -> 
 }
 
 /// The cost of a render that traced `rays` with `strategy` and `sampler`, in camera rays:
-/// (Σ rays of each kind × its cost + environment samples × [`COST_LIGHT_SAMPLE`], one per
-/// continuation ray and those beyond a hit's first) × the sampler's factor. A count, so the
-/// same on every run and for any `--threads`.
+/// (Σ rays of each kind × its cost + environment samples × [`COST_LIGHT_SAMPLE`] (under
+/// `product` [`COST_PRODUCT_SAMPLE`]), one per continuation ray and those beyond a hit's first)
+/// × the sampler's factor. A count, so the same on every run and for any `--threads`.
 pub fn cost(rays: &RayCounts, strategy: Strategy, sampler: SamplerKind) -> f64 {
-    let light = if strategy == Strategy::Bsdf { 0.0 } else { COST_LIGHT_SAMPLE };
+    let light = match strategy {
+        Strategy::Bsdf => 0.0,
+        Strategy::Product => COST_PRODUCT_SAMPLE,
+        _ => COST_LIGHT_SAMPLE,
+    };
     let per_kind = rays.camera as f64 * COST_CAMERA
         + rays.bounce as f64 * (COST_BOUNCE + light)
         + rays.shadow as f64 * COST_SHADOW
-        + rays.extra_light as f64 * COST_LIGHT_SAMPLE;
+        + rays.extra_light as f64 * light;
     per_kind * sampler_factor(sampler)
 }
 

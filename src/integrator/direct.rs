@@ -174,7 +174,8 @@ impl SceneLights {
         if pd.is_nan() || pd <= 0.0 {
             return 1.0;
         }
-        if self.area == Strategy::Env {
+        // `product` weighs scene lights as `env` does (its light samples have weight 1).
+        if matches!(self.area, Strategy::Env | Strategy::Product) {
             return 0.0;
         }
         self.gather.heuristic().weight(bsdf_pdf, n as f32 * q * pd)

@@ -15,7 +15,8 @@
 //! 3. samples: each path's next four sample dimensions (light sample, BRDF sample);
 //! 4. shading points: position, normals, frame, BRDF and emission of every hit;
 //! 5. light samples: one environment sample per path (those below the hit's surface, which
-//!    cannot contribute, without the map's radiance look-up);
+//!    cannot contribute, without the map's radiance look-up); under `product` one resampled
+//!    from candidates of the map and the BRDF (`path/product.rs`);
 //! 6. light and continuation: the hit's emission, each path's light sample through its BRDF (a
 //!    shadow ray when it can contribute), its BRDF sample, Russian roulette, and the continuing
 //!    paths compacted;
@@ -183,6 +184,8 @@ struct Scratch {
     shadow_slot: Vec<u32>,
     shadow_radiance: Vec<Rgb>,
     blocked: Vec<bool>,
+    /// The candidates of `product`'s resampled light samples.
+    product: product::Candidates,
 }
 
 /// Bytes of batch state per path in flight: the live paths' arrays and the per-bounce scratch.
@@ -426,6 +429,7 @@ impl<'a> Paths<'a> {
             shadow_slot,
             shadow_radiance,
             blocked,
+            product,
             ..
         } = scratch;
         // 3. Every hit draws the same dimensions, used or not, so that a sample's values never
@@ -464,6 +468,11 @@ impl<'a> Paths<'a> {
                     None => samples.extend(std::iter::repeat_n(None, k)),
                 }
             }
+            rays.extra_light += ((k - 1) * n) as u64;
+        } else if self.gather.resamples() {
+            // `product`: each light sample resampled from candidates (see `product.rs`). With
+            // scene lights the light choice above samples the map, weighted as under `env`.
+            self.product_samples(live, u, shading, k, product, light);
             rays.extra_light += ((k - 1) * n) as u64;
         } else if self.gather.samples_light() {
             // A hit without a shading point gets the zero normal: all its samples are culled.
@@ -676,3 +685,4 @@ impl<'a> Paths<'a> {
 
 #[cfg(test)]
 mod oracle;
+mod product;
