@@ -48,8 +48,11 @@ python:
 	cd python && VIRTUAL_ENV=$(abspath $(VENV)) PATH="$(abspath $(VENV))/bin:$$PATH" maturin develop --features obvhs$(DENOISE)
 	@$(VENV)/bin/python -c "import embrace" || { echo "make python: the module does not import"; exit 1; }
 
-# The module's tests (seconds; they compare against target/debug/embrace, which test-embree builds).
+# The module's tests (seconds) compare against target/debug/embrace built with the module's
+# features: after test-rust that path holds the pure-Rust binary, so build it back (the test
+# build's artifacts make that a link).
 test-python: python
+	$(CARGO) build --features obvhs$(DENOISE)
 	$(VENV)/bin/python -m pytest -q python/tests
 
 # Embree 4 (Debian trixie's libembree-dev) in a cached debootstrap chroot: the test suite, the
