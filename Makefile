@@ -23,9 +23,9 @@ render: build
 
 # Every feature in one binary (both backends run the cross-checks; denoise), then the pure-Rust
 # build on its own: its library tests and the render-level tests whose images depend on the backend
-# (`make test-rust-all` runs its whole suite; CI's 30 minutes do not hold both suites twice); then
-# the Python module's tests.
-test: setup test-embree test-rust test-python
+# (`make test-rust-all` runs its whole suite; CI's 30 minutes do not hold both suites twice). The
+# Python module's tests run between the two, while target/debug/embrace is test-embree's binary.
+test: setup test-embree test-python test-rust
 
 test-embree:
 	@$(NO_OIDN)
@@ -48,11 +48,10 @@ python:
 	cd python && VIRTUAL_ENV=$(abspath $(VENV)) PATH="$(abspath $(VENV))/bin:$$PATH" maturin develop --features obvhs$(DENOISE)
 	@$(VENV)/bin/python -c "import embrace" || { echo "make python: the module does not import"; exit 1; }
 
-# The module's tests (seconds) compare against target/debug/embrace built with the module's
-# features: after test-rust that path holds the pure-Rust binary, so build it back (the test
-# build's artifacts make that a link).
+# The module's tests (seconds) compare against target/debug/embrace as test-embree builds it, with
+# the module's features (test-rust leaves the pure-Rust binary there, whose partials name another
+# backend; EMBRACE_BIN=PATH picks another binary).
 test-python: python
-	$(CARGO) build --features obvhs$(DENOISE)
 	$(VENV)/bin/python -m pytest -q python/tests
 
 # Embree 4 (Debian trixie's libembree-dev) in a cached debootstrap chroot: the test suite, the
