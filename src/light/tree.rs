@@ -12,7 +12,7 @@
 use glam::Vec3;
 use std::f32::consts::PI;
 
-use super::triangle::rotate;
+use super::triangle::{angle_between, rotate};
 use crate::sampling::ONE_MINUS_EPSILON;
 
 /// Bounds of a set of emitters: box, power, and the cone holding their normals (axis, cos θ_o)
@@ -56,15 +56,6 @@ fn sin_sub_clamped(sin_a: f32, cos_a: f32, sin_b: f32, cos_b: f32) -> f32 {
 #[inline]
 fn safe_sqrt(x: f32) -> f32 {
     x.max(0.0).sqrt()
-}
-
-#[inline]
-fn angle_between(a: Vec3, b: Vec3) -> f32 {
-    if a.dot(b) < 0.0 {
-        PI - 2.0 * ((a + b).length() / 2.0).min(1.0).asin()
-    } else {
-        2.0 * ((b - a).length() / 2.0).min(1.0).asin()
-    }
 }
 
 impl LightBounds {

@@ -48,7 +48,7 @@ fn spherical(omega: f32) -> bool {
 
 /// Angle between unit vectors, accurate near 0 and π (pbrt's AngleBetween).
 #[inline]
-fn angle_between(a: Vec3, b: Vec3) -> f32 {
+pub(super) fn angle_between(a: Vec3, b: Vec3) -> f32 {
     if a.dot(b) < 0.0 {
         PI - 2.0 * ((a + b).length() / 2.0).min(1.0).asin()
     } else {
