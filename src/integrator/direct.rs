@@ -17,7 +17,7 @@ use glam::{Vec2, Vec3};
 use super::shading::{ShadingPoint, Surfaces};
 use super::strategy::{Gathering, Strategy};
 use crate::accel::{Hit, Ray};
-use crate::env::Environment;
+use crate::env::{Draws, EnvSample, Environment};
 use crate::light::{punctual, triangle, Chosen, Lights, Shares};
 use crate::scene::Scene;
 use crate::Rgb;
@@ -39,6 +39,18 @@ pub(crate) struct LightSample {
     pub pdf: f32,
     /// Whether its weight is the MIS heuristic's (else 1).
     pub mis: bool,
+}
+
+/// Scratch of [`SceneLights::sample_many`]: the light samples that chose the map, each with
+/// where it goes in the output, its rescaled uniforms and its hit's geometric normal, and the
+/// map's batched draw of them.
+#[derive(Default)]
+pub(crate) struct MapChoices {
+    at: Vec<u32>,
+    u: Vec<Vec2>,
+    normals: Vec<Vec3>,
+    draws: Draws,
+    drawn: Vec<Option<EnvSample>>,
 }
 
 /// The scene's lights as a render samples them, and how the strategy weighs them.
@@ -83,19 +95,68 @@ impl SceneLights {
         !self.lights.emitters.is_empty()
     }
 
-    /// The light sample of uniforms `u` at shading point `sh`; None where it brings nothing.
-    pub fn sample(&self, env: &Environment, surfaces: &Surfaces, sh: &ShadingPoint, u: Vec2) -> Option<LightSample> {
-        match self.lights.choose(&self.shares, sh.p, sh.ng, u)? {
-            Chosen::Env(u) => {
-                let es = self.gather.light_sample(env, u)?;
-                Some(LightSample {
-                    dir: es.dir,
-                    target: None,
-                    radiance: es.radiance,
-                    pdf: self.shares.env * es.pdf,
-                    mis: self.map == Strategy::Mis,
-                })
+    /// The light samples of a batch of shading points (None: a hit without one), `k` a point
+    /// from `u[k·i..k·(i+1)]`, into `out[k·i..k·(i+1)]` (None where one brings nothing). Every
+    /// light choice is made first; the samples that chose the map are then drawn together
+    /// ([`Gathering::light_samples`]: their table look-ups in flight at once, and those below
+    /// their hit's geometric normal, which the path loop rejects anyway, without their radiance
+    /// look-up), bit for bit the samples one draw at a time would give.
+    pub fn sample_many(
+        &self,
+        env: &Environment,
+        surfaces: &Surfaces,
+        shading: &[Option<ShadingPoint>],
+        u: &[Vec2],
+        k: usize,
+        map: &mut MapChoices,
+        out: &mut Vec<Option<LightSample>>,
+    ) {
+        out.clear();
+        map.at.clear();
+        map.u.clear();
+        map.normals.clear();
+        for (sh, u) in shading.iter().zip(u.chunks_exact(k)) {
+            let Some(sh) = sh else {
+                out.extend(std::iter::repeat_n(None, k));
+                continue;
+            };
+            for &u in u {
+                let s = match self.lights.choose(&self.shares, sh.p, sh.ng, u) {
+                    Some(Chosen::Env(u)) => {
+                        map.at.push(out.len() as u32);
+                        map.u.push(u);
+                        map.normals.push(sh.ng);
+                        None
+                    }
+                    Some(chosen) => self.sample_chosen(surfaces, sh, chosen),
+                    None => None,
+                };
+                out.push(s);
             }
+        }
+        if map.u.is_empty() {
+            return;
+        }
+        self.gather.light_samples(env, &map.u, &map.normals, &mut map.draws, &mut map.drawn);
+        let mis = self.map == Strategy::Mis;
+        for (&j, es) in map.at.iter().zip(&map.drawn) {
+            out[j as usize] = es.map(|es| LightSample {
+                dir: es.dir,
+                target: None,
+                radiance: es.radiance,
+                pdf: self.shares.env * es.pdf,
+                mis,
+            });
+        }
+    }
+
+    /// The light sample of a scene light `chosen` (not the map) at shading point `sh`; None
+    /// where it brings nothing.
+    #[inline]
+    fn sample_chosen(&self, surfaces: &Surfaces, sh: &ShadingPoint, chosen: Chosen) -> Option<LightSample> {
+        match chosen {
+            // The map's samples are drawn together, by `sample_many`.
+            Chosen::Env(_) => None,
             Chosen::Punctual { index, pmf } => {
                 let i = punctual::incident(&self.lights.punctual[index], sh.p)?;
                 let target = i.dist.is_finite().then(|| sh.p + i.dir * i.dist);

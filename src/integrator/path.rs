@@ -34,7 +34,7 @@
 
 use glam::{Vec2, Vec3};
 
-use super::direct::{LightSample, SceneLights};
+use super::direct::{LightSample, MapChoices, SceneLights};
 use super::rendered::RayCounts;
 use super::settings::Settings;
 use super::shading::{ShadingPoint, Surfaces};
@@ -177,6 +177,8 @@ struct Scratch {
     light: Vec<Option<EnvSample>>,
     /// The light samples where the scene has lights of its own (instead of `light`).
     scene_light: Vec<Option<LightSample>>,
+    /// The light samples among those that chose the map, drawn together.
+    map_choices: MapChoices,
     shading: Vec<Option<ShadingPoint>>,
     /// Shadow rays towards light samples that can contribute, with the path's slot and the
     /// radiance it adds when the ray is not blocked.
@@ -212,7 +214,11 @@ pub const BYTES_PER_PATH: usize = std::mem::size_of::<u32>()
     + std::mem::size_of::<Ray>()
     + std::mem::size_of::<u32>()
     + std::mem::size_of::<Rgb>()
-    + std::mem::size_of::<bool>();
+    + std::mem::size_of::<bool>()
+    // With scene lights, where the map's samples go and their uniforms (the rest of
+    // `MapChoices` stands in for the map-only buffers, then empty).
+    + std::mem::size_of::<u32>()
+    + std::mem::size_of::<Vec2>();
 
 /// Whether a backend may trace `ray` ([`Ray::is_valid`]: a camera or mesh with broken values
 /// can make one it may not, and Embree aborts on it). A path that makes such a ray ends there
@@ -458,16 +464,7 @@ impl<'a> Paths<'a> {
             self.light_uniforms(live, u, k, light_u);
         }
         if let Some(sl) = scene_lights {
-            let samples = &mut *scene_light;
-            samples.clear();
-            for (i, sh) in shading.iter().enumerate() {
-                match sh {
-                    Some(sh) => samples.extend(
-                        light_u[k * i..k * (i + 1)].iter().map(|&u| sl.sample(self.env, &self.surfaces, sh, u)),
-                    ),
-                    None => samples.extend(std::iter::repeat_n(None, k)),
-                }
-            }
+            sl.sample_many(self.env, &self.surfaces, shading, light_u, k, &mut scratch.map_choices, scene_light);
             rays.extra_light += ((k - 1) * n) as u64;
         } else if self.gather.resamples() {
             // `product`: each light sample resampled from candidates (see `product.rs`). With
