@@ -101,6 +101,7 @@ impl SceneLights {
     /// ([`Gathering::light_samples`]: their table look-ups in flight at once, and those below
     /// their hit's geometric normal, which the path loop rejects anyway, without their radiance
     /// look-up), bit for bit the samples one draw at a time would give.
+    #[allow(clippy::too_many_arguments)]
     pub fn sample_many(
         &self,
         env: &Environment,
