@@ -10,8 +10,8 @@ use crate::error::{Error, Result};
 use crate::film::{self, DisplayOptions, Written};
 use crate::partial::{self};
 
+use super::outputs::{denoise_stats, image_metadata, path_json, ranges_json, warn_saturated, Denoised};
 use super::progress::bytes_bar;
-use super::render::{denoise_stats, image_metadata, path_json, ranges_json, warn_saturated, Denoised};
 
 /// Arguments of `embrace merge` (SPEC section 6).
 #[derive(Args, Debug, Clone)]
@@ -116,7 +116,7 @@ pub fn merge(args: &MergeArgs) -> Result<MergeResult> {
     let aovs = id.aovs().map_err(|e| Error::file(&args.parts[0], e))?;
     let mut written = Written::default();
     if let Some(o) = &args.output {
-        written.add(o, super::render::write_output(o, image, sums, noisy, aovs, &args.display, &metadata))?;
+        written.add(o, super::outputs::write_output(o, image, sums, noisy, aovs, &args.display, &metadata))?;
     }
     if let Some(p) = &args.png {
         written.add(p, image.write_png(p, &args.display))?;

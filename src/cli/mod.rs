@@ -4,6 +4,7 @@
 
 mod info;
 mod merge;
+mod outputs;
 mod progress;
 mod render;
 
@@ -16,7 +17,8 @@ use crate::job::{EnvironmentOptions, MethodOptions};
 
 pub use self::info::{info, scene_info};
 pub use self::merge::{merge, MergeArgs, MergeResult};
-pub use self::render::{render, render_hosted, write_spp_map, Host, RenderArgs, RenderReport, RenderResult};
+pub use self::outputs::write_spp_map;
+pub use self::render::{render, render_hosted, Host, RenderArgs, RenderReport, RenderResult};
 
 #[derive(Parser, Debug)]
 #[command(name = "embrace", version, about = "Monte Carlo path tracer for image-based lighting")]

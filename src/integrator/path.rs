@@ -31,20 +31,25 @@
 //! cache misses of many paths (the environment's tables, the hit triangles' normals) are in
 //! flight at once. Each path still does exactly the arithmetic, in the same order, that it
 //! would do alone: the batch's size and composition change no bit of its radiance.
+//!
+//! The stages are here; their batch state is in `path/state.rs`, and the light they gather (light
+//! samples' uniforms, emission weights, a light sample through the BRDF) in `path/light.rs`.
 
 use glam::{Vec2, Vec3};
 
-use super::direct::{LightSample, SceneLights};
+use super::direct::SceneLights;
 use super::rendered::RayCounts;
 use super::settings::Settings;
-use super::shading::{ShadingPoint, Surfaces};
+use super::shading::Surfaces;
 use super::strategy::Gathering;
-use crate::accel::{Accel, Hit, Ray, PACKET};
-use crate::env::{Draws, EnvSample, Environment, Lookups};
+use crate::accel::{Accel, Ray, PACKET};
+use crate::env::Environment;
 use crate::film::aov::FirstHit;
-use crate::sampling::{SampleState, Sequence};
+use crate::sampling::Sequence;
 use crate::scene::Scene;
 use crate::Rgb;
+pub use state::BYTES_PER_PATH;
+use state::{Live, Scratch, BATCH};
 
 /// One path to trace: sample `sample` of pixel (`x`, `y`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -83,7 +88,7 @@ pub(crate) struct Paths<'a> {
     env: &'a Environment,
     gather: Gathering,
     settings: Settings,
-    /// The sample sequence every path draws from (its per-path state is a [`SampleState`]).
+    /// The sample sequence every path draws from (its per-path state is a [`SampleState`](crate::sampling::SampleState)).
     seq: Sequence,
     /// Ray-origin offset along the geometric normal, proportional to the scene's size so that a
     /// continuation ray clears its own surface's rounding error without skipping real contacts.
@@ -93,126 +98,6 @@ pub(crate) struct Paths<'a> {
     /// The camera's tan(yfov/2), computed once rather than per ray.
     half_tan: f32,
 }
-
-/// The state of the paths in flight, one entry per live path, in work-item order.
-#[derive(Default)]
-struct Live {
-    /// Index of the path's work item (and of its radiance in the output).
-    slot: Vec<u32>,
-    /// Where the path stands in its pixel sample's sequence.
-    sample: Vec<SampleState>,
-    /// The ray being traced.
-    ray: Vec<Ray>,
-    /// Throughput β: the product of f·cos/pdf (and 1/survival) along the path.
-    beta: Vec<Rgb>,
-    /// BRDF pdf of the direction `ray` was sampled in (for the MIS weight of an escape).
-    pdf: Vec<f32>,
-    /// The closest hit of `ray`.
-    hit: Vec<Option<Hit>>,
-    /// The shading point `ray` left and its geometric normal (for the MIS weight of emission
-    /// the ray finds: the light choice there depends on both).
-    prev_p: Vec<Vec3>,
-    prev_n: Vec<Vec3>,
-}
-
-thread_local! {
-    /// Each rendering thread's batch state, reused from call to call.
-    static BATCH: std::cell::RefCell<(Live, Scratch)> = std::cell::RefCell::default();
-}
-
-impl Live {
-    fn clear(&mut self) {
-        self.truncate(0);
-    }
-
-    fn len(&self) -> usize {
-        self.slot.len()
-    }
-
-    /// Moves path `from` to position `to` ≤ `from` (compaction in place, order kept).
-    #[inline]
-    fn keep(&mut self, from: usize, to: usize) {
-        if from != to {
-            self.slot[to] = self.slot[from];
-            self.sample.swap(to, from);
-            self.ray[to] = self.ray[from];
-            self.beta[to] = self.beta[from];
-            self.pdf[to] = self.pdf[from];
-            self.hit[to] = self.hit[from];
-            self.prev_p[to] = self.prev_p[from];
-            self.prev_n[to] = self.prev_n[from];
-        }
-    }
-
-    /// Keeps the first `n` paths.
-    fn truncate(&mut self, n: usize) {
-        self.slot.truncate(n);
-        self.sample.truncate(n);
-        self.ray.truncate(n);
-        self.beta.truncate(n);
-        self.pdf.truncate(n);
-        self.hit.truncate(n);
-        self.prev_p.truncate(n);
-        self.prev_n.truncate(n);
-    }
-}
-
-/// Per-bounce values of the live paths, the batch's escapes and its shadow rays.
-#[derive(Default)]
-struct Scratch {
-    /// Escaped paths: slot, throughput, direction, BRDF pdf; their texels and what they add.
-    esc_slot: Vec<u32>,
-    esc_beta: Vec<Rgb>,
-    esc_dir: Vec<Vec3>,
-    esc_pdf: Vec<f32>,
-    lookups: Lookups,
-    looked: Vec<(Rgb, f32)>,
-    /// The bounce's four sample dimensions: light sample (0, 1), BRDF sample (2, 3).
-    u: Vec<[f32; 4]>,
-    /// The light samples' uniforms, and the texels drawn for them (scratch of the map's sampling).
-    light_u: Vec<Vec2>,
-    /// The geometric normal of each light sample's hit: samples below it skip their look-ups.
-    normals: Vec<Vec3>,
-    draws: Draws,
-    light: Vec<Option<EnvSample>>,
-    /// The light samples where the scene has lights of its own (instead of `light`).
-    scene_light: Vec<Option<LightSample>>,
-    shading: Vec<Option<ShadingPoint>>,
-    /// Shadow rays towards light samples that can contribute, with the path's slot and the
-    /// radiance it adds when the ray is not blocked.
-    shadow: Vec<Ray>,
-    shadow_slot: Vec<u32>,
-    shadow_radiance: Vec<Rgb>,
-    blocked: Vec<bool>,
-    /// The candidates of `product`'s resampled light samples.
-    product: product::Candidates,
-}
-
-/// Bytes of batch state per path in flight: the live paths' arrays and the per-bounce scratch.
-pub const BYTES_PER_PATH: usize = std::mem::size_of::<u32>()
-    + std::mem::size_of::<Rgb>()
-    + std::mem::size_of::<Vec3>()
-    + std::mem::size_of::<f32>()
-    + Lookups::BYTES_PER_ITEM
-    + std::mem::size_of::<(Rgb, f32)>()
-    + std::mem::size_of::<u32>()
-    + std::mem::size_of::<SampleState>()
-    + std::mem::size_of::<Ray>()
-    + std::mem::size_of::<Rgb>()
-    + std::mem::size_of::<f32>()
-    + std::mem::size_of::<Option<Hit>>()
-    + 2 * std::mem::size_of::<Vec3>()
-    + std::mem::size_of::<Option<LightSample>>()
-    + std::mem::size_of::<[f32; 4]>()
-    + std::mem::size_of::<Vec2>()
-    + std::mem::size_of::<Vec3>()
-    + Draws::BYTES_PER_ITEM
-    + std::mem::size_of::<Option<EnvSample>>()
-    + std::mem::size_of::<Option<ShadingPoint>>()
-    + std::mem::size_of::<Ray>()
-    + std::mem::size_of::<u32>()
-    + std::mem::size_of::<Rgb>()
-    + std::mem::size_of::<bool>();
 
 /// Whether a backend may trace `ray` ([`Ray::is_valid`]: a camera or mesh with broken values
 /// can make one it may not, and Embree aborts on it). A path that makes such a ray ends there
@@ -566,123 +451,10 @@ impl<'a> Paths<'a> {
             }
         }
     }
-
-    /// The uniforms of each live path's k light samples into `light_u` (`light_u[k·i..k·(i+1)]`
-    /// for path i): the bounce's first two dimensions, then, for k > 1, further sets of four
-    /// (two samples a set).
-    fn light_uniforms(&self, live: &mut Live, u: &[[f32; 4]], k: usize, light_u: &mut Vec<Vec2>) {
-        light_u.clear();
-        if k == 1 {
-            light_u.extend(u.iter().map(|u| Vec2::new(u[0], u[1])));
-            return;
-        }
-        for (s, u) in live.sample.iter_mut().zip(u.iter()) {
-            light_u.push(Vec2::new(u[0], u[1]));
-            let mut extra = [0.0; 4];
-            for j in 1..k {
-                if j % 2 == 1 {
-                    extra = self.seq.next_4d(s);
-                }
-                let o = 2 * ((j - 1) % 2);
-                light_u.push(Vec2::new(extra[o], extra[o + 1]));
-            }
-        }
-    }
-
-    /// The weight of the emission live path `i` finds at its hit number `depth` (at `p`): 1
-    /// for a camera ray or without emitters to sample, else the strategy's for the BRDF sample
-    /// that left the previous hit.
-    #[inline]
-    fn emission_weight(&self, live: &Live, i: usize, depth: u32, p: Vec3) -> f32 {
-        match (&self.lights, &live.hit[i]) {
-            (Some(sl), Some(hit)) if depth > 1 => sl.emission_weight(
-                hit,
-                live.ray[i].dir,
-                p,
-                live.prev_p[i],
-                live.prev_n[i],
-                live.pdf[i],
-                self.gather.light_count(depth - 1),
-            ),
-            _ => 1.0,
-        }
-    }
-
-    /// The emission of the hits past the last bounce (hit number `depth` = max depth + 1),
-    /// weighted as [`Paths::emission_weight`]: its light samples, at the last bounce, already
-    /// count part of that light, so the BRDF's share must count too. Only where the scene has
-    /// emitters (without them nothing is emitted, and the stage is skipped).
-    fn last_emission(&self, live: &Live, depth: u32, out: &mut [Rgb]) {
-        if !self.lights.as_ref().is_some_and(|l| l.has_emitters()) {
-            return;
-        }
-        for i in 0..live.len() {
-            let Some(hit) = &live.hit[i] else { continue };
-            if hit.ng.dot(live.ray[i].dir) >= 0.0 {
-                continue;
-            }
-            let le = self.surfaces.emission(hit.geom, hit.prim, hit.u, hit.v);
-            if le == Rgb::ZERO {
-                continue;
-            }
-            let p = live.ray[i].org + live.ray[i].dir * hit.t;
-            let w = self.emission_weight(live, i, depth, p);
-            if w != 0.0 {
-                out[live.slot[i] as usize] += live.beta[i] * le * w;
-            }
-        }
-    }
-
-    /// [`Paths::direct`] of a light sample of the scene's lights (or the map among them).
-    #[inline]
-    fn direct_light(
-        &self,
-        sl: &SceneLights,
-        sh: &ShadingPoint,
-        wo: Vec3,
-        ls: &LightSample,
-        n: u32,
-    ) -> Option<(Ray, Rgb)> {
-        if ls.pdf <= 0.0 || ls.dir.dot(sh.ng) <= 0.0 || ls.radiance == Rgb::ZERO {
-            return None;
-        }
-        let wi = sh.frame.to_local(ls.dir);
-        let (f, bsdf_pdf) = sh.phong.eval_pdf(wo, wi);
-        if f == Rgb::ZERO {
-            return None;
-        }
-        let w = sl.light_weight(ls, n, bsdf_pdf);
-        if w == 0.0 {
-            return None;
-        }
-        let ray = sl.shadow_ray(ls, sh.p + sh.ng * self.eps);
-        // A light at the ray's origin (no segment to test) brings nothing.
-        if ray.tfar.is_nan() || ray.tfar <= 0.0 {
-            return None;
-        }
-        Some((ray, f * wi.z * ls.radiance * (w / (n as f32 * ls.pdf))))
-    }
-
-    /// The shadow ray of one of a hit's `n` light samples (not yet checked: [`traceable`]) and
-    /// the radiance it brings (before β) when unblocked, weighted for the strategy and divided
-    /// by n; None when it cannot contribute.
-    #[inline]
-    fn direct(&self, sh: &ShadingPoint, wo: Vec3, es: &EnvSample, n: u32) -> Option<(Ray, Rgb)> {
-        if es.pdf <= 0.0 || es.dir.dot(sh.ng) <= 0.0 {
-            return None;
-        }
-        let wi = sh.frame.to_local(es.dir);
-        let (f, bsdf_pdf) = sh.phong.eval_pdf(wo, wi);
-        if f == Rgb::ZERO || es.radiance == Rgb::ZERO {
-            return None;
-        }
-        let w = self.gather.light_weight_of(n, es.pdf, bsdf_pdf);
-        // n = 1 divides by the pdf alone, so that one sample's radiance keeps its bits.
-        let pdf = if n == 1 { es.pdf } else { n as f32 * es.pdf };
-        Some((Ray::new(sh.p + sh.ng * self.eps, es.dir), f * wi.z * es.radiance * (w / pdf)))
-    }
 }
 
+mod light;
 #[cfg(test)]
 mod oracle;
 mod product;
+mod state;
