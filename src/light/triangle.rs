@@ -34,7 +34,18 @@ pub struct TriangleSample {
 /// Ω = |2·atan2(a·(b×c), 1 + a·b + b·c + c·a)| with a, b, c the unit directions to the corners.
 #[inline]
 pub fn solid_angle(v: &[Vec3; 3], p: Vec3) -> f32 {
-    let (a, b, c) = ((v[0] - p).normalize_or_zero(), (v[1] - p).normalize_or_zero(), (v[2] - p).normalize_or_zero());
+    solid_angle_of(&corners(v, p))
+}
+
+/// The unit directions from `p` to the corners of `v` (zero for a corner at `p`).
+#[inline]
+fn corners(v: &[Vec3; 3], p: Vec3) -> [Vec3; 3] {
+    [(v[0] - p).normalize_or_zero(), (v[1] - p).normalize_or_zero(), (v[2] - p).normalize_or_zero()]
+}
+
+/// [`solid_angle`] from the unit corner directions.
+#[inline]
+fn solid_angle_of(&[a, b, c]: &[Vec3; 3]) -> f32 {
     let num = a.dot(b.cross(c));
     let den = 1.0 + a.dot(b) + b.dot(c) + c.dot(a);
     (2.0 * num.atan2(den)).abs()
@@ -89,14 +100,15 @@ fn on_triangle(v: &[Vec3; 3], p: Vec3, dir: Vec3) -> Option<(f32, Vec2)> {
 /// where Ω ∈ [[`MIN_SPHERICAL`], [`MAX_SPHERICAL`]], else by area; None where the sample has
 /// weight zero (a degenerate triangle, `p` in its plane).
 pub fn sample(v: &[Vec3; 3], p: Vec3, u: Vec2) -> Option<TriangleSample> {
-    let omega = solid_angle(v, p);
+    let abc = corners(v, p);
+    let omega = solid_angle_of(&abc);
     if !(omega > 0.0 && omega.is_finite()) {
         return None;
     }
     if !spherical(omega) {
         return sample_area(v, p, u);
     }
-    let dir = spherical_direction(v, p, u)?;
+    let dir = spherical_direction(&abc, omega, u)?;
     let (dist, uv) = on_triangle(v, p, dir)?;
     if !(dist > 0.0 && dist.is_finite()) {
         return None;
@@ -105,20 +117,21 @@ pub fn sample(v: &[Vec3; 3], p: Vec3, u: Vec2) -> Option<TriangleSample> {
     Some(TriangleSample { dir, dist, point, uv, pdf: 1.0 / omega })
 }
 
-/// Arvo's construction: the sub-triangle of area u₀·Ω, then a point along its far edge.
-fn spherical_direction(v: &[Vec3; 3], p: Vec3, u: Vec2) -> Option<Vec3> {
-    let (a, b, c) = ((v[0] - p).normalize(), (v[1] - p).normalize(), (v[2] - p).normalize());
-    let (n_ab, n_bc, n_ca) = (a.cross(b), b.cross(c), c.cross(a));
-    if n_ab.length_squared() == 0.0 || n_bc.length_squared() == 0.0 || n_ca.length_squared() == 0.0 {
+/// Arvo's construction over the spherical triangle of unit corners a, b, c and area Ω: the
+/// sub-triangle of area u₀·Ω, then a point along its far edge. The sub-area is a share of the
+/// same Ω whose inverse is the pdf (rather than of α + β + γ − π from three more angles), and
+/// the angle α at a enters only as cos α and sin α, taken from the dot and cross products of
+/// the edge planes' normals (accurate near 0 and π, as pbrt's AngleBetween is, without its
+/// asin and the cos and sin of the result).
+fn spherical_direction(&[a, b, c]: &[Vec3; 3], omega: f32, u: Vec2) -> Option<Vec3> {
+    let (n_ab, n_ca) = (a.cross(b), c.cross(a));
+    if n_ab.length_squared() == 0.0 || n_ca.length_squared() == 0.0 {
         return None;
     }
-    let (n_ab, n_bc, n_ca) = (n_ab.normalize(), n_bc.normalize(), n_ca.normalize());
-    let alpha = angle_between(n_ab, -n_ca);
-    let beta = angle_between(n_bc, -n_ab);
-    let gamma = angle_between(n_ca, -n_bc);
-    let a_pi = alpha + beta + gamma;
-    let ap_pi = PI + u.x * (a_pi - PI);
-    let (cos_alpha, sin_alpha) = (alpha.cos(), alpha.sin());
+    let (n_ab, n_ca) = (n_ab.normalize(), -n_ca.normalize());
+    let cos_alpha = n_ab.dot(n_ca).clamp(-1.0, 1.0);
+    let sin_alpha = n_ab.cross(n_ca).length().min(1.0);
+    let ap_pi = PI + u.x * omega;
     let (sin_ap, cos_ap) = ap_pi.sin_cos();
     let sin_phi = sin_ap * cos_alpha - cos_ap * sin_alpha;
     let cos_phi = cos_ap * cos_alpha + sin_ap * sin_alpha;
