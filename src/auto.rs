@@ -29,17 +29,21 @@
 //! strategy is chosen. (The sampler stage keeps the chosen strategy: a sampler does not miss
 //! light, and its candidates are not paired, so it has no guard.)
 //!
-//! Cost: with both choices left open, the strategy is chosen first (bsdf, env, mis with sobol),
-//! then the sampler for it (sobol, random, stratified, nrooks; another than sobol must score
+//! Cost: with both choices left open, the strategy is chosen first (bsdf, env, mis with sobol,
+//! and product where a glossy lobe lies under a map: see [`product_is_candidate`]), then the
+//! sampler for it (sobol, random, stratified, nrooks; another than sobol must score
 //! [`SAMPLER_MARGIN`] times better; halton is not a candidate, see [`SAMPLERS`]): 6 candidates,
-//! 12 pilot images. Budgets and pilots are
+//! 12 pilot images (7 and 14 with product). Budgets and pilots are
 //! counted in the same ray cost: a first 1-spp probe of the robust candidate gives the cost of a
 //! pixel-sample, hence that of an `--spp N` render; a `--time T` budget is T × [`NOMINAL_RATE`]
 //! (a fixed rate, not this machine's: the choice must not depend on timing). The pilots are
 //! sized to take about [`PILOT_SHARE`] of the budget's cost; every pilot image takes
 //! [`PILOT_SPP`] samples per pixel over at least [`MIN_PILOT_PIXELS`] pixels (fewer make the
-//! variance and the guard's mean too rough). A budget too small for all 6 candidates at that
-//! size keeps to the strategy stage (sobol stays the sampler); a budget in which even the 3
+//! variance and the guard's mean too rough). product's pilot counts by its cost over the
+//! probe's at the probe's rays (about 2.8 pilots of mis). A budget too small for all candidates
+//! at that size keeps to the strategy stage (sobol stays the sampler); one too small for product
+//! among the strategy candidates at that size (more than [`MAX_PILOT_SHARE`] of it) drops product;
+//! a budget in which even the 3 other
 //! strategy candidates at that size would cost more than [`MAX_PILOT_SHARE`] of it skips the
 //! pilots and renders mis/sobol (the robust default): such a render is over before a choice
 //! could pay for itself (the stats' `auto.skipped` says so).
@@ -55,6 +59,7 @@ use std::time::Instant;
 use serde_json::{json, Value};
 
 use crate::accel::Accel;
+use crate::bsdf::{roughness_to_exponent, Material, Texture};
 use crate::error::Result;
 use crate::film::Sums;
 use crate::integrator::{Accumulated, Budget, Flow, RayCounts, Settings, Strategy, Work};
@@ -67,7 +72,7 @@ use crate::{luminance, Rgb};
 pub const PILOT_SHARE: f64 = 0.1;
 /// The pilots are skipped (mis/sobol is rendered) when the smallest that can choose a strategy
 /// (3 candidates at [`MIN_PILOT_PIXELS`], and the probe) would cost more than this share of the
-/// budget: the final render would then get at most 1 − this share of it, more than the
+/// budget (product, a fourth where it is a candidate, is dropped where it would pass it): the final render would then get at most 1 − this share of it, more than the
 /// [`PILOT_SHARE`] a choice is meant to cost, and the choice could no longer pay for itself.
 pub const MAX_PILOT_SHARE: f64 = 0.2;
 
@@ -94,10 +99,17 @@ pub const COST_SHADOW: f64 = 0.8;
 /// and mis), in camera rays.
 pub const COST_LIGHT_SAMPLE: f64 = 1.6;
 /// Cost of a resampled light sample of `product` (its eight candidates: map draws, BRDF draws,
-/// BRDF evaluations and map look-ups), in camera rays, in place of [`COST_LIGHT_SAMPLE`]: an
-/// estimate (product took 1.9–2.5× mis's seconds a sample on glossy spheres, unoptimised build),
-/// not yet calibrated by the fit above.
-pub const COST_PRODUCT_SAMPLE: f64 = 4.0;
+/// BRDF evaluations and map look-ups), in camera rays, in place of [`COST_LIGHT_SAMPLE`].
+/// Calibrated by the other costs: the c that makes the model's cost ratio product/mis equal
+/// the measured seconds ratio, on the two glossy scenes of examples/docs_scenes.rs (`cargo build
+/// --release --features obvhs`, then `embrace render glossy.glb --env
+/// blouberg_sunrise_2_1k.hdr` and `sphere_ground.glb --env venice_sunset_1k.hdr`, each
+/// `--width 160 --height 120 --spp 32 --threads 1 --strategy mis|product --stats s.json`, the
+/// stats' rays_* and seconds_render, medians of 3 alternating rounds on the shared 2-core
+/// machine): product took 2.90× and 2.65× mis's seconds at the same camera and continuation
+/// rays (plus its shadow ray at every hit, where mis skips those of a light sample the lobe
+/// gives ~0), which c = 13.8 and 11.6 explain; 12.7 is their geometric mean.
+pub const COST_PRODUCT_SAMPLE: f64 = 12.7;
 /// Cost units per second that turn a `--time` budget into a cost: a fixed figure, not this
 /// machine's, so that the choice does not depend on timing (a faster machine gives the pilots a
 /// smaller share of its seconds, a slower one a larger). Measured with 2 threads on the shared
@@ -146,11 +158,51 @@ const PROBE_PIXELS: u64 = 4096;
 /// Seeds of the two pilot images: far from the seeds of ordinary renders.
 const PILOT_SEEDS: [u64; 2] = [0x7069_6c6f_7400_0001, 0x7069_6c6f_7400_0002];
 
-/// The strategies a pilot compares. Not `product`: on the glossy spheres of docs/performance.md
-/// it is behind mis at equal time, and its pilot (eight candidates a hit) would raise the pilots'
-/// cost so far that the small budgets of tests/auto.rs (32 and 64 spp) skip the pilots; a
-/// method named `product` is still priced by [`cost`].
+/// The strategies a pilot always compares. `product` is a fourth only where it can gain (see
+/// [`product_is_candidate`]): on a scene without a glossy lobe under a map it has nothing to gain
+/// over mis (its candidates' BRDF weights are those of a broad lobe, and under the uniform sky the
+/// map's distribution is the cosine's), while its pilot (eight candidates a hit) would cost a
+/// fourth pilot and shrink the others, and the small budgets of tests/auto.rs (32 and 64 spp)
+/// would skip the pilots; a method named `product` is still priced by [`cost`].
 const STRATEGIES: [Strategy; 3] = [Strategy::Mis, Strategy::Bsdf, Strategy::Env];
+/// The smallest Phong exponent of a specular lobe that makes `product` a strategy candidate:
+/// below it the lobe is as broad as the cosine (at n = 1 product's standard error was 1.8× mis's
+/// on the unshadowed spheres of tests/reference.rs, at n = 20 0.85×, at n = 200 0.61×).
+pub const PRODUCT_MIN_EXPONENT: f32 = 10.0;
+
+/// Whether `product` is among `job`'s strategy candidates: a map lights the scene (not the
+/// uniform sky, and not a black map, where product falls back to BRDF sampling) and some mesh's
+/// material is [`glossy`]. Where it is not, the pilots, their cost and the choice are those of
+/// the three [`STRATEGIES`].
+pub fn product_is_candidate(job: &RenderJob) -> bool {
+    if job.map.is_none() || !job.environment.has_distribution() {
+        return false;
+    }
+    let scene = &job.scene;
+    let mut used = vec![false; scene.materials.len()];
+    for mesh in &scene.meshes {
+        if let Some(u) = used.get_mut(mesh.material as usize) {
+            *u = true;
+        }
+    }
+    scene.materials.iter().zip(used).any(|(m, used)| used && glossy(m, &scene.textures))
+}
+
+/// Whether `m` has a specular lobe that product sampling can gain on: ρs > 0 in some channel and
+/// n ≥ [`PRODUCT_MIN_EXPONENT`] somewhere on the surface — for a pbrMetallicRoughness material
+/// with a metallic-roughness texture at its smallest roughness texel (r = factor · texel G, so
+/// the texture can only sharpen the factor's lobe), otherwise at its factors.
+pub fn glossy(m: &Material, textures: &[Texture]) -> bool {
+    let exponent = match (m.pbr, m.metallic_roughness_texture) {
+        (Some(pbr), Some(t)) => {
+            let g = textures.get(t.index).map_or(1.0, |tex| tex.min_texel().y);
+            // NaN (no texel) reads as the sharpest lobe: roughness_to_exponent sends it to 10⁶.
+            roughness_to_exponent(pbr.roughness * if g.is_nan() { 0.0 } else { g.clamp(0.0, 1.0) })
+        }
+        _ => m.exponent,
+    };
+    m.rho_s.max_element() > 0.0 && exponent >= PRODUCT_MIN_EXPONENT
+}
 /// The samplers a pilot compares. Not halton: at 3.5× sobol's cost a sample it would need a
 /// pilot error 10× below sobol's ([`SAMPLER_MARGIN`] × its cost) to be chosen, and it is worse
 /// than sobol at equal samples in every scene of scripts/compare-auto.sh; its pilots took 36 %
@@ -332,7 +384,14 @@ pub fn choose(
     budget: Budget,
 ) -> Result<Choice> {
     let t0 = Instant::now();
-    let strategies: Vec<Strategy> = if request.strategy { STRATEGIES.to_vec() } else { vec![s.strategy] };
+    let mut strategies: Vec<Strategy> = if request.strategy { STRATEGIES.to_vec() } else { vec![s.strategy] };
+    let base = strategies.len() as f64;
+    // product last, after the robust method (the reference of the error and the guard).
+    let candidate = request.strategy && product_is_candidate(job);
+    let mut product = candidate;
+    if candidate {
+        strategies.push(Strategy::Product);
+    }
     let first_sampler = if request.sampler { SamplerKind::Sobol } else { s.sampler };
     let full = u64::from(s.width) * u64::from(s.height);
 
@@ -340,35 +399,53 @@ pub fn choose(
     // The light-sample stage's candidates, in pilots of one sample.
     let light_stage =
         if request.light_samples { LIGHT_CANDIDATES.iter().map(|&k| light_stage_weight(k)).sum() } else { 0.0 };
-    let first_stages = strategies.len() as f64 + light_stage;
-    let smallest_pilots = |per_sample: f64| per_sample * f64::from(PILOT_SPP) * 2.0 * first_stages * min_pixels as f64;
+    // The first stages' candidates in pilots of the probe's cost: the three strategies (or the
+    // one asked for) alike, and product (where it is a candidate) by `product_weight`, its cost
+    // over the probe's at the same rays.
+    let first_stages =
+        |product: bool, product_weight: f64| base + light_stage + if product { product_weight } else { 0.0 };
+    let smallest_pilots =
+        |per_sample: f64, stages: f64| per_sample * f64::from(PILOT_SPP) * 2.0 * stages * min_pixels as f64;
     // A pixel-sample costs at least its camera ray: a `--time` budget that cannot pay even for
-    // such pilots is skipped before the probe (which would take a good share of it).
+    // such pilots is skipped before the probe (which would take a good share of it); one that
+    // cannot pay for product's among them drops it (a lower bound too: product costs more).
     if let Budget::Seconds(t) = budget {
-        let floor = smallest_pilots(COST_CAMERA * sampler_factor(first_sampler));
-        if floor > MAX_PILOT_SHARE * t * NOMINAL_RATE {
-            return Ok(skip(request, s, first_sampler, t0, t * NOMINAL_RATE, 0.0, floor));
+        let floor = |stages| smallest_pilots(COST_CAMERA * sampler_factor(first_sampler), stages);
+        let limit = MAX_PILOT_SHARE * t * NOMINAL_RATE;
+        if floor(first_stages(false, 0.0)) > limit {
+            return Ok(skip(request, s, first_sampler, t0, t * NOMINAL_RATE, 0.0, floor(first_stages(false, 0.0))));
         }
+        product &= floor(first_stages(product, 1.0)) <= limit;
     }
     // A 1-spp probe of the first candidate gives the cost of a pixel-sample (its rays: exact).
     let (w0, h0) = scaled(s.width, s.height, (full / 16).clamp(MIN_PILOT_PIXELS, PROBE_PIXELS));
     let probe =
         pilot_settings(s, (strategies[0], first_sampler, s.light_samples), w0, h0, Budget::Spp(1), PILOT_SEEDS[0]);
-    let probe_cost = cost(&render(job, accel, probe, 1)?.rays, strategies[0], first_sampler);
+    let probe_rays = render(job, accel, probe, 1)?.rays;
+    let probe_cost = cost(&probe_rays, strategies[0], first_sampler);
     let per_sample = (probe_cost / f64::from(w0 * h0)).max(1.0);
     let budget_cost = match budget {
         Budget::Seconds(t) => t * NOMINAL_RATE,
         Budget::Spp(n) => per_sample * f64::from(n) * full as f64,
     };
-    // The pilots' cost at `pixels` each: `stages` candidates as costly as the probe's (strategy
-    // candidates alike; sampler candidates by their factor).
-    let images = |stages: f64, pixels: u64| per_sample * f64::from(PILOT_SPP) * 2.0 * stages * pixels as f64;
-    let strategy_stage = first_stages;
-    let all_stages = strategy_stage + SAMPLERS[1..].iter().map(|&k| sampler_factor(k)).sum::<f64>();
-    let smallest = probe_cost + smallest_pilots(per_sample);
-    if smallest > MAX_PILOT_SHARE * budget_cost {
-        return Ok(skip(request, s, first_sampler, t0, budget_cost, probe_cost, smallest));
+    // product traces about the rays mis does (one shadow ray and one continuation a hit) and pays
+    // more for its light sample: its cost at the probe's rays, over the probe's.
+    let product_weight = cost(&probe_rays, Strategy::Product, first_sampler) / probe_cost.max(f64::MIN_POSITIVE);
+    // A budget that can pay for the three strategies' smallest pilots but not for product's too
+    // keeps to the three (the choice among them matters most; see `skip` for the rest).
+    let smallest = |product| probe_cost + smallest_pilots(per_sample, first_stages(product, product_weight));
+    if smallest(false) > MAX_PILOT_SHARE * budget_cost {
+        return Ok(skip(request, s, first_sampler, t0, budget_cost, probe_cost, smallest(false)));
     }
+    product &= smallest(product) <= MAX_PILOT_SHARE * budget_cost;
+    if candidate && !product {
+        strategies.pop();
+    }
+    // The pilots' cost at `pixels` each: `stages` candidates as costly as the probe's (strategy
+    // candidates alike but product, by its weight; sampler candidates by their factor).
+    let images = |stages: f64, pixels: u64| per_sample * f64::from(PILOT_SPP) * 2.0 * stages * pixels as f64;
+    let strategy_stage = first_stages(product, product_weight);
+    let all_stages = strategy_stage + SAMPLERS[1..].iter().map(|&k| sampler_factor(k)).sum::<f64>();
     let affordable = |stages: f64| ((PILOT_SHARE * budget_cost - probe_cost) / images(stages, 1)).max(0.0) as u64;
     // A budget too small for every candidate at the smallest pilot size keeps to the strategy
     // stage (the sampler changes the error far less than the strategy can).
@@ -589,4 +666,48 @@ struct Robust {
     image: Vec<Rgb>,
     sampler: SamplerKind,
     mean: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bsdf::{ColorSpace, TextureRef, Wrap};
+
+    fn phong(specular: f32, exponent: f32) -> Material {
+        Material::from_phong_extras("m", [0.3; 3], [specular; 3], exponent).expect("material").0
+    }
+
+    fn pbr(roughness: f32) -> Material {
+        Material::from_metallic_roughness("m", [0.8, 0.8, 0.8, 1.0], 0.0, roughness).expect("material").0
+    }
+
+    #[test]
+    fn glossy_needs_a_specular_lobe_of_exponent_10_or_more() {
+        assert!(!glossy(&phong(0.0, 1000.0), &[]), "no specular albedo");
+        assert!(!glossy(&phong(0.5, PRODUCT_MIN_EXPONENT * 0.99), &[]), "a broad lobe");
+        assert!(glossy(&phong(0.5, PRODUCT_MIN_EXPONENT), &[]));
+        assert!(glossy(&phong(0.01, 1e4), &[]));
+        // glTF's default material (ρs 1, roughness 1: n = 0) and a rough pbr one are broad.
+        assert!(!glossy(&Material::default(), &[]));
+        assert!(!glossy(&pbr(0.9), &[]));
+        // roughness 0.5: α = 1/16, n = 510.
+        assert!(glossy(&pbr(0.5), &[]));
+    }
+
+    #[test]
+    fn a_roughness_texture_sharpens_the_factors_lobe_down_to_its_smallest_texel() {
+        // G = 255 everywhere but one texel of G = 51 (0.2): roughness 0.9 × 0.2 = 0.18, n ≈ 1900.
+        let texels = |low: u8| -> Vec<u8> { [255, 255, 255, 255, 255, low, 255, 255].to_vec() };
+        let tex = |low| {
+            Texture::from_rgba8(2, 1, &texels(low), 4, Wrap::Repeat, Wrap::Repeat)
+                .expect("texture")
+                .in_space(ColorSpace::Linear)
+        };
+        let mut m = pbr(0.9);
+        m.metallic_roughness_texture = Some(TextureRef::new(0, 0));
+        assert!(glossy(&m, &[tex(51)]));
+        assert!(!glossy(&m, &[tex(255)]), "a texture of G = 1 keeps the factor's broad lobe");
+        // A texture index the scene lacks: the factors.
+        assert!(!glossy(&m, &[]));
+    }
 }
