@@ -192,7 +192,9 @@ fn the_sampler_stage_keeps_sobol_where_the_pilots_overstate_stratification() {
     for budget in [Budget::Seconds(2.0), Budget::Seconds(4.0), Budget::Spp(64)] {
         eprintln!("{budget:?}:");
         let c = choose_sized(&files, budget, Filter::default(), (160, 120));
-        assert_eq!(c.pilots.len(), 6, "{budget:?}: both stages ran");
+        // Its glossy copper sphere (n = 200) under the map makes product a fourth strategy.
+        assert_eq!(c.pilots.len(), 7, "{budget:?}: both stages ran, product among the strategies");
+        assert_eq!(c.pilots[3].strategy, Strategy::Product);
         assert_eq!((c.strategy, c.sampler), (Strategy::Mis, SamplerKind::Sobol), "{budget:?}");
     }
 }
@@ -366,4 +368,100 @@ fn light_samples_auto_takes_more_only_where_the_first_hits_direct_light_is_the_e
     let sun = map("sun.hdr", 0.9992, Vec3::new(3000.0, 2800.0, 2500.0));
     let c = choose_light_samples(&sun, Budget::Spp(256), 96);
     assert!(c.skipped.is_none() && c.light_samples == 1, "small sun: {}", c.describe());
+}
+
+/// A glossy Phong sphere (ρd `kd`, ρs `ks`, exponent `n`) seen from +z under a dim sky with
+/// bright discs of radiance `l` within angle acos(`cos`) of `lights`, as a 128×64 map.
+fn glossy_sphere(dir: &Path, (kd, ks, n): (f32, f32, f32), lights: &[Vec3], cos: f32, l: f32) -> [String; 2] {
+    let scene = dir.join(format!("sphere_{ks}.glb"));
+    let spec = SceneSpec {
+        meshes: vec![embrace::scene::procedural::uv_sphere(Vec3::ZERO, 1.0, 32, 64, true, 0)],
+        materials: vec![MaterialData::phong("glossy", [kd; 3], [ks; 3], n)],
+        camera: Some((Vec3::new(0.0, 0.0, 4.0), Vec3::ZERO, 40.0)),
+        environment: None,
+    };
+    write_glb(&spec, &scene).expect("scene");
+    let lights: Vec<Vec3> = lights.iter().map(|d| d.normalize()).collect();
+    let sky = move |d: Vec3| {
+        let base = Vec3::new(0.1, 0.15, 0.3) * (0.3 + d.y.max(0.0));
+        if lights.iter().any(|c| d.dot(*c) > cos) {
+            base + Vec3::splat(l)
+        } else {
+            base
+        }
+    };
+    let hdr = dir.join(format!("lights_{n}.hdr"));
+    write_latlong_hdr(&hdr, 128, 64, sky).expect("map");
+    [scene.to_string_lossy().into_owned(), hdr.to_string_lossy().into_owned()]
+}
+
+/// The job of `--strategy auto` alone (sobol fixed) for a `size`² image of `files` (under the
+/// uniform sky where `files[1]` is empty) at `budget`.
+fn strategy_job(files: &[String; 2], budget: Budget, size: u32) -> RenderJob {
+    let render =
+        RenderOptions { method: MethodOptions { strategy: Pick::Auto, ..Default::default() }, ..Default::default() };
+    let map = (!files[1].is_empty()).then(|| files[1].clone().into());
+    let env = EnvironmentOptions { uniform: map.is_none(), env: map, ..Default::default() };
+    let job =
+        RenderJob::load(Path::new(&files[0]), &ImageOptions::new(size, size), &env, &render, budget).expect("job");
+    assert!(job.auto.strategy && !job.auto.sampler && !job.auto.light_samples);
+    job
+}
+
+/// The pilots of [`strategy_job`].
+fn choose_strategy(files: &[String; 2], budget: Budget, size: u32) -> Choice {
+    let job = strategy_job(files, budget, size);
+    let acc = job.accel().expect("accel");
+    let c = auto::choose(&job, acc.as_ref(), &job.settings, job.auto, budget).expect("pilots");
+    for p in &c.pilots {
+        eprintln!(
+            "  {:<8} cost {:.3e}  relMSE {:.3e}  mean {:.4}  guard z {:>6}  score {:.3e}{}",
+            p.strategy.name(),
+            p.cost,
+            p.rel_mse,
+            p.mean,
+            p.guard_z.map(|z| format!("{z:.1}")).unwrap_or_default(),
+            p.score,
+            p.disqualified.as_ref().map(|d| format!("  OUT: {d}")).unwrap_or_default()
+        );
+    }
+    eprintln!("  {}", c.describe());
+    c
+}
+
+/// `product` is a strategy candidate exactly where it can gain ([`auto::product_is_candidate`]):
+/// a glossy sphere (n = 200) under a map with two small bright discs, not the same sphere
+/// diffuse under that map nor the glossy one under the uniform sky (whose pilots are the three
+/// strategies' as before). Where it is one, its pilot is rendered after the others, guarded,
+/// scored and named in the stats, and dropped where the budget pays for three pilots but not
+/// four. Its pilot error per image is about half mis's here (0.47× at this size), but its image
+/// costs 2.7× mis's, so mis wins: the choice is the lowest score.
+#[test]
+fn product_is_a_strategy_candidate_only_for_a_glossy_lobe_under_a_map() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let lights = [Vec3::new(0.6, 0.5, 0.62), Vec3::new(-0.7, 0.3, 0.2)];
+    let glossy = glossy_sphere(dir.path(), (0.0, 0.9, 200.0), &lights, 0.995, 100.0);
+    let budget = Budget::Spp(1024);
+    assert!(auto::product_is_candidate(&strategy_job(&glossy, budget, 64)));
+    let uniform = [glossy[0].clone(), String::new()];
+    assert!(!auto::product_is_candidate(&strategy_job(&uniform, budget, 64)), "glossy under the uniform sky");
+    let diffuse = glossy_sphere(dir.path(), (0.8, 0.0, 200.0), &lights, 0.995, 100.0);
+    assert!(!auto::product_is_candidate(&strategy_job(&diffuse, budget, 64)), "diffuse under the map");
+    let c = choose_strategy(&diffuse, Budget::Spp(48), 64);
+    assert_eq!(c.pilots.iter().map(|p| p.strategy).collect::<Vec<_>>(), [Strategy::Mis, Strategy::Bsdf, Strategy::Env]);
+
+    let c = choose_strategy(&glossy, budget, 64);
+    let names: Vec<_> =
+        c.json(None)["pilots"].as_array().expect("pilots").iter().map(|p| p["strategy"].clone()).collect();
+    assert_eq!(names, ["mis", "bsdf", "env", "product"], "the stats' pilots");
+    let (mis, product) = (&c.pilots[0], &c.pilots[3]);
+    assert!(product.disqualified.is_none() && product.guard_z.is_some(), "{product:?}");
+    assert!(product.rel_mse < 0.75 * mis.rel_mse, "product's pilot lost its gain per sample: {product:?}");
+    assert!(product.cost > 2.0 * mis.cost, "product's pilot priced as mis's: {product:?}");
+    let best = c.pilots.iter().filter(|p| p.disqualified.is_none()).min_by(|a, b| a.score.total_cmp(&b.score));
+    assert_eq!(Some(c.strategy), best.map(|p| p.strategy), "auto chose another than the best score");
+    // At 48 spp the three strategies' smallest pilots fit in the pilots' share, product's too not.
+    let small = choose_strategy(&glossy, Budget::Spp(48), 64);
+    assert!(small.skipped.is_none(), "{}", small.describe());
+    assert!(small.pilots.iter().all(|p| p.strategy != Strategy::Product), "{}", small.describe());
 }
