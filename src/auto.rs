@@ -40,7 +40,7 @@
 //! sized to take about [`PILOT_SHARE`] of the budget's cost; every pilot image takes
 //! [`PILOT_SPP`] samples per pixel over at least [`MIN_PILOT_PIXELS`] pixels (fewer make the
 //! variance and the guard's mean too rough). product's pilot counts by its cost over the
-//! probe's at the probe's rays (about 2.8 pilots of mis). A budget too small for all candidates
+//! probe's at the probe's rays (about 2.7 pilots of mis). A budget too small for all candidates
 //! at that size keeps to the strategy stage (sobol stays the sampler); one too small for product
 //! among the strategy candidates at that size (more than [`MAX_PILOT_SHARE`] of it) drops product;
 //! a budget in which even the 3 other
@@ -72,8 +72,9 @@ use crate::{luminance, Rgb};
 pub const PILOT_SHARE: f64 = 0.1;
 /// The pilots are skipped (mis/sobol is rendered) when the smallest that can choose a strategy
 /// (3 candidates at [`MIN_PILOT_PIXELS`], and the probe) would cost more than this share of the
-/// budget (product, a fourth where it is a candidate, is dropped where it would pass it): the final render would then get at most 1 − this share of it, more than the
-/// [`PILOT_SHARE`] a choice is meant to cost, and the choice could no longer pay for itself.
+/// budget (product, a fourth where it is a candidate, is dropped where it would pass it): the
+/// final render would then get at most 1 − this share of it, more than the [`PILOT_SHARE`] a
+/// choice is meant to cost, and the choice could no longer pay for itself.
 pub const MAX_PILOT_SHARE: f64 = 0.2;
 
 // The cost model, in units of a camera ray's cost (camera rays are coherent, traced in packets,
@@ -159,15 +160,16 @@ const PROBE_PIXELS: u64 = 4096;
 const PILOT_SEEDS: [u64; 2] = [0x7069_6c6f_7400_0001, 0x7069_6c6f_7400_0002];
 
 /// The strategies a pilot always compares. `product` is a fourth only where it can gain (see
-/// [`product_is_candidate`]): on a scene without a glossy lobe under a map it has nothing to gain
-/// over mis (its candidates' BRDF weights are those of a broad lobe, and under the uniform sky the
-/// map's distribution is the cosine's), while its pilot (eight candidates a hit) would cost a
-/// fourth pilot and shrink the others, and the small budgets of tests/auto.rs (32 and 64 spp)
-/// would skip the pilots; a method named `product` is still priced by [`cost`].
+/// [`product_is_candidate`]): without a glossy lobe under a map it has nothing to gain over mis
+/// (a broad lobe weighs the map's candidates alike, and under the uniform sky L is constant, so
+/// BRDF sampling already draws in proportion to the integrand), while its pilot (eight candidates
+/// a hit, about 2.7 mis pilots) would shrink the others, and the small budgets of tests/auto.rs
+/// (32 and 64 spp) would skip the pilots; a method named `product` is still priced by [`cost`].
 const STRATEGIES: [Strategy; 3] = [Strategy::Mis, Strategy::Bsdf, Strategy::Env];
-/// The smallest Phong exponent of a specular lobe that makes `product` a strategy candidate:
-/// below it the lobe is as broad as the cosine (at n = 1 product's standard error was 1.8× mis's
-/// on the unshadowed spheres of tests/reference.rs, at n = 20 0.85×, at n = 200 0.61×).
+/// The smallest Phong exponent of a specular lobe that makes `product` a strategy candidate: a
+/// lobe much broader is about the cosine, where product loses (its standard error was 1.8×
+/// mis's at n = 1 on the unshadowed spheres of tests/reference.rs, 0.85× at n = 20, 0.61× at
+/// n = 200).
 pub const PRODUCT_MIN_EXPONENT: f32 = 10.0;
 
 /// Whether `product` is among `job`'s strategy candidates: a map lights the scene (not the
@@ -203,6 +205,7 @@ pub fn glossy(m: &Material, textures: &[Texture]) -> bool {
     };
     m.rho_s.max_element() > 0.0 && exponent >= PRODUCT_MIN_EXPONENT
 }
+
 /// The samplers a pilot compares. Not halton: at 3.5× sobol's cost a sample it would need a
 /// pilot error 10× below sobol's ([`SAMPLER_MARGIN`] × its cost) to be chosen, and it is worse
 /// than sobol at equal samples in every scene of scripts/compare-auto.sh; its pilots took 36 %
@@ -448,7 +451,9 @@ pub fn choose(
     let all_stages = strategy_stage + SAMPLERS[1..].iter().map(|&k| sampler_factor(k)).sum::<f64>();
     let affordable = |stages: f64| ((PILOT_SHARE * budget_cost - probe_cost) / images(stages, 1)).max(0.0) as u64;
     // A budget too small for every candidate at the smallest pilot size keeps to the strategy
-    // stage (the sampler changes the error far less than the strategy can).
+    // stage (the sampler changes the error far less than the strategy can). The sampler stage is
+    // sized at mis's cost: where product is chosen, its 3 sampler pilots cost about 2.7× that,
+    // which takes the pilots from 10 % of the budget to about 16 %, still below the 20 % limit.
     let sampler_stage = request.sampler && affordable(all_stages) >= MIN_PILOT_PIXELS;
     let pixels = affordable(if sampler_stage { all_stages } else { strategy_stage });
     let (w, h) = scaled(s.width, s.height, pixels.clamp(min_pixels, (full / 4).max(1)));
@@ -690,7 +695,7 @@ mod tests {
         // glTF's default material (ρs 1, roughness 1: n = 0) and a rough pbr one are broad.
         assert!(!glossy(&Material::default(), &[]));
         assert!(!glossy(&pbr(0.9), &[]));
-        // roughness 0.5: α = 1/16, n = 510.
+        // roughness 0.5: α = 1/4, n = 2/α² − 2 = 30.
         assert!(glossy(&pbr(0.5), &[]));
     }
 
