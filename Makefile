@@ -22,16 +22,17 @@ render: build
 	@echo "wrote $(OUT)/studio.exr and $(OUT)/studio.png"
 
 # Every feature in one binary (both backends run the cross-checks; denoise), then the pure-Rust
-# build on its own: its library tests and the render-level tests whose images depend on the backend
-# (`make test-rust-all` runs its whole suite; CI's 30 minutes do not hold both suites twice). The
-# Python module's tests run between the two, while target/debug/embrace is test-embree's binary.
+# build on its own: the render-level tests whose images depend on the backend (`make test-rust-all`
+# runs its whole suite; its library is the same code, linted in that configuration by make lint, and
+# CI's 30 minutes do not hold both suites twice). The Python module's tests run between the two,
+# while target/debug/embrace is test-embree's binary.
 test: setup test-embree test-python test-rust
 
 test-embree:
 	@$(NO_OIDN)
 	$(CARGO) test --features obvhs$(DENOISE)
 
-RUST_ONLY_TESTS = --lib --test cli --test foundation --test reference --test strategies --test partial --test gltf_loader
+RUST_ONLY_TESTS = --test cli --test reference --test partial
 
 test-rust:
 	$(CARGO) test --no-default-features --features obvhs $(RUST_ONLY_TESTS)
@@ -58,7 +59,7 @@ test-python: python
 # linked library and a render byte-identical to this machine's Embree 3 one. Needs root (as a user:
 # `sudo -E env PATH="$PATH" make test-embree4`).
 test-embree4:
-	./scripts/test-embree4.sh
+	EMBREE4_HOST_FEATURES=obvhs$(DENOISE) ./scripts/test-embree4.sh
 
 # A real one-node Slurm cluster renders a 4-task job array of partial files and merges them
 # (as root; installs slurm-wlm and munge when missing; skips only when slurmctld cannot start).

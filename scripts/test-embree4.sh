@@ -20,7 +20,9 @@
 # 0, a line that starts with "test-embree4: SKIP:") when it is not root, when debootstrap cannot be
 # installed or the mirror cannot be reached; EMBREE4_REQUIRED=1 turns a skip into a failure.
 # Environment: EMBREE4_CACHE, DEBIAN_MIRROR (default http://deb.debian.org/debian), EMBREE4_SUITE
-# (default trixie), EMBREE4_TESTS, EMBREE4_REQUIRED.
+# (default trixie), EMBREE4_TESTS, EMBREE4_HOST_FEATURES (default obvhs: the features of this
+# machine's build that seeds the chroot and renders the Embree 3 image; `make test-embree4` passes
+# make test's, so that nothing is compiled again here), EMBREE4_REQUIRED.
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "$0")/.." && pwd -P)"
@@ -32,6 +34,7 @@ CHROOT="$CACHE/$SUITE"
 # The binary that renders, as the CLI tests build it (with the dependencies' features of a test
 # build, so that it costs nothing after them; a plain cargo build would compile embrace again).
 BIN_BUILD="--features obvhs --test cli"
+HOST_FEATURES="${EMBREE4_HOST_FEATURES:-obvhs}"
 TARGET="$ROOT/target/embree4"
 # gcc and libc6-dev: rustc's linker; procps: the kill(1) that tests/partial.rs signals a render with;
 # ca-certificates: apt over https mirrors.
@@ -141,11 +144,11 @@ fi
 embree=$(chroot "$CHROOT" dpkg-query -W -f='${Version}' libembree-dev)
 say "chroot ready after $(($(now) - START)) s: $SUITE's libembree-dev $embree"
 
-# 2. This machine's build of the same test profile: the seed of the chroot's target folder, and the
-#    Embree 3 binary the render is compared with (built last, so that it has the Embree feature).
+# 2. This machine's build of the same test profile: the seed of the chroot's target folder (its
+#    dependencies), and the Embree 3 binary the render is compared with. After make test, with its
+#    features, it is already built: cargo only links target/debug/embrace to it again.
 t=$(now)
-# shellcheck disable=SC2086 # TESTS is a list of cargo arguments
-(cd "$ROOT" && cargo test $TESTS --no-run --quiet && cargo test $BIN_BUILD --no-run --quiet)
+(cd "$ROOT" && cargo test --features "$HOST_FEATURES" --test cli --no-run --quiet)
 if [ ! -d "$TARGET/debug/deps" ]; then
   mkdir -p "$TARGET/debug/deps"
   # The dependencies' libraries (lib*.rlib, lib*.rmeta, proc-macro lib*.so) and dep-info files
@@ -215,7 +218,7 @@ version=$(grep -o '"embree_version": *"[^"]*"' "$out/embree4.json" || true)
   --stats "$out/host.json")
 host_version=$(grep -o '"embree_version": *"[^"]*"' "$out/host.json" || true)
 # The EXRs' headers name their Embree versions: their pixels must agree (the image_digest example).
-(cd "$ROOT" && cargo build --quiet --example image_digest)
+(cd "$ROOT" && cargo build --quiet --features "$HOST_FEATURES" --example image_digest)
 pixels() { "$ROOT/target/debug/examples/image_digest" --pixels "$1" | cut -d' ' -f1; }
 [ "$(pixels "$out/host.exr")" = "$(pixels "$out/embree4.exr")" ] \
   || die "the Embree 4 exr differs from this machine's ($host_version): embrace render ${SCENE_ARGS[*]}"
