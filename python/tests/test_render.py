@@ -1,6 +1,7 @@
 """The module's renders, partials and merges against the command line's files, bit for bit."""
 
 import json
+import signal
 import threading
 import time
 import _thread
@@ -116,10 +117,18 @@ def test_the_gil_is_released_while_rendering(studio):
 
 
 def test_ctrl_c_stops_the_render(studio):
+    # Python's own SIGINT handler, whatever the process inherited: a process started with SIGINT
+    # ignored (a background job of a non-interactive shell) has none, and interrupt_main then
+    # does nothing. The render's time budget makes a render that ignores the interrupt fail the
+    # test after 20 s instead of hanging it.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.3, _thread.interrupt_main)
     t0 = time.perf_counter()
-    timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        embrace.render(studio, width=64, height=48, spp=100000, threads=1)
-    timer.cancel()
-    assert time.perf_counter() - t0 < 20
+    try:
+        timer.start()
+        with pytest.raises(KeyboardInterrupt):
+            embrace.render(studio, width=64, height=48, time=20, threads=1)
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
+    assert time.perf_counter() - t0 < 15
