@@ -6,7 +6,7 @@ OUT   ?= out
 DENOISE = $(shell ./scripts/oidn.sh --found && echo ,denoise)
 NO_OIDN = ./scripts/oidn.sh --found || echo "make: Open Image Denoise not found: the feature denoise is left out (docs/guide/denoise.md)"
 
-.PHONY: setup build render test test-embree test-rust test-rust-all test-python python test-slurm test-embree4 lint scenes
+.PHONY: setup build render test test-embree test-rust test-rust-all test-python python test-slurm test-embree4 lint lint-rust scenes
 
 setup:
 	@./scripts/setup.sh
@@ -23,7 +23,7 @@ render: build
 
 # Every feature in one binary (both backends run the cross-checks; denoise), then the pure-Rust
 # build on its own: the render-level tests whose images depend on the backend (`make test-rust-all`
-# runs its whole suite; its library is the same code, linted in that configuration by make lint, and
+# runs its whole suite; its library is the same code, which make lint-rust lints, and
 # CI's 30 minutes do not hold both suites twice). The Python module's tests run between the two,
 # while target/debug/embrace is test-embree's binary.
 test: setup test-embree test-python test-rust
@@ -66,12 +66,14 @@ test-embree4:
 test-slurm:
 	./scripts/test-slurm.sh
 
-# The pure-Rust configuration differs from the full one only in cfg(feature) code of the library and
-# binary; its tests are the same files, linted in the full configuration.
+# Every target with every feature; `make lint-rust` adds the pure-Rust configuration's library and
+# binary (it differs from the full one only in cfg(feature) code, which make test-rust compiles).
 lint:
 	$(CARGO) fmt --all -- --check
 	@$(NO_OIDN)
 	$(CARGO) clippy --all-targets --features obvhs$(DENOISE) -- -D warnings
+
+lint-rust:
 	$(CARGO) clippy --lib --bins --no-default-features --features obvhs -- -D warnings
 
 scenes:

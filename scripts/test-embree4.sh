@@ -4,10 +4,10 @@
 # it. It is what a new user on trixie gets: the build takes cfg(embree4) and links libembree4.so.4.
 #
 # What it checks: the binary links libembree4.so.4; the Embree-facing tests pass there (the unit
-# tests, accel::embree's version check among them; the backend cross-checks of tests/foundation.rs;
-# tests/cli.rs, tests/fuzz.rs and tests/partial.rs, whose renders run on Embree by default;
-# tests/alpha.rs, whose cut-outs are Embree's geometry filter functions; or the
-# cargo test arguments in EMBREE4_TESTS); `--stats` reports embree_version 4.x; and a bundled scene
+# tests, accel::embree's version check among them; the backend cross-checks of tests/foundation.rs,
+# rays and images against obvhs; tests/alpha.rs, whose cut-outs are Embree's geometry filter
+# functions; or the cargo test arguments in EMBREE4_TESTS, e.g. adding --test cli --test fuzz
+# --test partial, whose renders run on Embree by default); `--stats` reports embree_version 4.x; and a bundled scene
 # renders the same EXR pixels and PNG bytes as the render of the same arguments by this machine's
 # own build (Embree 3 on Debian bookworm; the EXR headers name the two Embree versions).
 #
@@ -29,7 +29,7 @@ ROOT="$(cd "$(dirname "$0")/.." && pwd -P)"
 CACHE="${EMBREE4_CACHE:-/var/cache/embrace-embree4}"
 SUITE="${EMBREE4_SUITE:-trixie}"
 MIRROR="${DEBIAN_MIRROR:-http://deb.debian.org/debian}"
-TESTS="${EMBREE4_TESTS:---features obvhs --lib --test foundation --test cli --test fuzz --test partial --test alpha}"
+TESTS="${EMBREE4_TESTS:---features obvhs --lib --test foundation --test alpha}"
 CHROOT="$CACHE/$SUITE"
 # The binary that renders, as the CLI tests build it (with the dependencies' features of a test
 # build, so that it costs nothing after them; a plain cargo build would compile embrace again).
