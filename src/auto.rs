@@ -59,7 +59,6 @@ use std::time::Instant;
 use serde_json::{json, Value};
 
 use crate::accel::Accel;
-use crate::bsdf::{roughness_to_exponent, Material, Texture};
 use crate::error::Result;
 use crate::film::Sums;
 use crate::integrator::{Accumulated, Budget, Flow, RayCounts, Settings, Strategy, Work};
@@ -67,6 +66,13 @@ use crate::job::{strata, AutoRequest, RenderJob};
 use crate::metrics::REL_EPS;
 use crate::sampling::SamplerKind;
 use crate::{luminance, Rgb};
+
+mod candidates;
+mod cost;
+
+pub use candidates::{glossy, product_is_candidate, PRODUCT_MIN_EXPONENT};
+use cost::sampler_factor;
+pub use cost::{cost, COST_BOUNCE, COST_CAMERA, COST_LIGHT_SAMPLE, COST_PRODUCT_SAMPLE, COST_SHADOW, NOMINAL_RATE};
 
 /// Share of the budget's cost the pilots aim at.
 pub const PILOT_SHARE: f64 = 0.1;
@@ -77,59 +83,6 @@ pub const PILOT_SHARE: f64 = 0.1;
 /// choice is meant to cost, and the choice could no longer pay for itself.
 pub const MAX_PILOT_SHARE: f64 = 0.2;
 
-// The cost model, in units of a camera ray's cost (camera rays are coherent, traced in packets,
-// and pay only for a primary hit): a continuation ray also pays for a BSDF sample and a closest
-// hit of an incoherent ray; a shadow ray for an any-hit query; and under env and mis every
-// shading point that continues also draws an environment sample and evaluates the BSDF for it
-// (paid even where the BRDF is ~0 and no shadow ray follows: env on the mirror). Calibrated
-// once by a least-squares fit of log seconds = log k_scene + log Σ_kind rays_kind × c_kind (a
-// free factor k per scene: its triangles' cost) over the three strategies with sobol on the five
-// scenes of scripts/compare-auto.sh (`embrace render SCENE --env MAP --width 160 --height 120
-// --spp 32 --threads 1 --strategy S --stats s.json`, the stats' rays_* and seconds_render,
-// medians of 3 rounds on a shared 2-core machine): c_bounce 2.7, c_shadow 0.8, c_light 1.6,
-// root-mean-square residual 3 % (max 6 %), where counting every ray alike left 10 % (max 23 %).
-// The samplers' own cost, from mis on diffuse_sun the same way (seconds relative to sobol at the
-// same rays): halton 3.6 (2.9–3.9), random 0.93, stratified 1.03, nrooks 1.18.
-/// Cost of a camera ray.
-pub const COST_CAMERA: f64 = 1.0;
-/// Cost of a continuation ray, in camera rays.
-pub const COST_BOUNCE: f64 = 2.7;
-/// Cost of a shadow ray, in camera rays.
-pub const COST_SHADOW: f64 = 0.8;
-/// Cost of an environment sample drawn at a shading point (one per continuation ray, under env
-/// and mis), in camera rays.
-pub const COST_LIGHT_SAMPLE: f64 = 1.6;
-/// Cost of a resampled light sample of `product` (its eight candidates: map draws, BRDF draws,
-/// BRDF evaluations and map look-ups), in camera rays, in place of [`COST_LIGHT_SAMPLE`].
-/// Calibrated by the other costs: the c that makes the model's cost ratio product/mis equal
-/// the measured seconds ratio, on the two glossy scenes of examples/docs_scenes.rs (`cargo build
-/// --release --features obvhs`, then `embrace render glossy.glb --env
-/// blouberg_sunrise_2_1k.hdr` and `sphere_ground.glb --env venice_sunset_1k.hdr`, each
-/// `--width 160 --height 120 --spp 32 --threads 1 --strategy mis|product --stats s.json`, the
-/// stats' rays_* and seconds_render, medians of 3 alternating rounds on the shared 2-core
-/// machine): product took 2.90× and 2.65× mis's seconds at the same camera and continuation
-/// rays (plus its shadow ray at every hit, where mis skips those of a light sample the lobe
-/// gives ~0), which c = 13.8 and 11.6 explain; 12.7 is their geometric mean.
-pub const COST_PRODUCT_SAMPLE: f64 = 12.7;
-/// Cost units per second that turn a `--time` budget into a cost: a fixed figure, not this
-/// machine's, so that the choice does not depend on timing (a faster machine gives the pilots a
-/// smaller share of its seconds, a slower one a larger). Measured with 2 threads on the shared
-/// 2-core machine of the fit: 3.5–4.4 × 10⁶ a second, pilots and final renders alike (`render
-/// diffuse_sun.glb --env quarry_01_1k.hdr --width 160 --height 120 --time 1` and `--time 4`
-/// with `--strategy auto --sampler auto`: the stats' `auto.pilot_cost` over
-/// `auto.pilot_seconds`); with 10⁷, the first guess, the pilots took 21–28 % of those budgets.
-pub const NOMINAL_RATE: f64 = 4.0e6;
-
-/// A sampler's cost factor (relative to sobol at the same rays; see the calibration above).
-fn sampler_factor(k: SamplerKind) -> f64 {
-    match k {
-        SamplerKind::Sobol => 1.0,
-        SamplerKind::Halton => 3.5,
-        SamplerKind::Random => 0.95,
-        SamplerKind::Stratified => 1.0,
-        SamplerKind::NRooks => 1.2,
-    }
-}
 /// Samples per pixel of a pilot image (a power of two for sobol, one stratified set).
 pub const PILOT_SPP: u32 = 16;
 /// Fewest pixels of a pilot image.
@@ -166,46 +119,6 @@ const PILOT_SEEDS: [u64; 2] = [0x7069_6c6f_7400_0001, 0x7069_6c6f_7400_0002];
 /// a hit, about 2.7 mis pilots) would shrink the others, and the small budgets of tests/auto.rs
 /// (32 and 64 spp) would skip the pilots; a method named `product` is still priced by [`cost`].
 const STRATEGIES: [Strategy; 3] = [Strategy::Mis, Strategy::Bsdf, Strategy::Env];
-/// The smallest Phong exponent of a specular lobe that makes `product` a strategy candidate: a
-/// lobe much broader is about the cosine, where product loses (its standard error was 1.8×
-/// mis's at n = 1 on the unshadowed spheres of tests/reference.rs, 0.85× at n = 20, 0.61× at
-/// n = 200).
-pub const PRODUCT_MIN_EXPONENT: f32 = 10.0;
-
-/// Whether `product` is among `job`'s strategy candidates: a map lights the scene (not the
-/// uniform sky, and not a black map, where product falls back to BRDF sampling) and some mesh's
-/// material is [`glossy`]. Where it is not, the pilots, their cost and the choice are those of
-/// the three [`STRATEGIES`].
-pub fn product_is_candidate(job: &RenderJob) -> bool {
-    if job.map.is_none() || !job.environment.has_distribution() {
-        return false;
-    }
-    let scene = &job.scene;
-    let mut used = vec![false; scene.materials.len()];
-    for mesh in &scene.meshes {
-        if let Some(u) = used.get_mut(mesh.material as usize) {
-            *u = true;
-        }
-    }
-    scene.materials.iter().zip(used).any(|(m, used)| used && glossy(m, &scene.textures))
-}
-
-/// Whether `m` has a specular lobe that product sampling can gain on: ρs > 0 in some channel and
-/// n ≥ [`PRODUCT_MIN_EXPONENT`] somewhere on the surface — for a pbrMetallicRoughness material
-/// with a metallic-roughness texture at its smallest roughness texel (r = factor · texel G, so
-/// the texture can only sharpen the factor's lobe), otherwise at its factors.
-pub fn glossy(m: &Material, textures: &[Texture]) -> bool {
-    let exponent = match (m.pbr, m.metallic_roughness_texture) {
-        (Some(pbr), Some(t)) => {
-            let g = textures.get(t.index).map_or(1.0, |tex| tex.min_texel().y);
-            // NaN (no texel) reads as the sharpest lobe: roughness_to_exponent sends it to 10⁶.
-            roughness_to_exponent(pbr.roughness * if g.is_nan() { 0.0 } else { g.clamp(0.0, 1.0) })
-        }
-        _ => m.exponent,
-    };
-    m.rho_s.max_element() > 0.0 && exponent >= PRODUCT_MIN_EXPONENT
-}
-
 /// The samplers a pilot compares. Not halton: at 3.5× sobol's cost a sample it would need a
 /// pilot error 10× below sobol's ([`SAMPLER_MARGIN`] × its cost) to be chosen, and it is worse
 /// than sobol at equal samples in every scene of scripts/compare-auto.sh; its pilots took 36 %
@@ -357,23 +270,6 @@ impl Choice {
 fn method_name(strategy: Strategy, light_samples: u32, sampler: SamplerKind) -> String {
     let n = if light_samples == 1 { String::new() } else { format!(":{light_samples}") };
     format!("{strategy}{n}/{sampler}")
-}
-
-/// The cost of a render that traced `rays` with `strategy` and `sampler`, in camera rays:
-/// (Σ rays of each kind × its cost + environment samples × [`COST_LIGHT_SAMPLE`] (under
-/// `product` [`COST_PRODUCT_SAMPLE`]), one per continuation ray and those beyond a hit's first)
-/// × the sampler's factor. A count, so the same on every run and for any `--threads`.
-pub fn cost(rays: &RayCounts, strategy: Strategy, sampler: SamplerKind) -> f64 {
-    let light = match strategy {
-        Strategy::Bsdf => 0.0,
-        Strategy::Product => COST_PRODUCT_SAMPLE,
-        _ => COST_LIGHT_SAMPLE,
-    };
-    let per_kind = rays.camera as f64 * COST_CAMERA
-        + rays.bounce as f64 * (COST_BOUNCE + light)
-        + rays.shadow as f64 * COST_SHADOW
-        + rays.extra_light as f64 * light;
-    per_kind * sampler_factor(sampler)
 }
 
 /// Runs the pilots of a render of `job`'s scene with settings `s` within `budget` on `accel`
@@ -671,48 +567,4 @@ struct Robust {
     image: Vec<Rgb>,
     sampler: SamplerKind,
     mean: f64,
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::bsdf::{ColorSpace, TextureRef, Wrap};
-
-    fn phong(specular: f32, exponent: f32) -> Material {
-        Material::from_phong_extras("m", [0.3; 3], [specular; 3], exponent).expect("material").0
-    }
-
-    fn pbr(roughness: f32) -> Material {
-        Material::from_metallic_roughness("m", [0.8, 0.8, 0.8, 1.0], 0.0, roughness).expect("material").0
-    }
-
-    #[test]
-    fn glossy_needs_a_specular_lobe_of_exponent_10_or_more() {
-        assert!(!glossy(&phong(0.0, 1000.0), &[]), "no specular albedo");
-        assert!(!glossy(&phong(0.5, PRODUCT_MIN_EXPONENT * 0.99), &[]), "a broad lobe");
-        assert!(glossy(&phong(0.5, PRODUCT_MIN_EXPONENT), &[]));
-        assert!(glossy(&phong(0.01, 1e4), &[]));
-        // glTF's default material (ρs 1, roughness 1: n = 0) and a rough pbr one are broad.
-        assert!(!glossy(&Material::default(), &[]));
-        assert!(!glossy(&pbr(0.9), &[]));
-        // roughness 0.5: α = 1/4, n = 2/α² − 2 = 30.
-        assert!(glossy(&pbr(0.5), &[]));
-    }
-
-    #[test]
-    fn a_roughness_texture_sharpens_the_factors_lobe_down_to_its_smallest_texel() {
-        // G = 255 everywhere but one texel of G = 51 (0.2): roughness 0.9 × 0.2 = 0.18, n ≈ 1900.
-        let texels = |low: u8| -> Vec<u8> { [255, 255, 255, 255, 255, low, 255, 255].to_vec() };
-        let tex = |low| {
-            Texture::from_rgba8(2, 1, &texels(low), 4, Wrap::Repeat, Wrap::Repeat)
-                .expect("texture")
-                .in_space(ColorSpace::Linear)
-        };
-        let mut m = pbr(0.9);
-        m.metallic_roughness_texture = Some(TextureRef::new(0, 0));
-        assert!(glossy(&m, &[tex(51)]));
-        assert!(!glossy(&m, &[tex(255)]), "a texture of G = 1 keeps the factor's broad lobe");
-        // A texture index the scene lacks: the factors.
-        assert!(!glossy(&m, &[]));
-    }
 }
