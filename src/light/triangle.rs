@@ -1,10 +1,14 @@
 //! Sampling a triangle as seen from a point: uniformly in the solid angle it subtends (Arvo 1995,
 //! "Stratified sampling of spherical triangles", in pbrt-v4's robust form), or uniformly in its
-//! area where that solid angle is too small (or too large) for f32 spherical trigonometry.
+//! area where it is far from the point (where the two differ little and Ω would cost more than
+//! it saves), or where its solid angle is too small (or too large) for f32 spherical trigonometry.
 //!
-//! Which of the two is used depends only on (point, triangle) — the solid angle Ω that
-//! [`solid_angle`] computes — never on the sample, so [`pdf`] of a direction that hits the
-//! triangle is exactly the density [`sample`] drew it with: 1/Ω, or d²/(A·|cos θ_l|) by area.
+//! Which of the two is used depends only on (point, triangle) — first [`far`], from the centroid
+//! and the corners alone, then the solid angle Ω that [`solid_angle`] computes — never on the
+//! sample, and [`sample`] and [`pdf`] decide by the same functions on the same inputs, so [`pdf`]
+//! of a direction that hits the triangle is exactly (bit for bit) the density [`sample`] drew it
+//! with: 1/Ω, or d²/(A·|cos θ_l|) by area. MIS weights rely on it: a BRDF ray that hits the
+//! emitter is weighed with the density the light sample would have had.
 
 use glam::{Quat, Vec2, Vec3};
 use std::f32::consts::PI;
@@ -57,6 +61,29 @@ fn spherical(omega: f32) -> bool {
     (MIN_SPHERICAL..=MAX_SPHERICAL).contains(&omega)
 }
 
+/// A triangle is "far" from p where |p − c|² > FAR_K·r² (c its centroid, r its bounding radius
+/// about c), i.e. it lies within a cone of half-angle asin(1/4) = 14.5° about the direction to c;
+/// there it is sampled by area without computing Ω. Over such a triangle d and cos θ_l vary by
+/// less than a factor (1 + 1/4)/(1 − 1/4) each, so the area density is within a factor
+/// (5/3)³ ≈ 4.6 of the uniform one at worst and much closer in practice. Measured on the Cornell
+/// box with Lambertian materials (its ceiling light two triangles), 160×160, 64 spp, depth 64,
+/// seeds 1–3, relative RMSE against a converged reference: the error away from the light's edge
+/// pixels goes from 3.70, 3.87, 3.81 % (Ω everywhere) to 3.71, 3.87, 3.82 % at K = 16 (3.74, 3.89,
+/// 3.84 % at 9; 3.80, 3.95, 3.92 % at 4), and the render takes 0.80× the CPU time (0.74× at 9,
+/// 0.83× at 25; medians of 7 alternating runs, 2 threads):
+/// `embrace render cornell_box.glb --width 160 --height 160 --spp 64 --max-depth 64 --seed 1
+/// --uniform-env --env-scale 0 --threads 2 -o box.exr`.
+pub const FAR_K: f32 = 16.0;
+
+/// Whether `p` is far from triangle `v`: |p − c|² > [`FAR_K`]·max |vᵢ − c|², c = (v₀ + v₁ + v₂)/3
+/// (NaN compares false: not far).
+#[inline]
+pub fn far(v: &[Vec3; 3], p: Vec3) -> bool {
+    let c = (v[0] + v[1] + v[2]) * (1.0 / 3.0);
+    let r2 = (v[0] - c).length_squared().max((v[1] - c).length_squared()).max((v[2] - c).length_squared());
+    (p - c).length_squared() > FAR_K * r2
+}
+
 /// Angle between unit vectors, accurate near 0 and π (pbrt's AngleBetween).
 #[inline]
 pub(super) fn angle_between(a: Vec3, b: Vec3) -> f32 {
@@ -96,10 +123,13 @@ fn on_triangle(v: &[Vec3; 3], p: Vec3, dir: Vec3) -> Option<(f32, Vec2)> {
     Some((t, Vec2::new(b1, b2)))
 }
 
-/// Samples a direction from `p` towards triangle `v` with uniforms `u` ∈ [0,1)²: by solid angle
-/// where Ω ∈ [[`MIN_SPHERICAL`], [`MAX_SPHERICAL`]], else by area; None where the sample has
-/// weight zero (a degenerate triangle, `p` in its plane).
+/// Samples a direction from `p` towards triangle `v` with uniforms `u` ∈ [0,1)²: by area where
+/// [`far`], else by solid angle where Ω ∈ [[`MIN_SPHERICAL`], [`MAX_SPHERICAL`]], else by area
+/// again; None where the sample has weight zero (a degenerate triangle, `p` in its plane).
 pub fn sample(v: &[Vec3; 3], p: Vec3, u: Vec2) -> Option<TriangleSample> {
+    if far(v, p) {
+        return sample_area(v, p, u);
+    }
     let abc = corners(v, p);
     let omega = solid_angle_of(&abc);
     if !(omega > 0.0 && omega.is_finite()) {
@@ -176,9 +206,13 @@ fn area_pdf(v: &[Vec3; 3], dir: Vec3, d2: f32) -> Option<f32> {
 }
 
 /// The density [`sample`] draws `dir` with from `p`, given that the ray p + t·dir meets the
-/// triangle at distance `dist`: 1/Ω or the area density, by the same choice as [`sample`].
+/// triangle at distance `dist`: 1/Ω or the area density, by the same choice as [`sample`]
+/// (the same [`far`], then the same Ω).
 #[inline]
 pub fn pdf(v: &[Vec3; 3], p: Vec3, dir: Vec3, dist: f32) -> f32 {
+    if far(v, p) {
+        return area_pdf(v, dir, dist * dist).unwrap_or(0.0);
+    }
     let omega = solid_angle(v, p);
     if !(omega > 0.0 && omega.is_finite()) {
         return 0.0;
@@ -240,10 +274,18 @@ mod tests {
         let big = [Vec3::new(-1.0, 1.0, -0.5), Vec3::new(1.2, 0.8, -0.7), Vec3::new(0.1, 1.1, 1.0)];
         let far = [Vec3::new(-0.01, 5.0, 0.0), Vec3::new(0.01, 5.0, 0.0), Vec3::new(0.0, 5.01, 0.01)];
         let wide = [Vec3::new(-4.0, 0.3, -4.0), Vec3::new(4.0, 0.3, -4.0), Vec3::new(0.0, 0.3, 5.0)];
-        for (k, v) in [big, far, wide].iter().enumerate() {
+        // Far by `far` (|p − c|/r ≈ 4.4) with Ω ≈ 0.1 sr, which was sampled by solid angle
+        // before that test: by area now.
+        let distant = [Vec3::new(-0.2, 1.0, -0.1), Vec3::new(0.2, 1.05, -0.1), Vec3::new(0.0, 0.95, 0.2)];
+        // Near by `far` (|p − c|/r ≈ 2.9) and sampled by solid angle.
+        let near = [Vec3::new(-0.3, 1.0, -0.1), Vec3::new(0.3, 1.1, -0.1), Vec3::new(0.0, 0.9, 0.3)];
+        let branches = [(false, true), (true, false), (false, true), (true, false), (false, true)];
+        for (k, v) in [big, far, wide, distant, near].iter().enumerate() {
             let p = Vec3::ZERO;
             let omega = solid_angle(v, p);
             eprintln!("triangle {k}: Ω = {omega}");
+            // (far, by solid angle): each case takes the branch it is there for.
+            assert_eq!((super::far(v, p), !super::far(v, p) && spherical(omega)), branches[k], "triangle {k}");
             let domain = cap(v, p);
             // Fine quadrature: the density jumps at the triangle's edges, inside bins.
             let cfg = ChiSquareConfig {
@@ -281,6 +323,7 @@ mod tests {
         let tris = [
             [Vec3::new(-1.0, 1.0, -0.5), Vec3::new(1.2, 0.8, -0.7), Vec3::new(0.1, 1.1, 1.0)],
             [Vec3::new(-0.01, 5.0, 0.0), Vec3::new(0.01, 5.0, 0.0), Vec3::new(0.0, 5.01, 0.01)],
+            [Vec3::new(-0.2, 1.0, -0.1), Vec3::new(0.2, 1.05, -0.1), Vec3::new(0.0, 0.95, 0.2)],
         ];
         let mut rng = crate::sampling::xorshift::XorShift64::new(3);
         for v in &tris {
@@ -289,6 +332,42 @@ mod tests {
                 let Some(s) = sample(v, Vec3::ZERO, u) else { continue };
                 assert_eq!(pdf(v, Vec3::ZERO, s.dir, s.dist), s.pdf);
                 assert!(((s.point - s.dir * s.dist).length()) < 1e-4 * s.dist.max(1.0));
+            }
+        }
+    }
+
+    #[test]
+    fn sample_and_pdf_take_the_same_branch_on_either_side_of_the_far_threshold() {
+        let v = [Vec3::new(-0.3, 1.0, -0.1), Vec3::new(0.3, 1.1, -0.1), Vec3::new(0.0, 0.9, 0.3)];
+        let c = (v[0] + v[1] + v[2]) / 3.0;
+        let w = Vec3::new(0.1, -1.0, 0.2).normalize();
+        let at = |t: f32| c + w * t;
+        // Bisect t to the two neighbouring points where `far` flips (a few ulps apart).
+        let (mut lo, mut hi) = (0.5f32, 10.0f32);
+        assert!(!far(&v, at(lo)) && far(&v, at(hi)));
+        loop {
+            let mid = 0.5 * (lo + hi);
+            if mid == lo || mid == hi {
+                break;
+            }
+            if far(&v, at(mid)) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        let (inside, outside) = (at(lo), at(hi));
+        assert!(!far(&v, inside) && far(&v, outside) && (outside - inside).length() < 1e-5);
+        let mut rng = crate::sampling::xorshift::XorShift64::new(5);
+        for (p, by_area) in [(inside, false), (outside, true)] {
+            let omega = solid_angle(&v, p);
+            assert!(spherical(omega), "Ω = {omega}: the near side must be sampled by solid angle");
+            for _ in 0..500 {
+                let u = Vec2::new(rng.next_f32(), rng.next_f32());
+                let Some(s) = sample(&v, p, u) else { continue };
+                let want = if by_area { area_pdf(&v, s.dir, s.dist * s.dist).unwrap() } else { 1.0 / omega };
+                assert_eq!(s.pdf, want, "by area: {by_area}");
+                assert_eq!(pdf(&v, p, s.dir, s.dist), s.pdf, "by area: {by_area}");
             }
         }
     }
