@@ -396,3 +396,45 @@ fn map_plus_lights_is_the_sum_of_the_map_alone_and_the_lights_alone() {
         assert!(worst_without_lights > 8.0, "{strategy}: the lights change nothing (|z| {worst_without_lights:.2})");
     }
 }
+
+/// A sky brightening smoothly towards the zenith, without a sun: its light samples (drawn by
+/// luminance, uncompensated) and the BRDF's compete over the whole hemisphere, so that both MIS
+/// weights of a direction matter everywhere.
+fn gradient_sky() -> Environment {
+    let (w, h) = (16, 8);
+    let t = (0..w * h).map(|i| Rgb::splat(0.1 + 1.5 * (1.0 - (i / w) as f32 / h as f32))).collect();
+    Environment::from_texels(w, h, t, Mapping::LatLong, 1.0, 0.0).expect("sky")
+}
+
+#[test]
+fn mis_weighs_map_and_emitters_by_the_light_choice_of_the_hit_the_brdf_sample_left() {
+    // The map's and the quad's share of the light samples changes across the ground (the point
+    // light and the quad dominate below them, the map far from them). A BRDF sample that finds
+    // the map or the quad must be weighed against the light density of its own hit, share
+    // included: weighed with another share, MIS no longer sums to one and `mis` departs from
+    // `bsdf` (where the map and the quad are found only by BRDF samples) by several per cent.
+    let point = vec![Punctual::Point { position: Vec3::new(-1.2, 0.6, 0.8), intensity: Rgb::splat(2.0) }];
+    let s = scene(vec![square(QUAD_C, QUAD_HALF, false, 1, 1)], vec![emitter_material()], point);
+    let sky = gradient_sky();
+    let film = |strategy, seed| {
+        let acc = accel::build(&s, Backend::default()).expect("accel");
+        let settings = Settings {
+            strategy,
+            compensate: false,
+            sampler: SamplerKind::Random,
+            max_depth: 3,
+            seed,
+            threads: 2,
+            ..Settings::new(top_camera(), W, W, 64)
+        };
+        Integrator::new(&s, acc.as_ref(), &sky, settings).expect("integrator").render(&|_, _| {}).expect("render").film
+    };
+    let mis = blocks(&film(Strategy::Mis, 21));
+    let bsdf = blocks(&film(Strategy::Bsdf, 22));
+    let mut worst = 0.0f64;
+    for (m, b) in mis.iter().zip(&bsdf) {
+        worst = worst.max((m.0 - b.0).abs() / (m.1 + b.1).sqrt().max(1e-12));
+    }
+    eprintln!("mis against bsdf: worst block |z| {worst:.2}");
+    assert!(worst < 4.5, "mis ≠ bsdf under a map, a point light and an emitter: |z| {worst:.2}");
+}

@@ -48,6 +48,7 @@ mod build;
 pub(crate) mod cube;
 pub(crate) mod disk;
 pub mod filter;
+pub mod irradiance;
 pub(crate) mod latlong;
 pub mod load;
 mod lookup;
@@ -56,6 +57,7 @@ mod sample;
 pub(crate) mod texel;
 
 pub use filter::Filter;
+pub use irradiance::Irradiance;
 pub use lookup::Lookups;
 pub use mapping::Mapping;
 pub use sample::{Draws, EnvSample};

@@ -3,7 +3,8 @@
 //! BRDF-sampled ray finds. The path loop calls this only where the scene has lights that are
 //! sampled; without them it runs the map-only stages, whose arithmetic this never touches.
 //!
-//! Per light sample: the map with probability p_env ([`Shares`]), else a scene light; the map's
+//! Per light sample: the map with probability p_env ([`Shares`] of the shading point: each group
+//! in proportion to the irradiance it is estimated to bring there), else a scene light; the map's
 //! sample is drawn as without lights from its uniforms with the first rescaled, u₀/p_env, so the
 //! choice takes no sample dimension of its own (every hit keeps drawing the same four, and a
 //! sample's values never depend on what was chosen). Densities are per solid angle and include
@@ -17,7 +18,7 @@ use glam::{Vec2, Vec3};
 use super::shading::{ShadingPoint, Surfaces};
 use super::strategy::{Gathering, Strategy};
 use crate::accel::{Hit, Ray};
-use crate::env::{Draws, EnvSample, Environment};
+use crate::env::{Draws, EnvSample, Environment, Irradiance};
 use crate::light::{punctual, triangle, Chosen, Lights, Shares};
 use crate::scene::Scene;
 use crate::Rgb;
@@ -47,6 +48,8 @@ pub(crate) struct LightSample {
 #[derive(Default)]
 pub(crate) struct MapChoices {
     at: Vec<u32>,
+    /// The map's share at each sample's shading point.
+    share: Vec<f32>,
     u: Vec<Vec2>,
     normals: Vec<Vec3>,
     draws: Draws,
@@ -56,7 +59,10 @@ pub(crate) struct MapChoices {
 /// The scene's lights as a render samples them, and how the strategy weighs them.
 pub(crate) struct SceneLights {
     lights: Lights,
+    /// The groups sampled, with their shares over the whole scene (see [`Lights::shares`]).
     shares: Shares,
+    /// The map's irradiance estimate, where the map is light-sampled among scene lights.
+    irradiance: Option<Irradiance>,
     /// The strategy the area emitters follow (the requested one).
     area: Strategy,
     /// The strategy the map follows (after its own fallback).
@@ -81,8 +87,19 @@ impl SceneLights {
             return (None, gather);
         }
         // Without a sampled scene light the map's weights stay exactly as without lights.
-        let gather = if shares.scene_lights() { gather.with_lights(shares.env, true) } else { gather };
-        (Some(SceneLights { lights, shares, area, map: gather.strategy(), gather }), gather)
+        let gather = if shares.scene_lights() { gather.with_lights(true) } else { gather };
+        // A map without an estimate (none has a distribution without one) is not chosen.
+        let irradiance = if shares.env > 0.0 { Irradiance::of(env) } else { None };
+        let shares = if irradiance.is_none() { Shares { env: 0.0, ..shares } } else { shares };
+        (Some(SceneLights { lights, shares, irradiance, area, map: gather.strategy(), gather }), gather)
+    }
+
+    /// The groups' shares of a light sample at shading point `p` with geometric normal `n`:
+    /// [`Lights::shares_at`] with the map's estimated irradiance onto n.
+    #[inline]
+    pub fn shares_at(&self, p: Vec3, n: Vec3) -> Shares {
+        let env = self.irradiance.as_ref().map_or(0.0, |e| e.at(n));
+        self.lights.shares_at(&self.shares, env, p, n)
     }
 
     /// Whether light samples may choose a scene light (else the map-only stages serve).
@@ -114,6 +131,7 @@ impl SceneLights {
     ) {
         out.clear();
         map.at.clear();
+        map.share.clear();
         map.u.clear();
         map.normals.clear();
         for (sh, u) in shading.iter().zip(u.chunks_exact(k)) {
@@ -121,10 +139,12 @@ impl SceneLights {
                 out.extend(std::iter::repeat_n(None, k));
                 continue;
             };
+            let shares = self.shares_at(sh.p, sh.ng);
             for &u in u {
-                let s = match self.lights.choose(&self.shares, sh.p, sh.ng, u) {
+                let s = match self.lights.choose(&shares, sh.p, sh.ng, u) {
                     Some(Chosen::Env(u)) => {
                         map.at.push(out.len() as u32);
+                        map.share.push(shares.env);
                         map.u.push(u);
                         map.normals.push(sh.ng);
                         None
@@ -140,14 +160,9 @@ impl SceneLights {
         }
         self.gather.light_samples(env, &map.u, &map.normals, &mut map.draws, &mut map.drawn);
         let mis = self.map == Strategy::Mis;
-        for (&j, es) in map.at.iter().zip(&map.drawn) {
-            out[j as usize] = es.map(|es| LightSample {
-                dir: es.dir,
-                target: None,
-                radiance: es.radiance,
-                pdf: self.shares.env * es.pdf,
-                mis,
-            });
+        for ((&j, &share), es) in map.at.iter().zip(&map.share).zip(&map.drawn) {
+            out[j as usize] =
+                es.map(|es| LightSample { dir: es.dir, target: None, radiance: es.radiance, pdf: share * es.pdf, mis });
         }
     }
 
@@ -228,7 +243,7 @@ impl SceneLights {
             return 1.0;
         }
         let Some(i) = self.lights.emitter_of(hit.geom, hit.prim) else { return 1.0 };
-        let q = self.lights.area_pmf(&self.shares, i, prev_p, prev_n);
+        let q = self.lights.area_pmf(&self.shares_at(prev_p, prev_n), i, prev_p, prev_n);
         if q <= 0.0 {
             return 1.0;
         }

@@ -256,11 +256,15 @@ impl<'a> Paths<'a> {
     /// `depth` surface hits) and end; the paths with a hit are compacted to the front. The
     /// escapes' look-ups of the whole batch go to the map together.
     fn escapes(&self, live: &mut Live, scratch: &mut Scratch, depth: u32, out: &mut [Rgb], first: &mut [FirstHit]) {
-        let Scratch { esc_slot, esc_beta, esc_dir, esc_pdf, lookups, looked, .. } = scratch;
+        let Scratch { esc_slot, esc_beta, esc_dir, esc_pdf, esc_share, lookups, looked, .. } = scratch;
         esc_slot.clear();
         esc_beta.clear();
         esc_dir.clear();
         esc_pdf.clear();
+        esc_share.clear();
+        // Past the camera ray, where light samples may choose a scene light, the map's share of
+        // them at the hit the escaping ray left weighs the escape.
+        let shares = self.lights.as_ref().filter(|l| depth > 0 && l.sampled());
         let mut kept = 0;
         for i in 0..live.len() {
             if live.hit[i].is_some() {
@@ -272,6 +276,9 @@ impl<'a> Paths<'a> {
             esc_beta.push(live.beta[i]);
             esc_dir.push(live.ray[i].dir);
             esc_pdf.push(live.pdf[i]);
+            if let Some(sl) = shares {
+                esc_share.push(sl.shares_at(live.prev_p[i], live.prev_n[i]).env);
+            }
         }
         live.truncate(kept);
         let camera = depth == 0;
@@ -280,7 +287,8 @@ impl<'a> Paths<'a> {
         if esc_slot.is_empty() || (transparent && !albedo) {
             return;
         }
-        self.gather.on_escapes(self.env, depth, esc_dir, esc_pdf, lookups, looked);
+        let share = shares.map(|_| esc_share.as_slice());
+        self.gather.on_escapes(self.env, depth, esc_dir, esc_pdf, share, lookups, looked);
         for ((&slot, &beta), &(le, w)) in esc_slot.iter().zip(esc_beta.iter()).zip(looked.iter()) {
             if albedo {
                 first[slot as usize].albedo = le.clamp(Rgb::ZERO, Rgb::ONE);

@@ -70,9 +70,6 @@ pub struct Gathering {
     draws: bool,
     /// Light samples at the first surface hit (1 at every later one).
     first_hit: u32,
-    /// The map's share of the light samples when scene lights are sampled too (1 without
-    /// them), as its f32 bits (so that the gathering stays `Eq`).
-    env_share: u32,
     /// Whether hits draw light samples of the scene's own lights (see [`Gathering::with_lights`]).
     scene_lights: bool,
 }
@@ -84,23 +81,14 @@ impl Gathering {
         let used = if env.has_distribution() { requested } else { Strategy::Bsdf };
         let light = if used == Strategy::Mis && compensate { Importance::Compensated } else { Importance::Luminance };
         let draws = used != Strategy::Bsdf && env.has(light);
-        Gathering {
-            requested,
-            used,
-            heuristic,
-            light,
-            draws,
-            first_hit: 1,
-            env_share: 1f32.to_bits(),
-            scene_lights: false,
-        }
+        Gathering { requested, used, heuristic, light, draws, first_hit: 1, scene_lights: false }
     }
 
-    /// This gathering where each light sample chooses the map with probability `env_share`
-    /// and the scene's own lights otherwise (`scene_lights`: whether any is sampled): the map's
-    /// light density, in its MIS weights, becomes `env_share` × its pdf.
-    pub fn with_lights(self, env_share: f32, scene_lights: bool) -> Self {
-        Gathering { env_share: env_share.to_bits(), scene_lights, ..self }
+    /// This gathering where each light sample may choose the scene's own lights instead of
+    /// the map (`scene_lights`: whether any is sampled): the map's light density, in its MIS
+    /// weights, becomes its share at the shading point × its pdf (see [`Gathering::on_escapes`]).
+    pub fn with_lights(self, scene_lights: bool) -> Self {
+        Gathering { scene_lights, ..self }
     }
 
     /// The strategy asked for (before the map's fallback): what governs the area emitters.
@@ -187,26 +175,34 @@ impl Gathering {
     }
 
     /// What a path adds where it escapes in direction `dir` after `depth` surface hits, the last
-    /// one sampled with BRDF density `bsdf_pdf`: the map's radiance and its weight (added as
-    /// β·L·w), or None when the escape adds nothing (`env` past the camera ray, whose light
-    /// samples already count that light; `product` likewise, whose BRDF candidates cover it).
+    /// one sampled with BRDF density `bsdf_pdf` where the map had share `env_share` of the light
+    /// samples (1 without scene lights): the map's radiance and its weight (added as β·L·w), or
+    /// None when the escape adds nothing (`env` past the camera ray, whose light samples already
+    /// count that light; `product` likewise, whose BRDF candidates cover it).
     #[inline]
-    pub fn on_escape(&self, env: &Environment, dir: glam::Vec3, depth: u32, bsdf_pdf: f32) -> Option<(Rgb, f32)> {
+    pub fn on_escape(
+        &self,
+        env: &Environment,
+        dir: glam::Vec3,
+        depth: u32,
+        bsdf_pdf: f32,
+        env_share: f32,
+    ) -> Option<(Rgb, f32)> {
         match self.used {
             _ if depth == 0 => Some((env.radiance(dir), 1.0)),
             Strategy::Bsdf => Some((env.radiance(dir), 1.0)),
             Strategy::Env | Strategy::Product => None,
             Strategy::Mis => {
                 let (le, env_pdf) = env.radiance_pdf_of(self.light, dir);
-                let n = self.light_count(depth) as f32 * f32::from_bits(self.env_share);
+                let n = self.light_count(depth) as f32 * env_share;
                 Some((le, self.heuristic.weight(bsdf_pdf, n * env_pdf)))
             }
         }
     }
 
     /// [`Gathering::on_escape`] of a batch of paths, all after `depth` surface hits, escaping in
-    /// `dirs` with BRDF densities `bsdf_pdf`: `out[i]` = (radiance, weight), weight 0 where the
-    /// escape adds nothing. The map's look-ups go through [`Environment::radiance_pdf_many`]
+    /// `dirs` with BRDF densities `bsdf_pdf`, the map's shares `env_share` (None: 1 for all):
+    /// `out[i]` = (radiance, weight), weight 0 where the escape adds nothing. The map's look-ups go through [`Environment::radiance_pdf_many`]
     /// (`scratch` is its scratch space), their cache misses in flight together.
     pub fn on_escapes(
         &self,
@@ -214,6 +210,7 @@ impl Gathering {
         depth: u32,
         dirs: &[glam::Vec3],
         bsdf_pdf: &[f32],
+        env_share: Option<&[f32]>,
         scratch: &mut Lookups,
         out: &mut Vec<(Rgb, f32)>,
     ) {
@@ -224,11 +221,20 @@ impl Gathering {
             }
             Strategy::Mis if depth > 0 => {
                 env.radiance_pdf_many(Some(self.light), dirs, scratch, out);
-                // The BRDF sample left hit number `depth`, which drew this many light samples.
-                // (× the map's share of them: exactly 1 without scene lights.)
-                let n = self.light_count(depth) as f32 * f32::from_bits(self.env_share);
-                for (o, &p) in out.iter_mut().zip(bsdf_pdf) {
-                    o.1 = self.heuristic.weight(p, n * o.1);
+                // The BRDF sample left hit number `depth`, which drew this many light samples
+                // (× the map's share of them at that hit).
+                let n = self.light_count(depth) as f32;
+                match env_share {
+                    None => {
+                        for (o, &p) in out.iter_mut().zip(bsdf_pdf) {
+                            o.1 = self.heuristic.weight(p, n * o.1);
+                        }
+                    }
+                    Some(share) => {
+                        for ((o, &p), &s) in out.iter_mut().zip(bsdf_pdf).zip(share) {
+                            o.1 = self.heuristic.weight(p, n * s * o.1);
+                        }
+                    }
                 }
             }
             _ => {

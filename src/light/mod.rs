@@ -2,12 +2,16 @@
 //! 4, Lights): its emissive triangles (one-sided, front faces) and its punctual lights, and how
 //! a light sample chooses among them and the map.
 //!
-//! A light sample first chooses a group by an estimate of power ([`Shares`]): the map (πR²·∫Y dω,
-//! R the scene's bounding radius), the punctual lights (Σ of [`punctual::power`]) or the
-//! emissive triangles (Σ π·A·Y(L)). Within the punctual group a light is chosen by its power;
-//! among the triangles by power where there are at most [`FEW`], else by the light tree
-//! ([`tree`]), whose choice depends on the shading point. Every choice's probability can be
-//! evaluated again for MIS ([`Lights::area_pmf`]) and is bit for bit the one sampling used.
+//! A light sample first chooses a group ([`Shares`]) in proportion to an estimate of the
+//! irradiance each brings to the shading point (p, n) — the power arriving there
+//! ([`Lights::shares_at`]): the map's from its band-limited projection
+//! ([`crate::env::Irradiance`]), the punctual lights' as I·cos θ/r² (spot: times its falloff;
+//! directional: E·cos θ), the emissive triangles' from the light tree's importance of all of them
+//! (Φ·cos θ′/d² times the cosine bound, over π). Within the punctual group a light is chosen by
+//! the same estimate where there are at most [`FEW`], else by power; among the triangles by power
+//! where there are at most [`FEW`], else by the light tree ([`tree`]). Every choice's probability
+//! can be evaluated again for MIS ([`Lights::shares_at`], [`Lights::area_pmf`]) and is bit for
+//! bit the one sampling used.
 //!
 //! The method, its choices and their reasons: `docs/methods/lights.md`.
 
@@ -143,6 +147,11 @@ pub struct Lights {
     /// Σ of the punctual lights' power.
     pub punctual_power: f64,
     punctual_choice: Option<Choice>,
+    /// Σ power / (4π R²), R the scene's bounding radius: the punctual group's irradiance
+    /// estimate where it has more than [`FEW`] lights (the mean over the scene's sphere).
+    punctual_mean: f32,
+    /// The union of the emitters' bounds: the area group's irradiance estimate is its importance.
+    area_bounds: Option<LightBounds>,
     /// Emissive triangles skipped for zero area.
     pub zero_area: usize,
 }
@@ -195,6 +204,7 @@ impl Lights {
             }
             lights.index[mi] = index;
         }
+        lights.area_bounds = bounds.iter().copied().reduce(|a, b| a.union(&b));
         lights.area_choice = if lights.emitters.len() <= FEW {
             Choice::by_power(&power)
         } else {
@@ -205,6 +215,7 @@ impl Lights {
         let pp: Vec<f32> = lights.punctual.iter().map(|l| punctual::power(l, radius)).collect();
         lights.punctual_power = pp.iter().map(|&p| p as f64).sum();
         lights.punctual_choice = Choice::by_power(&pp);
+        lights.punctual_mean = (lights.punctual_power / (4.0 * std::f64::consts::PI * (radius as f64).powi(2))) as f32;
         lights
     }
 
@@ -213,9 +224,11 @@ impl Lights {
         self.emitters.is_empty() && self.punctual.is_empty()
     }
 
-    /// The groups' shares of the light samples: by power, the map's `env_power` (None where
-    /// the map is not light-sampled), the punctual lights always, the triangles where
-    /// `area_sampled`. With no scene light sampled the map has share 1 exactly.
+    /// The groups a render samples, with shares by power over the whole scene: the map's
+    /// `env_power` (None where the map is not light-sampled), the punctual lights always, the
+    /// triangles where `area_sampled`. With no scene light sampled the map has share 1 exactly.
+    /// A shading point's own shares ([`Lights::shares_at`]) are positive only for these groups;
+    /// these shares serve where its estimates are not finite.
     pub fn shares(&self, env_power: Option<f64>, area_sampled: bool) -> Shares {
         let env = env_power.filter(|p| *p > 0.0 && p.is_finite()).unwrap_or(0.0);
         let punct = if self.punctual_choice.is_some() { self.punctual_power } else { 0.0 };
@@ -227,9 +240,60 @@ impl Lights {
         Shares { env: (env / total) as f32, punctual: (punct / total) as f32, area: (area / total) as f32 }
     }
 
+    /// The estimated irradiance (luminance) each of the first [`FEW`] punctual lights brings to
+    /// (p, n) into `out`, and their sum: Y(I/r²·falloff, or E)·max(0, n·ω), exactly zero where the
+    /// light cannot light the point (behind its surface, outside its cone).
+    #[inline]
+    fn punctual_estimates(&self, p: Vec3, n: Vec3, out: &mut [f32; FEW]) -> f32 {
+        let mut sum = 0.0;
+        for (o, l) in out.iter_mut().zip(&self.punctual) {
+            *o = punctual::incident(l, p).map_or(0.0, |i| luminance(i.l) * i.dir.dot(n).max(0.0));
+            sum += *o;
+        }
+        sum
+    }
+
+    /// The groups' shares of a light sample at point `p` with geometric normal `n`: each group
+    /// in proportion to its estimated irradiance there — the map's `env` (0 where it is not
+    /// light-sampled), the punctual lights' ([`Lights::punctual_estimates`], or their mean over
+    /// the scene where they are many), the triangles' importance/π (0 unless `groups.area` > 0) —
+    /// among the groups `groups` samples (the render's [`Lights::shares`]). `groups` itself
+    /// where it samples one group only, or where the estimates are not finite; all zero where
+    /// none of several groups can light the point.
+    #[inline]
+    pub fn shares_at(&self, groups: &Shares, env: f32, p: Vec3, n: Vec3) -> Shares {
+        // One group alone takes every sample (its share is exactly 1): nothing to estimate.
+        // Where it cannot light the point, its own sampling finds that out.
+        if (groups.env > 0.0) as u8 + (groups.punctual > 0.0) as u8 + (groups.area > 0.0) as u8 <= 1 {
+            return *groups;
+        }
+        let env = if groups.env > 0.0 { env } else { 0.0 };
+        let punctual = if groups.punctual <= 0.0 {
+            0.0
+        } else if self.punctual.len() <= FEW {
+            self.punctual_estimates(p, n, &mut [0.0; FEW])
+        } else {
+            self.punctual_mean
+        };
+        let area = match &self.area_bounds {
+            Some(b) if groups.area > 0.0 => b.importance(p, n) * (1.0 / PI),
+            _ => 0.0,
+        };
+        let total = env + punctual + area;
+        if !total.is_finite() {
+            return *groups;
+        }
+        if total <= 0.0 {
+            return Shares { env: 0.0, punctual: 0.0, area: 0.0 };
+        }
+        let inv = 1.0 / total;
+        Shares { env: env * inv, punctual: punctual * inv, area: area * inv }
+    }
+
     /// Chooses what light sample `u` samples at point `p` with normal `n`: the group by
-    /// `shares` and `u.x`, then within it, `u.x` rescaled into the chosen interval each time
-    /// (so the choice takes no sample dimension of its own); None when nothing can be chosen.
+    /// `shares` (of this point: [`Lights::shares_at`]) and `u.x`, then within it, `u.x` rescaled
+    /// into the chosen interval each time (so the choice takes no sample dimension of its own);
+    /// None when nothing can be chosen.
     pub fn choose(&self, shares: &Shares, p: Vec3, n: Vec3, u: Vec2) -> Option<Chosen> {
         let x = u.x;
         if x < shares.env {
@@ -238,7 +302,7 @@ impl Lights {
         let x = x - shares.env;
         if x < shares.punctual {
             let r = (x / shares.punctual).min(ONE_MINUS_EPSILON);
-            let (index, q, _) = self.punctual_choice.as_ref()?.sample(p, n, r)?;
+            let (index, q) = self.choose_punctual(p, n, r)?;
             return Some(Chosen::Punctual { index, pmf: shares.punctual * q });
         }
         if shares.area <= 0.0 {
@@ -249,6 +313,33 @@ impl Lights {
         Some(Chosen::Area { index, pmf: shares.area * q, u: Vec2::new(r, u.y) })
     }
 
+    /// A punctual light by `r` ∈ [0,1) and its probability: by the estimates at (p, n) where
+    /// there are at most [`FEW`], else by power.
+    #[inline]
+    fn choose_punctual(&self, p: Vec3, n: Vec3, r: f32) -> Option<(usize, f32)> {
+        if self.punctual.len() > FEW {
+            let (index, q, _) = self.punctual_choice.as_ref()?.sample(p, n, r)?;
+            return Some((index, q));
+        }
+        let mut est = [0.0; FEW];
+        let total = self.punctual_estimates(p, n, &mut est);
+        if !(total > 0.0 && total.is_finite()) {
+            return None;
+        }
+        let target = r * total;
+        let mut acc = 0.0;
+        let last = self.punctual.len() - 1;
+        for (i, &e) in est[..=last].iter().enumerate() {
+            acc += e;
+            if e > 0.0 && (target < acc || i == last) {
+                return Some((i, e / total));
+            }
+        }
+        // Rounding left `target` past the sum: the last light that can light the point.
+        let i = est[..=last].iter().rposition(|&e| e > 0.0)?;
+        Some((i, est[i] / total))
+    }
+
     /// The emitter of triangle `prim` of mesh `mesh`, if it is one.
     #[inline]
     pub fn emitter_of(&self, mesh: u32, prim: u32) -> Option<usize> {
@@ -257,7 +348,8 @@ impl Lights {
     }
 
     /// The probability that a light sample at (p, n) chooses emitter `i`: its group's share
-    /// times the choice within it, as [`Lights::choose`] computes it.
+    /// there (`shares`, from [`Lights::shares_at`]) times the choice within it, as
+    /// [`Lights::choose`] computes it.
     #[inline]
     pub fn area_pmf(&self, shares: &Shares, i: usize, p: Vec3, n: Vec3) -> f32 {
         match &self.area_choice {
@@ -297,5 +389,60 @@ mod tests {
         let l = Lights::default();
         assert_eq!(l.shares(Some(5.0), true), Shares { env: 1.0, punctual: 0.0, area: 0.0 });
         assert!(!l.shares(Some(5.0), true).scene_lights());
+    }
+
+    /// Lights of three point lights (no emitters), as [`Lights::new`] would gather them.
+    fn three_points() -> Lights {
+        let punctual = vec![
+            Punctual::Point { position: Vec3::new(0.0, 1.0, 0.0), intensity: Rgb::splat(1.0) },
+            Punctual::Point { position: Vec3::new(3.0, 2.0, 0.0), intensity: Rgb::splat(4.0) },
+            Punctual::Point { position: Vec3::new(0.0, -1.0, 0.0), intensity: Rgb::splat(9.0) },
+        ];
+        let pp: Vec<f32> = punctual.iter().map(|l| punctual::power(l, 5.0)).collect();
+        Lights {
+            punctual_power: pp.iter().map(|&p| p as f64).sum(),
+            punctual_choice: Choice::by_power(&pp),
+            punctual,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn shares_at_a_point_follow_the_irradiance_each_group_brings_there() {
+        let l = three_points();
+        let groups = Shares { env: 0.5, punctual: 0.5, area: 0.0 };
+        // At the origin facing up: lights 0 (E = 1) and 1 (E = 4·2/13^1.5) above, 2 below (0).
+        let e1 = 4.0 * 2.0 / 13f32.powf(1.5);
+        let s = l.shares_at(&groups, 2.0, Vec3::ZERO, Vec3::Y);
+        assert!((s.env - 2.0 / (3.0 + e1)).abs() < 1e-5, "{s:?}");
+        assert!((s.env + s.punctual + s.area - 1.0).abs() < 1e-6);
+        assert_eq!(s.area, 0.0);
+        // Facing down only light 2 lights the point.
+        let s = l.shares_at(&groups, 0.0, Vec3::ZERO, -Vec3::Y);
+        assert_eq!((s.env, s.punctual), (0.0, 1.0));
+        // A group the render does not sample gets nothing, whatever its estimate.
+        let s = l.shares_at(&Shares { env: 1.0, punctual: 0.0, area: 0.0 }, 2.0, Vec3::ZERO, Vec3::Y);
+        assert_eq!((s.env, s.punctual), (1.0, 0.0));
+    }
+
+    #[test]
+    fn the_punctual_choice_at_a_point_reports_the_frequency_it_samples_with() {
+        let l = three_points();
+        let (p, n) = (Vec3::new(0.5, 0.0, 0.0), Vec3::Y);
+        let m = 100_000;
+        let mut count = [0u32; 3];
+        let mut pmf = [0.0f32; 3];
+        for k in 0..m {
+            let (i, q) = l.choose_punctual(p, n, (k as f32 + 0.5) / m as f32).expect("lit");
+            count[i] += 1;
+            pmf[i] = q;
+        }
+        assert_eq!(count[2], 0, "a light below the surface is never chosen");
+        assert!((pmf[0] + pmf[1] - 1.0).abs() < 1e-6);
+        for i in 0..2 {
+            assert!((count[i] as f32 / m as f32 - pmf[i]).abs() < 1e-4, "light {i}: {count:?} {pmf:?}");
+        }
+        // Half-way up to light 0, it brings 96 % of the light: r = 0.3 chooses it.
+        assert_eq!(l.choose_punctual(Vec3::new(0.0, 0.5, 0.0), Vec3::Y, 0.3).map(|c| c.0), Some(0));
     }
 }

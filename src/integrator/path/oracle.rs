@@ -48,7 +48,7 @@ impl Paths<'_> {
         let mut bsdf_pdf = 0.0f32;
         loop {
             let Some(hit) = self.accel.intersect(&ray) else {
-                if let Some((le, w)) = self.gather.on_escape(self.env, ray.dir, depth, bsdf_pdf) {
+                if let Some((le, w)) = self.gather.on_escape(self.env, ray.dir, depth, bsdf_pdf, 1.0) {
                     let w = if defect == Defect::NoEscapeWeight && mis { 1.0 } else { w };
                     radiance += beta * le * w;
                 }

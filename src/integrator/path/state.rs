@@ -81,6 +81,8 @@ pub(super) struct Scratch {
     pub(super) esc_beta: Vec<Rgb>,
     pub(super) esc_dir: Vec<Vec3>,
     pub(super) esc_pdf: Vec<f32>,
+    /// With scene lights: the map's share of the light samples at the hit each escape left.
+    pub(super) esc_share: Vec<f32>,
     pub(super) lookups: Lookups,
     pub(super) looked: Vec<(Rgb, f32)>,
     /// The bounce's four sample dimensions: light sample (0, 1), BRDF sample (2, 3).
@@ -111,6 +113,7 @@ pub const BYTES_PER_PATH: usize = std::mem::size_of::<u32>()
     + std::mem::size_of::<Rgb>()
     + std::mem::size_of::<Vec3>()
     + std::mem::size_of::<f32>()
+    + std::mem::size_of::<f32>()
     + Lookups::BYTES_PER_ITEM
     + std::mem::size_of::<(Rgb, f32)>()
     + std::mem::size_of::<u32>()
@@ -131,7 +134,8 @@ pub const BYTES_PER_PATH: usize = std::mem::size_of::<u32>()
     + std::mem::size_of::<u32>()
     + std::mem::size_of::<Rgb>()
     + std::mem::size_of::<bool>()
-    // With scene lights, where the map's samples go and their uniforms (the rest of
+    // With scene lights, where the map's samples go, their shares and uniforms (the rest of
     // `MapChoices` stands in for the map-only buffers, then empty).
     + std::mem::size_of::<u32>()
+    + std::mem::size_of::<f32>()
     + std::mem::size_of::<Vec2>();
