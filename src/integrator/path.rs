@@ -41,7 +41,7 @@ use super::direct::SceneLights;
 use super::rendered::RayCounts;
 use super::settings::Settings;
 use super::shading::Surfaces;
-use super::strategy::Gathering;
+use super::strategy::{Escaping, Gathering};
 use crate::accel::{Accel, Ray, PACKET};
 use crate::env::Environment;
 use crate::film::aov::FirstHit;
@@ -287,8 +287,8 @@ impl<'a> Paths<'a> {
         if esc_slot.is_empty() || (transparent && !albedo) {
             return;
         }
-        let share = shares.map(|_| esc_share.as_slice());
-        self.gather.on_escapes(self.env, depth, esc_dir, esc_pdf, share, lookups, looked);
+        let esc = Escaping { dirs: esc_dir, bsdf_pdf: esc_pdf, env_share: shares.map(|_| esc_share.as_slice()) };
+        self.gather.on_escapes(self.env, depth, esc, lookups, looked);
         for ((&slot, &beta), &(le, w)) in esc_slot.iter().zip(esc_beta.iter()).zip(looked.iter()) {
             if albedo {
                 first[slot as usize].albedo = le.clamp(Rgb::ZERO, Rgb::ONE);

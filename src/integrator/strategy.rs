@@ -74,6 +74,18 @@ pub struct Gathering {
     scene_lights: bool,
 }
 
+/// A batch of escaping paths as [`Gathering::on_escapes`] weighs them.
+#[derive(Clone, Copy, Debug)]
+pub struct Escaping<'a> {
+    /// Their unit directions.
+    pub dirs: &'a [glam::Vec3],
+    /// The BRDF density each was sampled with.
+    pub bsdf_pdf: &'a [f32],
+    /// The map's share of the light samples at the hit each left (None: 1, as without scene
+    /// lights).
+    pub env_share: Option<&'a [f32]>,
+}
+
 impl Gathering {
     /// `requested` over `env`: `env` and `mis` fall back to `bsdf` where the map cannot be
     /// sampled; `compensate` makes `mis` sample the compensated distribution.
@@ -200,20 +212,19 @@ impl Gathering {
         }
     }
 
-    /// [`Gathering::on_escape`] of a batch of paths, all after `depth` surface hits, escaping in
-    /// `dirs` with BRDF densities `bsdf_pdf`, the map's shares `env_share` (None: 1 for all):
-    /// `out[i]` = (radiance, weight), weight 0 where the escape adds nothing. The map's look-ups go through [`Environment::radiance_pdf_many`]
-    /// (`scratch` is its scratch space), their cache misses in flight together.
+    /// [`Gathering::on_escape`] of a batch of paths, all after `depth` surface hits, escaping as
+    /// `esc` says: `out[i]` = (radiance, weight), weight 0 where the escape adds nothing. The
+    /// map's look-ups go through [`Environment::radiance_pdf_many`] (`scratch` is its scratch
+    /// space), their cache misses in flight together.
     pub fn on_escapes(
         &self,
         env: &Environment,
         depth: u32,
-        dirs: &[glam::Vec3],
-        bsdf_pdf: &[f32],
-        env_share: Option<&[f32]>,
+        esc: Escaping<'_>,
         scratch: &mut Lookups,
         out: &mut Vec<(Rgb, f32)>,
     ) {
+        let Escaping { dirs, bsdf_pdf, env_share } = esc;
         match self.used {
             Strategy::Env | Strategy::Product if depth > 0 => {
                 out.clear();
