@@ -70,9 +70,9 @@ fn spherical(omega: f32) -> bool {
 /// triangles), 160×160, 64 spp, depth 64, seeds 1–3, relative RMSE against a converged reference
 /// over the pixels off the light's edge: 3.70, 3.87, 3.81 % with Ω everywhere, 3.71, 3.87, 3.82 %
 /// at K = 16 (3.74, 3.89, 3.84 % at 9; 3.80, 3.95, 3.92 % at 4; unchanged at 25 and 64), and the
-/// render takes 0.78–0.80× the CPU time (0.74× at 9, 0.83× at 25; medians of 7–9 alternating
-/// runs, 2 threads): `embrace render box.glb --width 160 --height 160 --spp 64 --max-depth 64
-/// --seed 1 --uniform-env --env-scale 0 --threads 2 -o box.exr`.
+/// render takes 0.86× the CPU time (median of 9 alternating runs, 2 threads; K = 9 takes 0.93×
+/// and K = 25 1.04× the time of K = 16): `embrace render box.glb --width 160 --height 160
+/// --spp 64 --max-depth 64 --seed 1 --uniform-env --env-scale 0 --threads 2 -o box.exr`.
 pub const FAR_K: f32 = 16.0;
 
 /// Whether `p` is far from triangle `v`: |p − c|² > [`FAR_K`]·max |vᵢ − c|², c = (v₀ + v₁ + v₂)/3
