@@ -42,6 +42,19 @@ pub(crate) struct LightSample {
     pub mis: bool,
 }
 
+/// The shading point a BRDF-sampled ray left, as the MIS weight of what the ray finds needs it:
+/// its position and geometric normal (the light tree's choice depends on them) and the groups'
+/// shares of its light samples there.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct LeftFrom {
+    /// Position.
+    pub p: Vec3,
+    /// Geometric normal.
+    pub n: Vec3,
+    /// The groups' shares of its light samples (all 0 without scene lights sampled).
+    pub shares: Shares,
+}
+
 /// Scratch of [`SceneLights::sample_many`]: the light samples that chose the map, each with
 /// where it goes in the output, its rescaled uniforms and its hit's geometric normal, and the
 /// map's batched draw of them.
@@ -97,7 +110,7 @@ impl SceneLights {
     /// The groups' shares of a light sample at shading point `p` with geometric normal `n`:
     /// [`Lights::shares_at`] with the map's estimated irradiance onto n.
     #[inline]
-    pub fn shares_at(&self, p: Vec3, n: Vec3) -> Shares {
+    fn shares_at(&self, p: Vec3, n: Vec3) -> Shares {
         let env = self.irradiance.as_ref().map_or(0.0, |e| e.at(n));
         self.lights.shares_at(&self.shares, env, p, n)
     }
@@ -113,7 +126,8 @@ impl SceneLights {
     }
 
     /// The light samples of a batch of shading points (None: a hit without one), `k` a point
-    /// from `u[k·i..k·(i+1)]`, into `out[k·i..k·(i+1)]` (None where one brings nothing). Every
+    /// from `u[k·i..k·(i+1)]`, into `out[k·i..k·(i+1)]` (None where one brings nothing), and
+    /// each point's shares into `shares[i]` (for the MIS weights of what its BRDF ray finds). Every
     /// light choice is made first; the samples that chose the map are then drawn together
     /// ([`Gathering::light_samples`]: their table look-ups in flight at once, and those below
     /// their hit's geometric normal, which the path loop rejects anyway, without their radiance
@@ -127,9 +141,11 @@ impl SceneLights {
         u: &[Vec2],
         k: usize,
         map: &mut MapChoices,
+        shares: &mut Vec<Shares>,
         out: &mut Vec<Option<LightSample>>,
     ) {
         out.clear();
+        shares.clear();
         map.at.clear();
         map.share.clear();
         map.u.clear();
@@ -137,14 +153,16 @@ impl SceneLights {
         for (sh, u) in shading.iter().zip(u.chunks_exact(k)) {
             let Some(sh) = sh else {
                 out.extend(std::iter::repeat_n(None, k));
+                shares.push(Shares::default());
                 continue;
             };
-            let shares = self.shares_at(sh.p, sh.ng);
+            let here = self.shares_at(sh.p, sh.ng);
+            shares.push(here);
             for &u in u {
-                let s = match self.lights.choose(&shares, sh.p, sh.ng, u) {
+                let s = match self.lights.choose(&here, sh.p, sh.ng, u) {
                     Some(Chosen::Env(u)) => {
                         map.at.push(out.len() as u32);
-                        map.share.push(shares.env);
+                        map.share.push(here.env);
                         map.u.push(u);
                         map.normals.push(sh.ng);
                         None
@@ -224,26 +242,17 @@ impl SceneLights {
     }
 
     /// The weight of the emission of `hit` (found along unit `dir` at point `p`) by a ray the
-    /// BRDF sampled with density `bsdf_pdf` from (`prev_p`, `prev_n`), a hit that drew `n`
-    /// light samples: 1 under `bsdf` (or for an emitter no light sample can choose), 0 under
-    /// `env`, else the heuristic's of the BRDF's density against n·P(choose it)·pdf(dir).
-    #[allow(clippy::too_many_arguments)]
+    /// BRDF sampled with density `bsdf_pdf` from `prev`, a hit that drew `n` light samples: 1
+    /// under `bsdf` (or for an emitter no light sample can choose), 0 under `env`, else the
+    /// heuristic's of the BRDF's density against n·P(choose it)·pdf(dir).
     #[inline]
-    pub fn emission_weight(
-        &self,
-        hit: &Hit,
-        dir: Vec3,
-        p: Vec3,
-        prev_p: Vec3,
-        prev_n: Vec3,
-        bsdf_pdf: f32,
-        n: u32,
-    ) -> f32 {
+    pub fn emission_weight(&self, hit: &Hit, dir: Vec3, p: Vec3, prev: &LeftFrom, bsdf_pdf: f32, n: u32) -> f32 {
+        let (prev_p, prev_n) = (prev.p, prev.n);
         if self.area == Strategy::Bsdf {
             return 1.0;
         }
         let Some(i) = self.lights.emitter_of(hit.geom, hit.prim) else { return 1.0 };
-        let q = self.lights.area_pmf(&self.shares_at(prev_p, prev_n), i, prev_p, prev_n);
+        let q = self.lights.area_pmf(&prev.shares, i, prev_p, prev_n);
         if q <= 0.0 {
             return 1.0;
         }

@@ -37,7 +37,7 @@
 
 use glam::{Vec2, Vec3};
 
-use super::direct::SceneLights;
+use super::direct::{LeftFrom, SceneLights};
 use super::rendered::RayCounts;
 use super::settings::Settings;
 use super::shading::Surfaces;
@@ -45,6 +45,7 @@ use super::strategy::{Escaping, Gathering};
 use crate::accel::{Accel, Ray, PACKET};
 use crate::env::Environment;
 use crate::film::aov::FirstHit;
+use crate::light::Shares;
 use crate::sampling::Sequence;
 use crate::scene::Scene;
 use crate::Rgb;
@@ -219,8 +220,7 @@ impl<'a> Paths<'a> {
             live.beta.push(Rgb::ONE);
             live.pdf.push(0.0);
             live.hit.push(None);
-            live.prev_p.push(Vec3::ZERO);
-            live.prev_n.push(Vec3::ZERO);
+            live.prev.push(LeftFrom::default());
         }
         live.sample.truncate(kept);
     }
@@ -264,7 +264,7 @@ impl<'a> Paths<'a> {
         esc_share.clear();
         // Past the camera ray, where light samples may choose a scene light, the map's share of
         // them at the hit the escaping ray left weighs the escape.
-        let shares = self.lights.as_ref().filter(|l| depth > 0 && l.sampled());
+        let shares = self.lights.as_ref().is_some_and(|l| depth > 0 && l.sampled());
         let mut kept = 0;
         for i in 0..live.len() {
             if live.hit[i].is_some() {
@@ -276,8 +276,8 @@ impl<'a> Paths<'a> {
             esc_beta.push(live.beta[i]);
             esc_dir.push(live.ray[i].dir);
             esc_pdf.push(live.pdf[i]);
-            if let Some(sl) = shares {
-                esc_share.push(sl.shares_at(live.prev_p[i], live.prev_n[i]).env);
+            if shares {
+                esc_share.push(live.prev[i].shares.env);
             }
         }
         live.truncate(kept);
@@ -287,7 +287,7 @@ impl<'a> Paths<'a> {
         if esc_slot.is_empty() || (transparent && !albedo) {
             return;
         }
-        let esc = Escaping { dirs: esc_dir, bsdf_pdf: esc_pdf, env_share: shares.map(|_| esc_share.as_slice()) };
+        let esc = Escaping { dirs: esc_dir, bsdf_pdf: esc_pdf, env_share: shares.then_some(esc_share.as_slice()) };
         self.gather.on_escapes(self.env, depth, esc, lookups, looked);
         for ((&slot, &beta), &(le, w)) in esc_slot.iter().zip(esc_beta.iter()).zip(looked.iter()) {
             if albedo {
@@ -351,7 +351,8 @@ impl<'a> Paths<'a> {
             self.light_uniforms(live, u, k, light_u);
         }
         if let Some(sl) = scene_lights {
-            sl.sample_many(self.env, &self.surfaces, shading, light_u, k, &mut scratch.map_choices, scene_light);
+            let (map, shares) = (&mut scratch.map_choices, &mut scratch.shares);
+            sl.sample_many(self.env, &self.surfaces, shading, light_u, k, map, shares, scene_light);
             rays.extra_light += ((k - 1) * n) as u64;
         } else if self.gather.resamples() {
             // `product`: each light sample resampled from candidates (see `product.rs`). With
@@ -434,8 +435,8 @@ impl<'a> Paths<'a> {
             live.ray[kept] = ray;
             live.beta[kept] = beta;
             live.pdf[kept] = bs.pdf;
-            live.prev_p[kept] = sh.p;
-            live.prev_n[kept] = sh.ng;
+            let shares = if scene_lights.is_some() { scratch.shares[i] } else { Shares::default() };
+            live.prev[kept] = LeftFrom { p: sh.p, n: sh.ng, shares };
             kept += 1;
         }
         live.truncate(kept);

@@ -9,9 +9,9 @@
 //! directional: E·cos θ), the emissive triangles' from the light tree's importance of all of them
 //! (Φ·cos θ′/d² times the cosine bound, over π). Within the punctual group a light is chosen by
 //! the same estimate where there are at most [`FEW`], else by power; among the triangles by power
-//! where there are at most [`FEW`], else by the light tree ([`tree`]). Every choice's probability
-//! can be evaluated again for MIS ([`Lights::shares_at`], [`Lights::area_pmf`]) and is bit for
-//! bit the one sampling used.
+//! where there are at most [`FEW`], else by the light tree ([`tree`]). The shares of a point are
+//! kept with the path that leaves it, and the choice within the area group can be evaluated
+//! again for MIS ([`Lights::area_pmf`]), bit for bit the probability sampling used.
 //!
 //! The method, its choices and their reasons: `docs/methods/lights.md`.
 
@@ -103,7 +103,7 @@ impl Choice {
 }
 
 /// The probabilities of a light sample's three groups (summing to 1, or all 0).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Shares {
     /// The map.
     pub env: f32,

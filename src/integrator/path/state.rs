@@ -5,8 +5,9 @@ use glam::{Vec2, Vec3};
 
 use crate::accel::{Hit, Ray};
 use crate::env::{Draws, EnvSample, Lookups};
-use crate::integrator::direct::{LightSample, MapChoices};
+use crate::integrator::direct::{LeftFrom, LightSample, MapChoices};
 use crate::integrator::shading::ShadingPoint;
+use crate::light::Shares;
 use crate::sampling::SampleState;
 use crate::Rgb;
 
@@ -25,10 +26,9 @@ pub(super) struct Live {
     pub(super) pdf: Vec<f32>,
     /// The closest hit of `ray`.
     pub(super) hit: Vec<Option<Hit>>,
-    /// The shading point `ray` left and its geometric normal (for the MIS weight of emission
-    /// the ray finds: the light choice there depends on both).
-    pub(super) prev_p: Vec<Vec3>,
-    pub(super) prev_n: Vec<Vec3>,
+    /// The shading point `ray` left (for the MIS weight of what the ray finds: the light
+    /// choice there depends on it).
+    pub(super) prev: Vec<LeftFrom>,
 }
 
 thread_local! {
@@ -55,8 +55,7 @@ impl Live {
             self.beta[to] = self.beta[from];
             self.pdf[to] = self.pdf[from];
             self.hit[to] = self.hit[from];
-            self.prev_p[to] = self.prev_p[from];
-            self.prev_n[to] = self.prev_n[from];
+            self.prev[to] = self.prev[from];
         }
     }
 
@@ -68,8 +67,7 @@ impl Live {
         self.beta.truncate(n);
         self.pdf.truncate(n);
         self.hit.truncate(n);
-        self.prev_p.truncate(n);
-        self.prev_n.truncate(n);
+        self.prev.truncate(n);
     }
 }
 
@@ -97,6 +95,8 @@ pub(super) struct Scratch {
     pub(super) scene_light: Vec<Option<LightSample>>,
     /// The light samples among those that chose the map, drawn together.
     pub(super) map_choices: MapChoices,
+    /// With scene lights: the groups' shares at each shading point.
+    pub(super) shares: Vec<Shares>,
     pub(super) shading: Vec<Option<ShadingPoint>>,
     /// Shadow rays towards light samples that can contribute, with the path's slot and the
     /// radiance it adds when the ray is not blocked.
@@ -122,7 +122,7 @@ pub const BYTES_PER_PATH: usize = std::mem::size_of::<u32>()
     + std::mem::size_of::<Rgb>()
     + std::mem::size_of::<f32>()
     + std::mem::size_of::<Option<Hit>>()
-    + 2 * std::mem::size_of::<Vec3>()
+    + std::mem::size_of::<LeftFrom>()
     + std::mem::size_of::<Option<LightSample>>()
     + std::mem::size_of::<[f32; 4]>()
     + std::mem::size_of::<Vec2>()
@@ -138,4 +138,5 @@ pub const BYTES_PER_PATH: usize = std::mem::size_of::<u32>()
     // `MapChoices` stands in for the map-only buffers, then empty).
     + std::mem::size_of::<u32>()
     + std::mem::size_of::<f32>()
-    + std::mem::size_of::<Vec2>();
+    + std::mem::size_of::<Vec2>()
+    + std::mem::size_of::<Shares>();
