@@ -166,6 +166,11 @@ pub struct MethodOptions {
     /// N (later hits draw one), or auto: 1, 2 or 4, chosen by short pilot renders.
     #[arg(long, value_name = "N|auto", default_value = "1", value_parser = parse_light_samples)]
     pub light_samples: Pick<u32>,
+    /// Camera rays per path in pixels where an emitter's edge is seen (probed at the pixel's
+    /// corners and centre): the light seen directly is their mean, the path goes on from one.
+    /// 1 turns them off.
+    #[arg(long = "edge-rays", value_name = "K", default_value_t = crate::integrator::DEFAULT_EDGE_RAYS)]
+    pub edge_rays: u32,
     /// Use the same sample sequence in every pixel (shows the artefact decorrelation removes).
     #[arg(long)]
     pub no_scramble: bool,
@@ -180,6 +185,7 @@ impl Default for MethodOptions {
             sampler: Pick::default(),
             no_mis_compensation: false,
             light_samples: Pick::Fixed(1),
+            edge_rays: crate::integrator::DEFAULT_EDGE_RAYS,
             no_scramble: false,
         }
     }
@@ -343,6 +349,7 @@ impl RenderJob {
             heuristic: method.heuristic,
             compensate: !method.no_mis_compensation,
             light_samples: method.light_samples.or(1),
+            edge_rays: method.edge_rays,
             sampler,
             scramble: !method.no_scramble,
             seed: render.seed,

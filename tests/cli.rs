@@ -220,6 +220,8 @@ fn bad_input_exits_2_with_one_line_and_no_output() {
         (small(&["--spp", "0"]), "--spp 0", "--spp"),
         (small(&["--light-samples", "0"]), "--light-samples 0", "--light-samples"),
         (small(&["--light-samples", "65"]), "--light-samples 65", "--light-samples"),
+        (small(&["--edge-rays", "0"]), "--edge-rays 0", "--edge-rays"),
+        (small(&["--edge-rays", "65"]), "--edge-rays 65", "--edge-rays"),
         (small(&["--light-samples", "many"]), "--light-samples many", "--light-samples"),
         (
             vec!["bench".into(), good_s.clone(), "--light-samples".into(), "auto".into()],

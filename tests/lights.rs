@@ -438,3 +438,114 @@ fn mis_weighs_map_and_emitters_by_the_light_choice_of_the_hit_the_brdf_sample_le
     eprintln!("mis against bsdf: worst block |z| {worst:.2}");
     assert!(worst < 4.5, "mis ≠ bsdf under a map, a point light and an emitter: |z| {worst:.2}");
 }
+
+/// A square emitter facing the camera (material black, radiance LE), turned 30° about Y so
+/// that its edges cross pixels at every offset: with a black map and the ground under its back,
+/// pixel i sees exactly LE × the fraction of its footprint the square covers.
+fn facing_square() -> (Mesh, [Vec3; 4]) {
+    let (c, h, (s, co)) = (Vec3::new(0.13, 1.0, -0.07), 0.9, 0.5f32.sin_cos());
+    let turn = |dx: f32, dz: f32| c + Vec3::new(dx * co - dz * s, 0.0, dx * s + dz * co);
+    let corners = [turn(-h, -h), turn(h, -h), turn(h, h), turn(-h, h)];
+    // (v1 − v0) × (v2 − v0) along +Y, towards the camera, as `square`'s faces up.
+    let mesh = Mesh::new(corners.to_vec(), vec![[0, 3, 2], [0, 2, 1]], None, 1);
+    (mesh, corners)
+}
+
+/// The fraction of pixel (x, y) inside the convex polygon `poly` (pixel coordinates, either
+/// orientation): the pixel square clipped by each of its edges' half-planes, then its area.
+fn coverage(x: u32, y: u32, poly: &[(f64, f64)]) -> f64 {
+    let area = |p: &[(f64, f64)]| {
+        (0..p.len()).map(|i| p[i].0 * p[(i + 1) % p.len()].1 - p[(i + 1) % p.len()].0 * p[i].1).sum::<f64>() / 2.0
+    };
+    let sign = area(poly).signum();
+    let (x, y) = (x as f64, y as f64);
+    let mut clip = vec![(x, y), (x + 1.0, y), (x + 1.0, y + 1.0), (x, y + 1.0)];
+    for i in 0..poly.len() {
+        let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+        let side = |p: (f64, f64)| sign * ((b.0 - a.0) * (p.1 - a.1) - (b.1 - a.1) * (p.0 - a.0));
+        let mut next = Vec::new();
+        for j in 0..clip.len() {
+            let (p, q) = (clip[j], clip[(j + 1) % clip.len()]);
+            let (sp, sq) = (side(p), side(q));
+            if sp >= 0.0 {
+                next.push(p);
+            }
+            if (sp >= 0.0) != (sq >= 0.0) {
+                let t = sp / (sp - sq);
+                next.push((p.0 + t * (q.0 - p.0), p.1 + t * (q.1 - p.1)));
+            }
+        }
+        clip = next;
+        if clip.is_empty() {
+            return 0.0;
+        }
+    }
+    area(&clip).abs()
+}
+
+#[test]
+fn edge_rays_see_an_emitters_edge_unbiased_and_with_a_kth_of_the_noise() {
+    let (mesh, corners) = facing_square();
+    let s = scene(vec![mesh], vec![emitter_material()], vec![]);
+    // The orthographic top camera maps pixel (px, py) to ground (x, z) affinely: invert it.
+    let cam = top_camera();
+    let at = |px: f32, py: f32| cam.ray_with(cam.half_tan(), px, py, W, W).0;
+    let (o, ex, ey) = (at(0.0, 0.0), at(1.0, 0.0) - at(0.0, 0.0), at(0.0, 1.0) - at(0.0, 0.0));
+    let det = (ex.x * ey.z - ex.z * ey.x) as f64;
+    let poly: Vec<(f64, f64)> = corners
+        .iter()
+        .map(|c| {
+            let (dx, dz) = ((c.x - o.x) as f64, (c.z - o.z) as f64);
+            ((dx * ey.z as f64 - dz * ey.x as f64) / det, (ex.x as f64 * dz - ex.z as f64 * dx) / det)
+        })
+        .collect();
+    let reference: Vec<f64> = (0..W * W).map(|i| LE as f64 * coverage(i % W, i / W, &poly)).collect();
+    let edge: Vec<usize> = (0..reference.len()).filter(|&i| reference[i] > 0.0 && reference[i] < LE as f64).collect();
+    assert!(edge.len() > 2 * W as usize, "{} pixels on the square's edge", edge.len());
+    let spp = 32;
+    let film = |k: u32| {
+        let acc = accel::build(&s, Backend::default()).expect("accel");
+        let settings = Settings {
+            sampler: SamplerKind::Random,
+            max_depth: 4,
+            seed: 11,
+            threads: 2,
+            edge_rays: k,
+            ..Settings::new(top_camera(), W, W, spp)
+        };
+        Integrator::new(&s, acc.as_ref(), &black(), settings)
+            .expect("integrator")
+            .render(&|_, _| {})
+            .expect("render")
+            .film
+    };
+    // Per edge pixel: the squared error, and the z of the summed error from the film's variance.
+    let errors = |f: &Film, scale: f64| {
+        let (mut se, mut diff, mut var) = (0.0, 0.0, 0.0);
+        for &i in &edge {
+            let d = f.pixels[i].y as f64 - scale * reference[i];
+            se += d * d;
+            diff += d;
+            var += (f.variance[i].y as f64).max(1e-14);
+        }
+        (se, diff.abs() / var.sqrt())
+    };
+    let (one, eight) = (film(1), film(8));
+    let ((se1, z1), (se8, z8)) = (errors(&one, 1.0), errors(&eight, 1.0));
+    eprintln!("edge pixels {}: squared error K=1 {se1:.4}, K=8 {se8:.4}; total's |z| {z1:.2}, {z8:.2}", edge.len());
+    assert!(z1 < 4.0 && z8 < 4.0, "edge pixels' total against their coverage: |z| {z1:.2} (K=1), {z8:.2} (K=8)");
+    // Independent rays: K = 8 divides each edge pixel's variance by 8; over ~80 pixels the
+    // ratio of the summed squared errors stays well inside 2× of 1/8.
+    assert!(se8 < 0.25 * se1, "K=8's squared error {se8:.4} is not under a quarter of K=1's {se1:.4}");
+    let (_, z) = errors(&eight, 1.05);
+    assert!(z > 6.0, "a coverage 5 % too bright passes (total's |z| {z:.2})");
+    // Away from the edge the image is the same, K or not: the probes see no edge there.
+    for i in (0..reference.len()).filter(|i| !edge.contains(i)) {
+        let (a, b) = (one.pixels[i].y as f64, eight.pixels[i].y as f64);
+        assert!(
+            (a - reference[i]).abs() < 1e-4 && (b - reference[i]).abs() < 1e-4,
+            "pixel {i}: {a}, {b} against {}",
+            reference[i]
+        );
+    }
+}

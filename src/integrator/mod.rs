@@ -26,7 +26,10 @@ mod tiles;
 pub use adaptive::{Adaptive, AdaptiveSummary};
 pub use path::{WorkItem, BYTES_PER_PATH};
 pub use rendered::{Accumulated, Progressive, RayCounts, Rendered};
-pub use settings::{all_cores, Budget, Settings, DEFAULT_MAX_DEPTH, MAX_LIGHT_SAMPLES, MAX_PIXELS, PROGRESSIVE_STRATA};
+pub use settings::{
+    all_cores, Budget, Settings, DEFAULT_EDGE_RAYS, DEFAULT_MAX_DEPTH, MAX_EDGE_RAYS, MAX_LIGHT_SAMPLES, MAX_PIXELS,
+    PROGRESSIVE_STRATA,
+};
 pub use strategy::{Gathering, Heuristic, Strategy};
 pub use tiles::{AfterBlock, BlockEnd, Flow, Progress, Work, BATCH, BLOCK, BLOCK_SECONDS, TILE};
 

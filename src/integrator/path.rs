@@ -49,6 +49,7 @@ use crate::light::Shares;
 use crate::sampling::Sequence;
 use crate::scene::Scene;
 use crate::Rgb;
+use seen::EdgeRays;
 pub use state::BYTES_PER_PATH;
 use state::{Live, Scratch, BATCH};
 
@@ -98,6 +99,9 @@ pub(crate) struct Paths<'a> {
     packets: bool,
     /// The camera's tan(yfov/2), computed once rather than per ray.
     half_tan: f32,
+    /// More camera rays for the direct light of pixels on an emitter's edge (`seen.rs`), where
+    /// the scene has emitters and `--edge-rays` is above 1.
+    edge: Option<EdgeRays>,
 }
 
 /// Whether a backend may trace `ray` ([`Ray::is_valid`]: a camera or mesh with broken values
@@ -119,6 +123,10 @@ impl<'a> Paths<'a> {
     ) -> Self {
         let half_tan = settings.camera.half_tan();
         let (lights, gather) = SceneLights::new(scene, env, gather);
+        let seq = Sequence::new(settings.sampler, settings.seed, settings.spp, settings.scramble);
+        let emitters = lights.as_ref().is_some_and(|l| l.has_emitters());
+        let edge =
+            if emitters { EdgeRays::new(settings.edge_rays, &seq, settings.seed, settings.scramble) } else { None };
         Paths {
             surfaces: Surfaces::new(scene),
             lights,
@@ -128,7 +136,8 @@ impl<'a> Paths<'a> {
             eps: scene.ray_offset(),
             packets: accel.has_packets(),
             half_tan,
-            seq: Sequence::new(settings.sampler, settings.seed, settings.spp, settings.scramble),
+            seq,
+            edge,
             settings,
         }
     }
@@ -173,6 +182,7 @@ impl<'a> Paths<'a> {
     ) {
         self.camera_rays(items, live, &mut scratch.u, out);
         rays.camera += live.len() as u64;
+        self.edge_rays(items, &mut scratch.edge, out, rays);
         self.trace_camera(live);
         self.camera_hits(live, first);
         let mut depth = 0;
@@ -289,10 +299,13 @@ impl<'a> Paths<'a> {
         }
         let esc = Escaping { dirs: esc_dir, bsdf_pdf: esc_pdf, env_share: shares.then_some(esc_share.as_slice()) };
         self.gather.on_escapes(self.env, depth, esc, lookups, looked);
+        let own = &scratch.edge.own;
         for ((&slot, &beta), &(le, w)) in esc_slot.iter().zip(esc_beta.iter()).zip(looked.iter()) {
             if albedo {
                 first[slot as usize].albedo = le.clamp(Rgb::ZERO, Rgb::ONE);
             }
+            // A camera ray on an emitter's edge sees one of its pixel's K shares.
+            let w = if camera && !own.is_empty() { w * own[slot as usize] } else { w };
             if w != 0.0 && !transparent {
                 out[slot as usize] += beta * le * w;
             }
@@ -386,6 +399,8 @@ impl<'a> Paths<'a> {
             // otherwise as the strategy weighs a BRDF sample that finds an emitter.
             if sh.le != Rgb::ZERO {
                 let w = self.emission_weight(live, i, depth, sh.p);
+                let own = &scratch.edge.own;
+                let w = if depth == 1 && !own.is_empty() { w * own[live.slot[i] as usize] } else { w };
                 if w != 0.0 {
                     out[live.slot[i] as usize] += beta * sh.le * w;
                 }
@@ -457,4 +472,5 @@ mod light;
 #[cfg(test)]
 mod oracle;
 mod product;
+mod seen;
 mod state;

@@ -16,6 +16,12 @@ pub const MAX_PIXELS: u64 = 1 << 28;
 /// The most light samples a first hit may draw (`--light-samples`).
 pub const MAX_LIGHT_SAMPLES: u32 = 64;
 
+/// The most camera rays a path in a pixel on an emitter's edge may trace (`--edge-rays`).
+pub const MAX_EDGE_RAYS: u32 = 64;
+
+/// The default of `--edge-rays`.
+pub const DEFAULT_EDGE_RAYS: u32 = 8;
+
 /// The default of `--max-depth`.
 pub const DEFAULT_MAX_DEPTH: u32 = 8;
 
@@ -44,6 +50,9 @@ pub struct Settings {
     pub compensate: bool,
     /// Light samples at the first surface hit (`--light-samples`; 1 at every later hit).
     pub light_samples: u32,
+    /// `--edge-rays`: camera rays per path for the light seen directly in a pixel on an
+    /// emitter's edge (1: only the path's own).
+    pub edge_rays: u32,
     /// Sample generator.
     pub sampler: SamplerKind,
     /// Per-pixel decorrelation of the sample sequence.
@@ -80,6 +89,7 @@ impl Settings {
             heuristic: Heuristic::default(),
             compensate: true,
             light_samples: 1,
+            edge_rays: DEFAULT_EDGE_RAYS,
             sampler: SamplerKind::default(),
             scramble: true,
             seed: 0,
@@ -114,6 +124,9 @@ impl Settings {
         }
         if self.max_depth == 0 {
             return Err(Error::input("--max-depth 0: need at least one bounce"));
+        }
+        if !(1..=MAX_EDGE_RAYS).contains(&self.edge_rays) {
+            return Err(Error::input(format!("--edge-rays {}: need 1 to {MAX_EDGE_RAYS}", self.edge_rays)));
         }
         if !(1..=MAX_LIGHT_SAMPLES).contains(&self.light_samples) {
             return Err(Error::input(format!("--light-samples {}: need 1 to {MAX_LIGHT_SAMPLES}", self.light_samples)));

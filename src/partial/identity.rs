@@ -73,6 +73,10 @@ impl Identity {
         if s.light_samples != 1 {
             set("light_samples", json!(s.light_samples));
         }
+        // Only where the scene has emitters, the one place it changes the image.
+        if job.scene.emissive_triangles().0 > 0 {
+            set("edge_rays", json!(s.edge_rays));
+        }
         if !s.compensate {
             set("mis_compensation", json!(false));
         }

@@ -106,6 +106,8 @@ pub(super) struct Scratch {
     pub(super) blocked: Vec<bool>,
     /// The candidates of `product`'s resampled light samples.
     pub(super) product: super::product::Candidates,
+    /// The extra camera rays of pixels on an emitter's edge.
+    pub(super) edge: super::seen::EdgeScratch,
 }
 
 /// Bytes of batch state per path in flight: the live paths' arrays and the per-bounce scratch.
@@ -139,4 +141,5 @@ pub const BYTES_PER_PATH: usize = std::mem::size_of::<u32>()
     + std::mem::size_of::<u32>()
     + std::mem::size_of::<f32>()
     + std::mem::size_of::<Vec2>()
-    + std::mem::size_of::<Shares>();
+    + std::mem::size_of::<Shares>()
+    + super::seen::EDGE_BYTES_PER_PATH;

@@ -1,0 +1,190 @@
+//! The light the camera sees directly, from more camera rays where a pixel sees an emitter's
+//! edge (`--edge-rays K`).
+//!
+//! Where an emitter's outline crosses a pixel, whether a camera ray lands on the emitter is a
+//! coin flip worth the emitter's whole radiance: in the Cornell box, the 1 % of pixels on the
+//! ceiling light's edge held half of the image's squared error at 64 spp. There, each path
+//! estimates the light its camera ray sees (the emission of the first hit, the map where it
+//! escapes) as the mean over K camera rays: its own, which the path goes on from, and K − 1
+//! more through points of a stratified set of its own per pixel (spp·(K − 1) points). The
+//! extra rays cost one closest hit each and no shading.
+//!
+//! Which pixels get them is decided by five probe rays per pixel (its four corners and its
+//! centre): the pixel gets K rays per path when one probe sees over twice the emitted radiance
+//! of another, in some channel. A
+//! straight edge across a pixel separates its corners, so probes find the edges of every
+//! emitter larger than a pixel. The estimator is unbiased whatever the probes decide, since
+//! each pixel's K is fixed before its samples are drawn; a missed edge keeps its noise.
+
+use super::{traceable, Paths, WorkItem};
+use crate::accel::{Hit, Ray};
+use crate::integrator::rendered::RayCounts;
+use crate::integrator::strategy::Escaping;
+use crate::sampling::Sequence;
+use crate::Rgb;
+
+/// Salt of the extra rays' sequence seed, apart from the paths' own.
+const EDGE_SEED_SALT: u64 = 0x4564_6765_5261_7973;
+
+/// Probe points of a pixel, as offsets from its corner: the four corners and the centre.
+const PROBES: [(f32, f32); 5] = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0), (0.5, 0.5)];
+
+/// The extra camera rays of pixels on an emitter's edge.
+pub(super) struct EdgeRays {
+    /// Camera rays per path in such a pixel (K ≥ 2).
+    k: u32,
+    /// Where the K − 1 extra rays of sample i go: its indices (K − 1)·i .. (K − 1)·(i + 1).
+    seq: Sequence,
+}
+
+impl EdgeRays {
+    /// K rays per path for a render whose paths draw from `paths_seq`; None for K ≤ 1.
+    pub(super) fn new(k: u32, paths_seq: &Sequence, seed: u64, scramble: bool) -> Option<Self> {
+        (k > 1).then(|| EdgeRays {
+            k,
+            seq: Sequence::new(
+                paths_seq.kind(),
+                seed ^ EDGE_SEED_SALT,
+                paths_seq.spp().saturating_mul(k - 1),
+                scramble,
+            ),
+        })
+    }
+}
+
+/// The extra rays waiting to be traced, with the work item each adds to.
+#[derive(Default)]
+pub(super) struct EdgeScratch {
+    /// Each item's weight of what its own camera ray sees directly: 1/K on an edge, else 1.
+    pub(super) own: Vec<f32>,
+    rays: Vec<Ray>,
+    slot: Vec<u32>,
+    hits: Vec<Option<Hit>>,
+    dirs: Vec<glam::Vec3>,
+    esc_slot: Vec<u32>,
+    zeros: Vec<f32>,
+    lookups: crate::env::Lookups,
+    looked: Vec<(Rgb, f32)>,
+}
+
+/// Bytes per path in flight of [`EdgeScratch`]: the weight, and at most one pending extra ray
+/// (with its slot, hit and escape) per item, as they are traced in rounds of the batch's size.
+pub(super) const EDGE_BYTES_PER_PATH: usize = std::mem::size_of::<f32>()
+    + std::mem::size_of::<Ray>()
+    + 2 * std::mem::size_of::<u32>()
+    + std::mem::size_of::<Option<Hit>>()
+    + std::mem::size_of::<glam::Vec3>()
+    + std::mem::size_of::<f32>()
+    + crate::env::Lookups::BYTES_PER_ITEM
+    + std::mem::size_of::<(Rgb, f32)>();
+
+impl Paths<'_> {
+    /// For every item of a pixel on an emitter's edge: the weight 1/K of its own camera ray's
+    /// direct light into `es.own`, and the light of its K − 1 extra rays, each weighted 1/K,
+    /// added to `out` (NaN where one cannot be traced). `es.own` is left empty without edge rays.
+    pub(super) fn edge_rays(&self, items: &[WorkItem], es: &mut EdgeScratch, out: &mut [Rgb], rays: &mut RayCounts) {
+        es.own.clear();
+        let Some(edge) = &self.edge else { return };
+        es.own.resize(items.len(), 1.0);
+        let s = &self.settings;
+        let w = 1.0 / edge.k as f32;
+        let cap = items.len().max(64);
+        es.rays.clear();
+        es.slot.clear();
+        let mut start = 0;
+        while start < items.len() {
+            let (x, y) = (items[start].x, items[start].y);
+            let end = start + items[start..].iter().take_while(|it| (it.x, it.y) == (x, y)).count();
+            rays.camera += PROBES.len() as u64;
+            if self.on_edge(x, y) {
+                let pixel = y * s.width + x;
+                for (i, item) in items.iter().enumerate().take(end).skip(start) {
+                    es.own[i] = w;
+                    let first = item.sample.saturating_mul(edge.k - 1);
+                    for j in 0..edge.k - 1 {
+                        let mut state = edge.seq.start(pixel, first.saturating_add(j));
+                        let u = edge.seq.next_4d(&mut state);
+                        let (org, dir) =
+                            s.camera.ray_with(self.half_tan, x as f32 + u[0], y as f32 + u[1], s.width, s.height);
+                        let ray = Ray::new(org, dir);
+                        if !traceable(&ray) {
+                            out[i] = Rgb::NAN;
+                            continue;
+                        }
+                        es.rays.push(ray);
+                        es.slot.push(i as u32);
+                        if es.rays.len() >= cap {
+                            rays.camera += es.rays.len() as u64;
+                            self.seen_light(es, w, out);
+                        }
+                    }
+                }
+            }
+            start = end;
+        }
+        rays.camera += es.rays.len() as u64;
+        self.seen_light(es, w, out);
+    }
+
+    /// Whether the probes of pixel (`x`, `y`) see an emitter's edge: in some channel, one sees
+    /// more than twice the emitted radiance of another (an emitter against a non-emitter
+    /// always; a textured emitter's gentle gradients, which extra rays would gain little on, not).
+    fn on_edge(&self, x: u32, y: u32) -> bool {
+        let s = &self.settings;
+        let (mut lo, mut hi) = (Rgb::splat(f32::INFINITY), Rgb::ZERO);
+        for (dx, dy) in PROBES {
+            let (org, dir) = s.camera.ray_with(self.half_tan, x as f32 + dx, y as f32 + dy, s.width, s.height);
+            let ray = Ray::new(org, dir);
+            if !traceable(&ray) {
+                return false;
+            }
+            let le = match self.accel.intersect(&ray) {
+                Some(h) if h.ng.dot(dir) < 0.0 => self.surfaces.emission(h.geom, h.prim, h.u, h.v),
+                _ => Rgb::ZERO,
+            };
+            lo = lo.min(le);
+            hi = hi.max(le);
+        }
+        hi.cmpgt(lo * 2.0).any()
+    }
+
+    /// Traces the pending extra rays and adds w × what each sees (front-face emission, or the
+    /// map's radiance unless `--transparent`) to its item; the pending list is emptied.
+    fn seen_light(&self, es: &mut EdgeScratch, w: f32, out: &mut [Rgb]) {
+        if es.rays.is_empty() {
+            return;
+        }
+        es.hits.clear();
+        es.hits.resize(es.rays.len(), None);
+        self.accel.intersect_batch(&es.rays, &mut es.hits);
+        es.dirs.clear();
+        es.esc_slot.clear();
+        for ((ray, hit), &slot) in es.rays.iter().zip(&es.hits).zip(&es.slot) {
+            match hit {
+                Some(h) if h.ng.dot(ray.dir) < 0.0 => {
+                    let le = self.surfaces.emission(h.geom, h.prim, h.u, h.v);
+                    if le != Rgb::ZERO {
+                        out[slot as usize] += le * w;
+                    }
+                }
+                Some(_) => {}
+                None => {
+                    es.dirs.push(ray.dir);
+                    es.esc_slot.push(slot);
+                }
+            }
+        }
+        es.rays.clear();
+        es.slot.clear();
+        if es.dirs.is_empty() || self.settings.transparent {
+            return;
+        }
+        es.zeros.clear();
+        es.zeros.resize(es.dirs.len(), 0.0);
+        let esc = Escaping { dirs: &es.dirs, bsdf_pdf: &es.zeros, env_share: None };
+        self.gather.on_escapes(self.env, 0, esc, &mut es.lookups, &mut es.looked);
+        for (&slot, &(le, lw)) in es.esc_slot.iter().zip(es.looked.iter()) {
+            out[slot as usize] += le * (lw * w);
+        }
+    }
+}
