@@ -125,8 +125,17 @@ impl<'a> Paths<'a> {
         let (lights, gather) = SceneLights::new(scene, env, gather);
         let seq = Sequence::new(settings.sampler, settings.seed, settings.spp, settings.scramble);
         let emitters = lights.as_ref().is_some_and(|l| l.has_emitters());
-        let edge =
-            if emitters { EdgeRays::new(settings.edge_rays, &seq, settings.seed, settings.scramble) } else { None };
+        let edge = if emitters {
+            EdgeRays::new(
+                settings.edge_rays,
+                &seq,
+                settings.seed,
+                settings.scramble,
+                settings.width as usize * settings.height as usize,
+            )
+        } else {
+            None
+        };
         Paths {
             surfaces: Surfaces::new(scene),
             lights,

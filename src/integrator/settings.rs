@@ -20,7 +20,7 @@ pub const MAX_LIGHT_SAMPLES: u32 = 64;
 pub const MAX_EDGE_RAYS: u32 = 64;
 
 /// The default of `--edge-rays`.
-pub const DEFAULT_EDGE_RAYS: u32 = 8;
+pub const DEFAULT_EDGE_RAYS: u32 = 16;
 
 /// The default of `--max-depth`.
 pub const DEFAULT_MAX_DEPTH: u32 = 8;

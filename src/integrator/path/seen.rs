@@ -22,6 +22,7 @@ use crate::integrator::rendered::RayCounts;
 use crate::integrator::strategy::Escaping;
 use crate::sampling::Sequence;
 use crate::Rgb;
+use std::sync::atomic::{AtomicU8, Ordering};
 
 /// Salt of the extra rays' sequence seed, apart from the paths' own.
 const EDGE_SEED_SALT: u64 = 0x4564_6765_5261_7973;
@@ -35,19 +36,22 @@ pub(super) struct EdgeRays {
     k: u32,
     /// Where the K − 1 extra rays of sample i go: its indices (K − 1)·i .. (K − 1)·(i + 1).
     seq: Sequence,
+    /// Each pixel's probe verdict once known (0: not yet probed, 1: no edge, 2: an edge): a
+    /// pixel's samples come in several batches, and the verdict is a function of the pixel alone.
+    verdicts: Vec<AtomicU8>,
 }
 
 impl EdgeRays {
-    /// K rays per path for a render whose paths draw from `paths_seq`; None for K ≤ 1.
-    pub(super) fn new(k: u32, paths_seq: &Sequence, seed: u64, scramble: bool) -> Option<Self> {
-        (k > 1).then(|| EdgeRays {
-            k,
-            seq: Sequence::new(
-                paths_seq.kind(),
-                seed ^ EDGE_SEED_SALT,
-                paths_seq.spp().saturating_mul(k - 1),
-                scramble,
-            ),
+    /// K rays per path for a `pixels`-pixel render whose paths draw from `paths_seq`; None for
+    /// K ≤ 1.
+    pub(super) fn new(k: u32, paths_seq: &Sequence, seed: u64, scramble: bool, pixels: usize) -> Option<Self> {
+        (k > 1).then(|| {
+            let spp = paths_seq.spp().saturating_mul(k - 1);
+            EdgeRays {
+                k,
+                seq: Sequence::new(paths_seq.kind(), seed ^ EDGE_SEED_SALT, spp, scramble),
+                verdicts: (0..pixels).map(|_| AtomicU8::new(0)).collect(),
+            }
         })
     }
 }
@@ -95,9 +99,19 @@ impl Paths<'_> {
         while start < items.len() {
             let (x, y) = (items[start].x, items[start].y);
             let end = start + items[start..].iter().take_while(|it| (it.x, it.y) == (x, y)).count();
-            rays.camera += PROBES.len() as u64;
-            if self.on_edge(x, y) {
-                let pixel = y * s.width + x;
+            let pixel = y * s.width + x;
+            let verdict = edge.verdicts.get(pixel as usize).map_or(1, |v| v.load(Ordering::Relaxed));
+            let on_edge = match verdict {
+                0 => {
+                    rays.camera += PROBES.len() as u64;
+                    let on = self.on_edge(x, y);
+                    // Threads that race here store the same verdict.
+                    edge.verdicts[pixel as usize].store(if on { 2 } else { 1 }, Ordering::Relaxed);
+                    on
+                }
+                v => v == 2,
+            };
+            if on_edge {
                 for (i, item) in items.iter().enumerate().take(end).skip(start) {
                     es.own[i] = w;
                     let first = item.sample.saturating_mul(edge.k - 1);
