@@ -92,6 +92,17 @@ impl<'a> Surfaces<'a> {
         self.emission_on(&self.scene.meshes[mesh as usize], prim as usize, u, v)
     }
 
+    /// What a ray in direction `dir` sees emitted at its hit: [`Surfaces::emission`] on a
+    /// front face, zero on a back face (glTF emitters are one-sided).
+    #[inline]
+    pub fn emission_seen(&self, hit: &Hit, dir: Vec3) -> Rgb {
+        if hit.ng.dot(dir) < 0.0 {
+            self.emission(hit.geom, hit.prim, hit.u, hit.v)
+        } else {
+            Rgb::ZERO
+        }
+    }
+
     #[inline]
     fn emission_on(&self, mesh: &Mesh, prim: usize, u: f32, v: f32) -> Rgb {
         let material = &self.scene.materials[mesh.material as usize];

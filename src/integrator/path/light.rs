@@ -61,10 +61,7 @@ impl Paths<'_> {
         }
         for i in 0..live.len() {
             let Some(hit) = &live.hit[i] else { continue };
-            if hit.ng.dot(live.ray[i].dir) >= 0.0 {
-                continue;
-            }
-            let le = self.surfaces.emission(hit.geom, hit.prim, hit.u, hit.v);
+            let le = self.surfaces.emission_seen(hit, live.ray[i].dir);
             if le == Rgb::ZERO {
                 continue;
             }

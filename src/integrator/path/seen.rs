@@ -19,7 +19,6 @@
 use super::{traceable, Paths, WorkItem};
 use crate::accel::{Hit, Ray};
 use crate::integrator::rendered::RayCounts;
-use crate::integrator::strategy::Escaping;
 use crate::sampling::Sequence;
 use crate::Rgb;
 use std::sync::atomic::{AtomicU8, Ordering};
@@ -66,7 +65,6 @@ pub(super) struct EdgeScratch {
     hits: Vec<Option<Hit>>,
     dirs: Vec<glam::Vec3>,
     esc_slot: Vec<u32>,
-    zeros: Vec<f32>,
     lookups: crate::env::Lookups,
     looked: Vec<(Rgb, f32)>,
 }
@@ -78,7 +76,6 @@ pub(super) const EDGE_BYTES_PER_PATH: usize = std::mem::size_of::<f32>()
     + 2 * std::mem::size_of::<u32>()
     + std::mem::size_of::<Option<Hit>>()
     + std::mem::size_of::<glam::Vec3>()
-    + std::mem::size_of::<f32>()
     + crate::env::Lookups::BYTES_PER_ITEM
     + std::mem::size_of::<(Rgb, f32)>();
 
@@ -128,16 +125,14 @@ impl Paths<'_> {
                         es.rays.push(ray);
                         es.slot.push(i as u32);
                         if es.rays.len() >= cap {
-                            rays.camera += es.rays.len() as u64;
-                            self.seen_light(es, w, out);
+                            self.seen_light(es, w, out, rays);
                         }
                     }
                 }
             }
             start = end;
         }
-        rays.camera += es.rays.len() as u64;
-        self.seen_light(es, w, out);
+        self.seen_light(es, w, out, rays);
     }
 
     /// Whether the probes of pixel (`x`, `y`) see an emitter's edge: in some channel, one sees
@@ -152,10 +147,7 @@ impl Paths<'_> {
             if !traceable(&ray) {
                 return false;
             }
-            let le = match self.accel.intersect(&ray) {
-                Some(h) if h.ng.dot(dir) < 0.0 => self.surfaces.emission(h.geom, h.prim, h.u, h.v),
-                _ => Rgb::ZERO,
-            };
+            let le = self.accel.intersect(&ray).map_or(Rgb::ZERO, |h| self.surfaces.emission_seen(&h, dir));
             lo = lo.min(le);
             hi = hi.max(le);
         }
@@ -164,10 +156,11 @@ impl Paths<'_> {
 
     /// Traces the pending extra rays and adds w × what each sees (front-face emission, or the
     /// map's radiance unless `--transparent`) to its item; the pending list is emptied.
-    fn seen_light(&self, es: &mut EdgeScratch, w: f32, out: &mut [Rgb]) {
+    fn seen_light(&self, es: &mut EdgeScratch, w: f32, out: &mut [Rgb], rays: &mut RayCounts) {
         if es.rays.is_empty() {
             return;
         }
+        rays.camera += es.rays.len() as u64;
         es.hits.clear();
         es.hits.resize(es.rays.len(), None);
         self.accel.intersect_batch(&es.rays, &mut es.hits);
@@ -175,13 +168,12 @@ impl Paths<'_> {
         es.esc_slot.clear();
         for ((ray, hit), &slot) in es.rays.iter().zip(&es.hits).zip(&es.slot) {
             match hit {
-                Some(h) if h.ng.dot(ray.dir) < 0.0 => {
-                    let le = self.surfaces.emission(h.geom, h.prim, h.u, h.v);
+                Some(h) => {
+                    let le = self.surfaces.emission_seen(h, ray.dir);
                     if le != Rgb::ZERO {
                         out[slot as usize] += le * w;
                     }
                 }
-                Some(_) => {}
                 None => {
                     es.dirs.push(ray.dir);
                     es.esc_slot.push(slot);
@@ -193,12 +185,10 @@ impl Paths<'_> {
         if es.dirs.is_empty() || self.settings.transparent {
             return;
         }
-        es.zeros.clear();
-        es.zeros.resize(es.dirs.len(), 0.0);
-        let esc = Escaping { dirs: &es.dirs, bsdf_pdf: &es.zeros, env_share: None };
-        self.gather.on_escapes(self.env, 0, esc, &mut es.lookups, &mut es.looked);
-        for (&slot, &(le, lw)) in es.esc_slot.iter().zip(es.looked.iter()) {
-            out[slot as usize] += le * (lw * w);
+        // A camera ray sees the map with weight 1, as `Gathering::on_escapes` gives it.
+        self.env.radiance_pdf_many(None, &es.dirs, &mut es.lookups, &mut es.looked);
+        for (&slot, &(le, _)) in es.esc_slot.iter().zip(es.looked.iter()) {
+            out[slot as usize] += le * w;
         }
     }
 }
