@@ -219,7 +219,10 @@ impl<'a> Tiles<'a> {
             let items = u64::from(count) * active;
             let t_block = Instant::now();
             pool.install(|| {
-                tiles.par_iter_mut().for_each(|t| {
+                // One tile a job: rayon's default splits the tiles into a few runs only, and one
+                // thread's run of costly tiles (a bright corner, a glossy object) then kept the
+                // other thread idle for a tenth of the Cornell box's render.
+                tiles.par_iter_mut().with_max_len(1).for_each(|t| {
                     self.add_samples(t, next, count);
                     if let Work::Samples { .. } = work {
                         let done = done.fetch_add(u64::from(count), Ordering::Relaxed) + u64::from(count);
