@@ -534,7 +534,7 @@ fn edge_rays_see_an_emitters_edge_unbiased_and_with_a_kth_of_the_noise() {
     let ((se1, z1), (se8, z8)) = (errors(&one, 1.0), errors(&eight, 1.0));
     eprintln!("edge pixels {}: squared error K=1 {se1:.4}, K=8 {se8:.4}; total's |z| {z1:.2}, {z8:.2}", edge.len());
     assert!(z1 < 4.0 && z8 < 4.0, "edge pixels' total against their coverage: |z| {z1:.2} (K=1), {z8:.2} (K=8)");
-    // Independent rays: K = 8 divides each edge pixel's variance by 8; over ~80 pixels the
+    // Independent rays: K = 8 divides each edge pixel's variance by 8; over the 57 edge pixels the
     // ratio of the summed squared errors stays well inside 2× of 1/8.
     assert!(se8 < 0.25 * se1, "K=8's squared error {se8:.4} is not under a quarter of K=1's {se1:.4}");
     let (_, z) = errors(&eight, 1.05);
